@@ -1,0 +1,159 @@
+//! Analyses of runs: streaming statistics of the contact forces (the paper's mean and
+//! peak-to-peak, contact-loss fractions, the four contact states) and Table 1.
+
+pub mod table;
+
+use crate::model::Model;
+use crate::run::Observer;
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// A contact counts as "in contact" while its normal force exceeds this fraction of P0.
+/// (With the smooth switch the force is positive whenever the spring is compressed at all;
+/// 1e-3 P0 = 1 N in the paper scenes, i.e. 0.1 um of compression.)
+pub const IN_CONTACT_THRESHOLD: f64 = 1e-3;
+
+/// Statistics of one contact's normalised force N/P0 over the output samples.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct ContactStats {
+    pub mean: f64,
+    /// Peak to peak: max - min.
+    pub pp: f64,
+    pub min: f64,
+    pub max: f64,
+    /// Fraction of samples with N/P0 > IN_CONTACT_THRESHOLD.
+    pub in_contact: f64,
+}
+
+/// Fractions of time a pad spends in the paper's four contact states (a-d).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct StateFractions {
+    pub both: f64,
+    pub leading_only: f64,
+    pub trailing_only: f64,
+    pub none: f64,
+}
+
+/// Streaming statistics: an observer that keeps sums and extremes, never the history.
+#[derive(Clone, Debug)]
+pub struct Statistics {
+    names: Vec<String>,
+    /// Pads (bodies with two or more contacts): name and their first two contacts.
+    pads: Vec<(String, usize, usize)>,
+    n: u64,
+    sum: Vec<f64>,
+    min: Vec<f64>,
+    max: Vec<f64>,
+    touching: Vec<u64>,
+    /// Per pad: counts of both, leading only, trailing only, none.
+    states: Vec<[u64; 4]>,
+    /// The first sample time after which samples count (transient cut).
+    t_from: f64,
+}
+
+impl Statistics {
+    /// Statistics of `model`'s contacts, counting samples at t >= `t_from`.
+    pub fn new(model: &Model, t_from: f64) -> Statistics {
+        let nc = model.contacts.len();
+        let pads = (0..model.bodies.len())
+            .filter_map(|b| {
+                let c = model.contacts_of(b);
+                (c.len() >= 2).then(|| (model.bodies[b].name.clone(), c[0], c[1]))
+            })
+            .collect::<Vec<_>>();
+        Statistics {
+            names: model.contacts.iter().map(|c| c.name.clone()).collect(),
+            states: vec![[0; 4]; pads.len()],
+            pads,
+            n: 0,
+            sum: vec![0.0; nc],
+            min: vec![f64::INFINITY; nc],
+            max: vec![f64::NEG_INFINITY; nc],
+            touching: vec![0; nc],
+            t_from,
+        }
+    }
+
+    /// Number of samples counted.
+    pub fn samples(&self) -> u64 {
+        self.n
+    }
+
+    /// Per-contact statistics, by contact name (in model order).
+    pub fn contacts(&self) -> Vec<(String, ContactStats)> {
+        let n = self.n.max(1) as f64;
+        self.names
+            .iter()
+            .enumerate()
+            .map(|(j, name)| {
+                (
+                    name.clone(),
+                    ContactStats {
+                        mean: self.sum[j] / n,
+                        pp: self.max[j] - self.min[j],
+                        min: self.min[j],
+                        max: self.max[j],
+                        in_contact: self.touching[j] as f64 / n,
+                    },
+                )
+            })
+            .collect()
+    }
+
+    /// Statistics of the contact called `name`.
+    pub fn contact(&self, name: &str) -> Option<ContactStats> {
+        self.contacts()
+            .into_iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, s)| s)
+    }
+
+    /// Contact-state fractions of each pad, by body name.
+    pub fn states(&self) -> BTreeMap<String, StateFractions> {
+        let n = self.n.max(1) as f64;
+        self.pads
+            .iter()
+            .zip(&self.states)
+            .map(|((name, _, _), c)| {
+                (
+                    name.clone(),
+                    StateFractions {
+                        both: c[0] as f64 / n,
+                        leading_only: c[1] as f64 / n,
+                        trailing_only: c[2] as f64 / n,
+                        none: c[3] as f64 / n,
+                    },
+                )
+            })
+            .collect()
+    }
+}
+
+impl Observer for Statistics {
+    fn sample(&mut self, t: f64, _state: &[f64], forces: &[f64]) -> Result<(), String> {
+        if t < self.t_from {
+            return Ok(());
+        }
+        self.n += 1;
+        for (j, &f) in forces.iter().enumerate() {
+            self.sum[j] += f;
+            self.min[j] = self.min[j].min(f);
+            self.max[j] = self.max[j].max(f);
+            self.touching[j] += (f > IN_CONTACT_THRESHOLD) as u64;
+        }
+        for (p, &(_, lead, trail)) in self.pads.iter().enumerate() {
+            let (a, b) = (
+                forces[lead] > IN_CONTACT_THRESHOLD,
+                forces[trail] > IN_CONTACT_THRESHOLD,
+            );
+            let k = match (a, b) {
+                (true, true) => 0,
+                (true, false) => 1,
+                (false, true) => 2,
+                (false, false) => 3,
+            };
+            self.states[p][k] += 1;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,209 @@
+//! Force laws of the model's elements, each in one place: both backends call these.
+//!
+//! A backend finds where the ends of an element are (its own kinematics); the law turns
+//! that geometry into a force. Keeping the laws here is what lets the ODE and engine
+//! backends be independent in kinematics and integration yet solve the same physics.
+
+use nalgebra::Vector2;
+
+/// Hooke force on the free end `p` of a spring anchored at `a` (paper eq. 2).
+///
+/// Kinematically exact: the force acts along the current spring axis, so its direction
+/// turns as the body moves (the paper's kinematic nonlinearity).
+#[inline]
+pub fn spring_force(p: Vector2<f64>, a: Vector2<f64>, k: f64, free_length: f64) -> Vector2<f64> {
+    let d = p - a;
+    let l = d.norm();
+    d * (-k * (l - free_length) / l)
+}
+
+/// Elastic potential energy of a spring of length `l` (for energy checks).
+#[inline]
+pub fn spring_energy(l: f64, k: f64, free_length: f64) -> f64 {
+    0.5 * k * (l - free_length) * (l - free_length)
+}
+
+/// How a contact spring lets go of the disc.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Switch {
+    /// Paper eq. 5: full spring force while compressed, nothing once extended.
+    Hard,
+    /// Paper eq. 6: `(1 - tanh(sigma (l - L))) / 2`, sigma in 1/m.
+    Smooth { sigma: f64 },
+}
+
+/// A compliant contact spring of stiffness `k` and free length `free_length` (paper eqs. 2, 5, 6).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactSpring {
+    pub k: f64,
+    pub free_length: f64,
+    pub switch: Switch,
+}
+
+impl ContactSpring {
+    /// Normal force (N, pushing the pad off the disc) at spring length `l`.
+    #[inline]
+    pub fn normal_force(&self, l: f64) -> f64 {
+        let elastic = self.k * (self.free_length - l);
+        match self.switch {
+            Switch::Hard => {
+                if l < self.free_length {
+                    elastic
+                } else {
+                    0.0
+                }
+            }
+            Switch::Smooth { sigma } => {
+                elastic * 0.5 * (1.0 - (sigma * (l - self.free_length)).tanh())
+            }
+        }
+    }
+
+    /// Normal force with the hard switch's state frozen (`engaged`), used by an integrator
+    /// that locates contact changes as events and must not see the jump inside a step.
+    /// For the smooth switch `engaged` is ignored.
+    #[inline]
+    pub fn normal_force_frozen(&self, l: f64, engaged: bool) -> f64 {
+        match self.switch {
+            Switch::Hard => {
+                if engaged {
+                    self.k * (self.free_length - l)
+                } else {
+                    0.0
+                }
+            }
+            Switch::Smooth { .. } => self.normal_force(l),
+        }
+    }
+
+    /// Gap function whose sign change is a hard-switch contact event (`l - L`; < 0 engaged).
+    #[inline]
+    pub fn gap(&self, l: f64) -> f64 {
+        l - self.free_length
+    }
+
+    /// Potential energy stored at length `l` (exact for the hard switch while compressed).
+    #[inline]
+    pub fn energy(&self, l: f64) -> f64 {
+        if l < self.free_length {
+            spring_energy(l, self.k, self.free_length)
+        } else {
+            0.0
+        }
+    }
+}
+
+/// Friction coefficient as a function of the sliding speed (paper eq. 3 and extensions).
+///
+/// The friction force on the pad is `mu(v_rel) * N` along +x, with `v_rel = V - v_x` the
+/// disc's speed relative to the pad's sliding point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Friction {
+    /// Paper eq. 3: `mu sign(v_rel)` (sign(0) = 0).
+    Coulomb { mu: f64 },
+    /// Stribeck curve: `sign(v) (mu_k + (mu_s - mu_k) exp(-|v| / v_s))`.
+    Stribeck {
+        mu_static: f64,
+        mu_kinetic: f64,
+        v_stribeck: f64,
+    },
+}
+
+impl Friction {
+    /// Signed friction coefficient at sliding speed `v_rel`.
+    #[inline]
+    pub fn mu(&self, v_rel: f64) -> f64 {
+        let s = if v_rel > 0.0 {
+            1.0
+        } else if v_rel < 0.0 {
+            -1.0
+        } else {
+            0.0
+        };
+        match *self {
+            Friction::Coulomb { mu } => mu * s,
+            Friction::Stribeck {
+                mu_static,
+                mu_kinetic,
+                v_stribeck,
+            } => s * (mu_kinetic + (mu_static - mu_kinetic) * (-v_rel.abs() / v_stribeck).exp()),
+        }
+    }
+
+    /// The same law with friction switched off (for the frictionless equilibrium).
+    pub fn off(&self) -> Friction {
+        Friction::Coulomb { mu: 0.0 }
+    }
+
+    /// Friction coefficient magnitude at large sliding speed (for reports).
+    pub fn nominal_mu(&self) -> f64 {
+        match *self {
+            Friction::Coulomb { mu } => mu,
+            Friction::Stribeck { mu_kinetic, .. } => mu_kinetic,
+        }
+    }
+}
+
+/// A contact law: normal and tangential force at one contact point from its spring length
+/// and sliding speed. The engine's contact hook calls it, so another law (rate-dependent
+/// friction, a nonlinear contact stiffness) plugs in without touching the engine.
+pub trait ContactLaw: Send + Sync {
+    /// `(normal, tangential)` force on the pad at spring length `l` and sliding speed `v_rel`.
+    fn forces(&self, l: f64, v_rel: f64) -> (f64, f64);
+}
+
+/// The paper's contact: compliant spring (eq. 5/6) plus the friction law (eq. 3).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CompliantContact {
+    pub spring: ContactSpring,
+    pub friction: Friction,
+}
+
+impl ContactLaw for CompliantContact {
+    #[inline]
+    fn forces(&self, l: f64, v_rel: f64) -> (f64, f64) {
+        let n = self.spring.normal_force(l);
+        (n, self.friction.mu(v_rel) * n)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spring_force_points_back_to_free_length() {
+        let f = spring_force(Vector2::new(0.0, 2.0), Vector2::zeros(), 10.0, 1.0);
+        assert_eq!(f, Vector2::new(0.0, -10.0));
+        let f = spring_force(Vector2::new(3.0, 4.0), Vector2::zeros(), 2.0, 5.0);
+        assert!(f.norm() < 1e-15);
+    }
+
+    #[test]
+    fn switches_agree_away_from_the_free_length() {
+        let hard = ContactSpring {
+            k: 1e7,
+            free_length: 5e-3,
+            switch: Switch::Hard,
+        };
+        let smooth = ContactSpring {
+            switch: Switch::Smooth { sigma: 1e6 },
+            ..hard
+        };
+        let l = 5e-3 - 1e-4;
+        assert_eq!(hard.normal_force(l), 1e7 * 1e-4);
+        assert!(
+            (smooth.normal_force(l) - hard.normal_force(l)).abs() < 1e-9 * hard.normal_force(l)
+        );
+        assert_eq!(hard.normal_force(5e-3 + 1e-6), 0.0);
+        assert_eq!(hard.normal_force_frozen(5e-3 + 1e-6, true), -10.0);
+    }
+
+    #[test]
+    fn coulomb_sign() {
+        let f = Friction::Coulomb { mu: 0.4 };
+        assert_eq!(f.mu(3.0), 0.4);
+        assert_eq!(f.mu(-3.0), -0.4);
+        assert_eq!(f.mu(0.0), 0.0);
+    }
+}

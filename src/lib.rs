@@ -1,0 +1,34 @@
+//! squeal: minimal-order brake-squeal models (the 3-DOF pad of Sen & Singh and its prior
+//! 2-DOF particle model) on two independent backends that must agree: a direct ODE
+//! integration of the paper's equations and a rapier2d-f64 rigid-body world.
+//!
+//! Data flow: [`scene`] (TOML) -> [`model`] (resolved physics as data) -> a backend
+//! ([`ode`] or [`engine`]) -> samples to [`run::Observer`]s -> [`analysis`] and [`output`].
+//! Each element's force law lives in [`laws`], and both backends call it.
+
+pub mod analysis;
+pub mod cli;
+pub mod engine;
+pub mod laws;
+pub mod model;
+pub mod ode;
+pub mod output;
+pub mod run;
+pub mod scene;
+pub mod statics;
+
+pub use model::Model;
+pub use run::{Backend, Observer, RunError, RunStats};
+pub use scene::{Scene, SceneError};
+
+/// Run `scene` on `backend`, feeding every output sample to `obs`.
+pub fn simulate(
+    scene: &Scene,
+    backend: Backend,
+    obs: &mut dyn Observer,
+) -> Result<RunStats, RunError> {
+    match backend {
+        Backend::Ode => ode::run(scene, obs),
+        Backend::Engine => engine::run(scene, obs),
+    }
+}

@@ -1,0 +1,202 @@
+//! The equations of motion (paper eq. 4) as a first-order system on the model's state:
+//! closed-form kinematics of each body, forces from `laws`, accelerations by Newton-Euler.
+
+use crate::laws::Friction;
+use crate::model::{Anchor, Model, Slip, BODY_DOF, MAX_BODIES, MAX_CONTACTS};
+use nalgebra::Vector2;
+
+/// The model's right-hand side, with per-body constants precomputed.
+#[derive(Clone, Debug)]
+pub struct System<'m> {
+    model: &'m Model,
+    inv_mass: [f64; MAX_BODIES],
+    inv_inertia: [f64; MAX_BODIES],
+    friction: Friction,
+}
+
+/// Pose of one body: centre, cos and sin of its angle, and its velocities.
+#[derive(Clone, Copy, Debug, Default)]
+struct Frame {
+    x: f64,
+    y: f64,
+    c: f64,
+    s: f64,
+    vx: f64,
+    vy: f64,
+    w: f64,
+}
+
+impl Frame {
+    #[inline]
+    fn at(y: &[f64], b: usize) -> Frame {
+        let o = BODY_DOF * b;
+        let (s, c) = y[o + 2].sin_cos();
+        Frame {
+            x: y[o],
+            y: y[o + 1],
+            c,
+            s,
+            vx: y[o + 3],
+            vy: y[o + 4],
+            w: y[o + 5],
+        }
+    }
+    /// Body point -> (world point, lever arm from the centre).
+    #[inline]
+    fn point(&self, p: Vector2<f64>) -> (Vector2<f64>, Vector2<f64>) {
+        let r = Vector2::new(self.c * p.x - self.s * p.y, self.s * p.x + self.c * p.y);
+        (Vector2::new(self.x + r.x, self.y + r.y), r)
+    }
+}
+
+#[inline]
+fn cross(r: Vector2<f64>, f: Vector2<f64>) -> f64 {
+    r.x * f.y - r.y * f.x
+}
+
+impl<'m> System<'m> {
+    /// The system of `model`, with its friction law.
+    pub fn new(model: &'m Model) -> Self {
+        Self::with_friction(model, model.friction)
+    }
+
+    /// The system of `model` with another friction law (e.g. off, for frictionless statics).
+    pub fn with_friction(model: &'m Model, friction: Friction) -> Self {
+        assert!(model.bodies.len() <= MAX_BODIES && model.contacts.len() <= MAX_CONTACTS);
+        let mut inv_mass = [0.0; MAX_BODIES];
+        let mut inv_inertia = [0.0; MAX_BODIES];
+        for (b, body) in model.bodies.iter().enumerate() {
+            inv_mass[b] = 1.0 / body.mass;
+            inv_inertia[b] = if body.locked_rotation {
+                0.0
+            } else {
+                1.0 / body.inertia
+            };
+        }
+        System {
+            model,
+            inv_mass,
+            inv_inertia,
+            friction,
+        }
+    }
+
+    /// The model this system integrates.
+    pub fn model(&self) -> &'m Model {
+        self.model
+    }
+
+    /// Spring length of each contact at state `y`.
+    #[inline]
+    pub fn contact_lengths(&self, y: &[f64], out: &mut [f64]) {
+        for (j, ct) in self.model.contacts.iter().enumerate() {
+            let (p, _) = Frame::at(y, ct.body).point(ct.point);
+            out[j] = ct.face.length(p.y);
+        }
+    }
+
+    /// Normal force of each contact at state `y` (N), hard switches frozen at `engaged`.
+    #[inline]
+    pub fn contact_forces(&self, y: &[f64], engaged: &[bool], out: &mut [f64]) {
+        for (j, ct) in self.model.contacts.iter().enumerate() {
+            let (p, _) = Frame::at(y, ct.body).point(ct.point);
+            out[j] = ct
+                .spring
+                .normal_force_frozen(ct.face.length(p.y), engaged[j]);
+        }
+    }
+
+    /// Generalised forces (Fx, Fy, moment) on every body at state `y`, written into `out`
+    /// (3 per body). Hard switches are frozen at `engaged` (see `laws::ContactSpring`).
+    pub fn loads(&self, y: &[f64], engaged: &[bool], out: &mut [f64]) {
+        let m = self.model;
+        let nb = m.bodies.len();
+        let mut fr = [Frame::default(); MAX_BODIES];
+        for (b, f) in fr.iter_mut().enumerate().take(nb) {
+            *f = Frame::at(y, b);
+        }
+        out[..3 * nb].fill(0.0);
+        // Support springs (paper eq. 2), reaction on the anchoring body if any.
+        for s in &m.springs {
+            let (p, r) = fr[s.body].point(s.point);
+            let (a, ra) = match &s.anchor {
+                Anchor::Ground(a) => (*a, None),
+                Anchor::Body { body, point } => {
+                    let (a, ra) = fr[*body].point(*point);
+                    (a, Some((*body, ra)))
+                }
+            };
+            let f = crate::laws::spring_force(p, a, s.k, s.free_length);
+            let o = 3 * s.body;
+            out[o] += f.x;
+            out[o + 1] += f.y;
+            out[o + 2] += cross(r, f);
+            if let Some((b2, ra)) = ra {
+                let o = 3 * b2;
+                out[o] -= f.x;
+                out[o + 1] -= f.y;
+                out[o + 2] -= cross(ra, f);
+            }
+        }
+        // Contact springs (eqs. 5, 6) and friction (eq. 3) at the contact points.
+        for (j, ct) in m.contacts.iter().enumerate() {
+            let f = &fr[ct.body];
+            let (p, r) = f.point(ct.point);
+            let n = ct
+                .spring
+                .normal_force_frozen(ct.face.length(p.y), engaged[j]);
+            let vx = match m.slip {
+                Slip::Centre => f.vx,
+                Slip::ContactPoint => f.vx - f.w * r.y,
+            };
+            let force = Vector2::new(self.friction.mu(m.disc_speed - vx) * n, ct.face.normal * n);
+            let o = 3 * ct.body;
+            out[o] += force.x;
+            out[o + 1] += force.y;
+            out[o + 2] += cross(r, force);
+        }
+    }
+
+    /// dy/dt at state `y` (paper eq. 4): velocities, then accelerations.
+    #[inline]
+    pub fn derivative(&self, y: &[f64], engaged: &[bool], dy: &mut [f64]) {
+        let nb = self.model.bodies.len();
+        let mut q = [0.0; 3 * MAX_BODIES];
+        self.loads(y, engaged, &mut q);
+        for b in 0..nb {
+            let o = BODY_DOF * b;
+            dy[o] = y[o + 3];
+            dy[o + 1] = y[o + 4];
+            dy[o + 2] = y[o + 5];
+            dy[o + 3] = q[3 * b] * self.inv_mass[b];
+            dy[o + 4] = q[3 * b + 1] * self.inv_mass[b];
+            dy[o + 5] = q[3 * b + 2] * self.inv_inertia[b];
+        }
+    }
+
+    /// Kinetic plus elastic energy (J): conserved when mu = 0 and no contact switches.
+    pub fn energy(&self, y: &[f64]) -> f64 {
+        let m = self.model;
+        let mut e = 0.0;
+        for (b, body) in m.bodies.iter().enumerate() {
+            let o = BODY_DOF * b;
+            e += 0.5 * body.mass * (y[o + 3] * y[o + 3] + y[o + 4] * y[o + 4]);
+            if !body.locked_rotation {
+                e += 0.5 * body.inertia * y[o + 5] * y[o + 5];
+            }
+        }
+        for s in &m.springs {
+            let (p, _) = Frame::at(y, s.body).point(s.point);
+            let a = match &s.anchor {
+                Anchor::Ground(a) => *a,
+                Anchor::Body { body, point } => Frame::at(y, *body).point(*point).0,
+            };
+            e += crate::laws::spring_energy((p - a).norm(), s.k, s.free_length);
+        }
+        for ct in &m.contacts {
+            let (p, _) = Frame::at(y, ct.body).point(ct.point);
+            e += ct.spring.energy(ct.face.length(p.y));
+        }
+        e
+    }
+}

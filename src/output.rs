@@ -1,0 +1,157 @@
+//! Output files: the streamed time-series CSV, the JSON summary, and the rule that a failed
+//! run leaves no half-written file behind (everything is written to a temporary name in the
+//! output directory and renamed into place only when complete).
+
+use crate::analysis::{ContactStats, StateFractions, Statistics, IN_CONTACT_THRESHOLD};
+use crate::model::Model;
+use crate::run::{Observer, RunStats};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+/// A file being written under a temporary name; `commit` renames it into place, dropping it
+/// uncommitted deletes it.
+pub struct Pending {
+    tmp: PathBuf,
+    dest: PathBuf,
+    out: Option<BufWriter<File>>,
+}
+
+impl Pending {
+    /// Start writing `dest` (as `.<name>.partial` beside it).
+    pub fn create(dest: &Path) -> std::io::Result<Pending> {
+        let name = dest
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let tmp = dest.with_file_name(format!(".{name}.partial"));
+        let f = File::create(&tmp)?;
+        Ok(Pending {
+            tmp,
+            dest: dest.to_path_buf(),
+            out: Some(BufWriter::with_capacity(1 << 16, f)),
+        })
+    }
+    /// The writer.
+    pub fn writer(&mut self) -> &mut BufWriter<File> {
+        self.out.as_mut().expect("writer taken only by commit")
+    }
+    /// Flush, close and move into place.
+    pub fn commit(mut self) -> std::io::Result<()> {
+        let w = self.out.take().expect("committed once");
+        let f = w.into_inner().map_err(|e| e.into_error())?;
+        f.sync_all().ok();
+        drop(f);
+        std::fs::rename(&self.tmp, &self.dest)
+    }
+}
+
+impl Drop for Pending {
+    fn drop(&mut self) {
+        if self.out.take().is_some() {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
+}
+
+/// Write `bytes` to `dest` atomically (temporary file, then rename).
+pub fn write_atomic(dest: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let mut p = Pending::create(dest)?;
+    p.writer().write_all(bytes)?;
+    p.commit()
+}
+
+/// Streams samples to `timeseries.csv`: `t`, each body's state, each contact's N/P0.
+pub struct CsvWriter {
+    file: Pending,
+    line: String,
+}
+
+impl CsvWriter {
+    /// Start a time series for `model` at `dest`, writing the header row.
+    pub fn create(dest: &Path, model: &Model) -> std::io::Result<CsvWriter> {
+        let mut file = Pending::create(dest)?;
+        writeln!(file.writer(), "{}", model.columns().join(","))?;
+        Ok(CsvWriter {
+            file,
+            line: String::with_capacity(512),
+        })
+    }
+    /// Finish and move the file into place.
+    pub fn commit(self) -> std::io::Result<()> {
+        self.file.commit()
+    }
+}
+
+impl Observer for CsvWriter {
+    fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> Result<(), String> {
+        use std::fmt::Write as _;
+        self.line.clear();
+        // `{:e}` is the shortest representation that reads back to the same f64.
+        let _ = write!(self.line, "{t:e}");
+        for v in state.iter().chain(forces) {
+            let _ = write!(self.line, ",{v:e}");
+        }
+        self.line.push('\n');
+        self.file
+            .writer()
+            .write_all(self.line.as_bytes())
+            .map_err(|e| e.to_string())
+    }
+}
+
+/// The JSON summary of one run (`summary.json`). Every field is deterministic except
+/// `wall_s`.
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    pub scene: String,
+    pub scene_file: String,
+    pub backend: String,
+    pub t_end: f64,
+    pub output_dt: f64,
+    pub samples: u64,
+    pub wall_s: f64,
+    pub steps: u64,
+    pub rejected: u64,
+    pub rhs_evals: u64,
+    /// A contact is "in contact" while N/P0 exceeds this.
+    pub in_contact_threshold: f64,
+    pub contacts: BTreeMap<String, ContactStats>,
+    /// The single pad's contact states (a-d), when the model has exactly one pad.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub states: Option<StateFractions>,
+    /// Contact states of every pad, by body name.
+    pub body_states: BTreeMap<String, StateFractions>,
+}
+
+impl Summary {
+    /// Summary of a finished run from its statistics and cost counters.
+    pub fn new(scene: &crate::Scene, stats: &Statistics, run: &RunStats) -> Summary {
+        let body_states = stats.states();
+        Summary {
+            scene: scene.name.clone(),
+            scene_file: scene.path.display().to_string(),
+            backend: run.backend.to_string(),
+            t_end: scene.t_end,
+            output_dt: scene.solver.output_dt,
+            samples: stats.samples(),
+            wall_s: run.wall_s,
+            steps: run.steps,
+            rejected: run.rejected,
+            rhs_evals: run.rhs_evals,
+            in_contact_threshold: IN_CONTACT_THRESHOLD,
+            contacts: stats.contacts().into_iter().collect(),
+            states: (body_states.len() == 1).then(|| *body_states.values().next().unwrap()),
+            body_states,
+        }
+    }
+
+    /// Pretty JSON text, newline-terminated.
+    pub fn to_json(&self) -> String {
+        let mut s = serde_json::to_string_pretty(self).expect("summary serialises");
+        s.push('\n');
+        s
+    }
+}

@@ -1,0 +1,749 @@
+//! Scene files: the TOML format, its defaults, and its validation into a [`Model`] plus run
+//! settings. The format keeps the paper's vocabulary (a1, a2 in degrees, leading/trailing,
+//! pretension) so that a reader of the paper can write a scene without translating.
+//!
+//! Every error names the file, the line and column, and the key. See `docs/scenes.md`.
+
+use crate::laws::{Friction, Switch};
+use crate::model::{Initial, Model, PaperParams, Slip, Start};
+use serde::Deserialize;
+use std::fmt;
+use std::path::{Path, PathBuf};
+use toml::Spanned;
+
+type Num = Spanned<f64>;
+
+/// A scene that could not be read, parsed or validated.
+#[derive(Debug, Clone)]
+pub struct SceneError {
+    pub file: PathBuf,
+    /// 1-based line and column of the offending text, when known.
+    pub line: Option<(usize, usize)>,
+    /// Dotted key path, when known (`pad.mass`).
+    pub key: Option<String>,
+    pub message: String,
+}
+
+impl fmt::Display for SceneError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.file.display())?;
+        if let Some((l, c)) = self.line {
+            write!(f, ":{l}:{c}")?;
+        }
+        if let Some(k) = &self.key {
+            write!(f, ": key `{k}`")?;
+        }
+        write!(f, ": {}", self.message)
+    }
+}
+
+impl std::error::Error for SceneError {}
+
+/// Which model a scene describes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ModelKind {
+    /// The paper's 3-DOF rigid pad.
+    Pad3,
+    /// The prior 2-DOF particle model (paper ref. 10).
+    Prior2,
+}
+
+/// Integration method of the ODE backend.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// Adaptive Dormand-Prince 5(4) with dense output and events.
+    Dopri5,
+    /// Classical fixed-step Runge-Kutta 4 (for comparisons), step `solver.dt`.
+    Rk4,
+}
+
+/// Settings of the direct ODE backend and of the output sampling.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SolverSettings {
+    pub method: Method,
+    pub rtol: f64,
+    pub atol: f64,
+    /// Fixed step of RK4, s.
+    pub dt: f64,
+    pub max_steps: u64,
+    /// Output (and statistics) sampling step, s.
+    pub output_dt: f64,
+}
+
+/// How the engine backend realises the support springs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SpringMode {
+    /// Exact Hooke force applied by the force hook each step (agrees with the ODE).
+    Force,
+    /// rapier's SpringJoint (implicit, numerically damped).
+    Joint,
+}
+
+/// Settings of the rapier engine backend.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EngineSettings {
+    pub dt: f64,
+    pub springs: SpringMode,
+    pub half_step_start: bool,
+    pub substeps: usize,
+}
+
+/// A validated scene: the model, its time span and the settings of both backends.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    pub path: PathBuf,
+    pub name: String,
+    pub kind: ModelKind,
+    pub model: Model,
+    pub t_end: f64,
+    pub solver: SolverSettings,
+    pub engine: EngineSettings,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct File {
+    name: Option<String>,
+    model: Spanned<ModelKind>,
+    t_end: Num,
+    pad: PadSec,
+    support: SupportSec,
+    contact: ContactSec,
+    #[serde(default)]
+    friction: FrictionSec,
+    disc: DiscSec,
+    #[serde(default)]
+    initial: InitialSec,
+    #[serde(default)]
+    solver: SolverSec,
+    #[serde(default)]
+    engine: EngineSec,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PadSec {
+    width: Num,
+    height: Num,
+    mass: Num,
+    inertia: Option<Num>,
+}
+
+/// One value for both elements, or one each.
+#[derive(Deserialize, Clone, Copy)]
+#[serde(untagged)]
+enum Pair {
+    One(f64),
+    Two([f64; 2]),
+}
+
+impl Pair {
+    fn get(self) -> [f64; 2] {
+        match self {
+            Pair::One(v) => [v, v],
+            Pair::Two(v) => v,
+        }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SupportSec {
+    a1_deg: Num,
+    a2_deg: Num,
+    k: Spanned<Pair>,
+    free_length: Spanned<Pair>,
+}
+
+#[derive(Deserialize, Clone, Copy, PartialEq)]
+#[serde(rename_all = "lowercase")]
+enum SwitchKind {
+    Smooth,
+    Hard,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ContactSec {
+    k: Spanned<Pair>,
+    free_length: Spanned<Pair>,
+    pretension: Num,
+    #[serde(default = "default_switch")]
+    switch: Spanned<SwitchKind>,
+    sigma: Option<Num>,
+}
+
+fn default_switch() -> Spanned<SwitchKind> {
+    Spanned::new(0..0, SwitchKind::Smooth)
+}
+
+#[derive(Deserialize, Clone, Copy, PartialEq, Default)]
+#[serde(rename_all = "lowercase")]
+enum LawKind {
+    #[default]
+    Coulomb,
+    Stribeck,
+}
+
+#[derive(Deserialize, Clone, Copy, PartialEq, Default)]
+#[serde(rename_all = "kebab-case")]
+enum SlipKind {
+    #[default]
+    Centre,
+    ContactPoint,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct FrictionSec {
+    #[serde(default)]
+    law: LawKind,
+    mu: Option<Num>,
+    mu_static: Option<Num>,
+    mu_kinetic: Option<Num>,
+    v_stribeck: Option<Num>,
+    #[serde(default)]
+    slip: SlipKind,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DiscSec {
+    speed: Num,
+}
+
+#[derive(Deserialize, Clone, Copy, PartialEq, Default)]
+#[serde(rename_all = "kebab-case")]
+enum StartKind {
+    Reference,
+    #[default]
+    FrictionlessEquilibrium,
+    Equilibrium,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct InitialSec {
+    #[serde(default)]
+    start: StartKind,
+    #[serde(default)]
+    perturbation: Perturbation,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct Perturbation {
+    x: Option<Num>,
+    y: Option<Num>,
+    theta: Option<Num>,
+    vx: Option<Num>,
+    vy: Option<Num>,
+    omega: Option<Num>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct SolverSec {
+    method: Option<Method>,
+    rtol: Option<Num>,
+    atol: Option<Num>,
+    dt: Option<Num>,
+    max_steps: Option<Spanned<i64>>,
+    output_dt: Option<Num>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct EngineSec {
+    dt: Option<Num>,
+    springs: Option<SpringMode>,
+    half_step_start: Option<bool>,
+    substeps: Option<Spanned<i64>>,
+}
+
+/// Default output step, s: resolves the paper's dynamics (kHz) with margin.
+pub const DEFAULT_OUTPUT_DT: f64 = 1e-6;
+/// Default relative and absolute tolerances of Dormand-Prince.
+pub const DEFAULT_RTOL: f64 = 1e-10;
+pub const DEFAULT_ATOL: f64 = 1e-13;
+/// Default engine step, s.
+pub const DEFAULT_ENGINE_DT: f64 = 1e-6;
+
+/// Checks of one number, each producing a message that names the key.
+struct Checker<'a> {
+    src: &'a str,
+    file: &'a Path,
+}
+
+impl Checker<'_> {
+    fn err(&self, span: std::ops::Range<usize>, key: &str, msg: String) -> SceneError {
+        SceneError {
+            file: self.file.to_path_buf(),
+            line: if span.is_empty() && span.start == 0 {
+                None
+            } else {
+                Some(line_col(self.src, span.start))
+            },
+            key: Some(key.to_string()),
+            message: msg,
+        }
+    }
+    fn finite(&self, v: &Num, key: &str) -> Result<f64, SceneError> {
+        let x = *v.get_ref();
+        if !x.is_finite() {
+            return Err(self.err(v.span(), key, format!("must be a finite number (got {x})")));
+        }
+        Ok(x)
+    }
+    fn positive(&self, v: &Num, key: &str) -> Result<f64, SceneError> {
+        let x = self.finite(v, key)?;
+        if x <= 0.0 {
+            return Err(self.err(v.span(), key, format!("must be positive (got {x})")));
+        }
+        Ok(x)
+    }
+    fn non_negative(&self, v: &Num, key: &str) -> Result<f64, SceneError> {
+        let x = self.finite(v, key)?;
+        if x < 0.0 {
+            return Err(self.err(v.span(), key, format!("must not be negative (got {x})")));
+        }
+        Ok(x)
+    }
+    fn pair_positive(&self, v: &Spanned<Pair>, key: &str) -> Result<[f64; 2], SceneError> {
+        let p = v.get_ref().get();
+        for (i, x) in p.iter().enumerate() {
+            let k = format!("{key}[{i}]");
+            if !x.is_finite() {
+                return Err(self.err(v.span(), &k, format!("must be a finite number (got {x})")));
+            }
+            if *x <= 0.0 {
+                return Err(self.err(v.span(), &k, format!("must be positive (got {x})")));
+            }
+        }
+        Ok(p)
+    }
+    fn opt(
+        &self,
+        v: &Option<Num>,
+        key: &str,
+        default: f64,
+        positive: bool,
+    ) -> Result<f64, SceneError> {
+        match v {
+            None => Ok(default),
+            Some(v) if positive => self.positive(v, key),
+            Some(v) => self.finite(v, key),
+        }
+    }
+}
+
+/// 1-based line and column of byte offset `at` in `src`.
+fn line_col(src: &str, at: usize) -> (usize, usize) {
+    let at = at.min(src.len());
+    let before = &src[..at];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rfind('\n').map_or(at, |i| at - i - 1) + 1;
+    (line, col)
+}
+
+/// Pull the key out of a serde message such as "unknown field `foo`" or "missing field `bar`".
+fn key_in_message(msg: &str) -> Option<String> {
+    let start = msg.find('`')? + 1;
+    let end = start + msg[start..].find('`')?;
+    Some(msg[start..end].to_string())
+}
+
+impl Scene {
+    /// Read and validate the scene file at `path`.
+    pub fn load(path: &Path) -> Result<Scene, SceneError> {
+        let src = std::fs::read_to_string(path).map_err(|e| SceneError {
+            file: path.to_path_buf(),
+            line: None,
+            key: None,
+            message: format!("cannot read: {e}"),
+        })?;
+        Scene::parse(&src, path)
+    }
+
+    /// Parse and validate scene text `src`; `path` names it in messages and gives the default name.
+    pub fn parse(src: &str, path: &Path) -> Result<Scene, SceneError> {
+        let file: File = toml::from_str(src).map_err(|e| {
+            let msg = e.message().to_string();
+            SceneError {
+                file: path.to_path_buf(),
+                line: e.span().map(|s| line_col(src, s.start)),
+                key: key_in_message(&msg),
+                message: msg,
+            }
+        })?;
+        let ck = Checker { src, file: path };
+        build(&ck, file, path)
+    }
+
+    /// Parse `src` with some numeric keys replaced (dotted paths such as `support.a1_deg`):
+    /// how sweeps vary any numeric key of a scene.
+    pub fn parse_with(
+        src: &str,
+        path: &Path,
+        overrides: &[(String, f64)],
+    ) -> Result<Scene, SceneError> {
+        if overrides.is_empty() {
+            return Scene::parse(src, path);
+        }
+        let mut table: toml::Table = toml::from_str(src).map_err(|e| SceneError {
+            file: path.to_path_buf(),
+            line: e.span().map(|s| line_col(src, s.start)),
+            key: None,
+            message: e.message().to_string(),
+        })?;
+        for (key, value) in overrides {
+            set_key(&mut table, key, *value).map_err(|m| SceneError {
+                file: path.to_path_buf(),
+                line: None,
+                key: Some(key.clone()),
+                message: m,
+            })?;
+        }
+        let text = toml::to_string(&table).expect("a parsed table serialises");
+        Scene::parse(&text, path)
+    }
+
+    /// A one-paragraph description of what the scene holds (for `squeal check`).
+    pub fn describe(&self) -> String {
+        use std::fmt::Write;
+        let m = &self.model;
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "scene {:?} ({}): {:?} model, t_end = {} s",
+            self.name,
+            self.path.display(),
+            self.kind,
+            self.t_end
+        );
+        for b in &m.bodies {
+            let _ = writeln!(
+                s,
+                "  body {}: m = {} kg, I = {:.4e} kg m^2, 2w x 2h = {} x {} m{}, reference centre ({:.6}, {:.6}) m",
+                b.name,
+                b.mass,
+                b.inertia,
+                2.0 * b.half_width,
+                2.0 * b.half_height,
+                if b.locked_rotation { ", rotation locked" } else { "" },
+                b.reference[0],
+                b.reference[1]
+            );
+        }
+        for sp in &m.springs {
+            let a = match &sp.anchor {
+                crate::model::Anchor::Ground(a) => format!("ground ({:.6}, {:.6})", a.x, a.y),
+                crate::model::Anchor::Body { body, point } => {
+                    format!("{} ({}, {})", m.bodies[*body].name, point.x, point.y)
+                }
+            };
+            let _ = writeln!(
+                s,
+                "  support spring {}: k = {:e} N/m, L = {} m, at ({}, {}) of {}, anchored at {a}",
+                sp.name, sp.k, sp.free_length, sp.point.x, sp.point.y, m.bodies[sp.body].name
+            );
+        }
+        for c in &m.contacts {
+            let _ = writeln!(
+                s,
+                "  contact {}: k = {:e} N/m, L = {} m, switch {:?}, at ({}, {}) of {}, disc face y = {}",
+                c.name, c.spring.k, c.spring.free_length, c.spring.switch, c.point.x, c.point.y, m.bodies[c.body].name, c.face.level
+            );
+        }
+        let _ = writeln!(
+            s,
+            "  pretension P0 = {} N, disc speed V = {} m/s, friction {:?} (slip at {:?}), start {:?}",
+            m.pretension, m.disc_speed, m.friction, m.slip, m.initial.start
+        );
+        let _ = writeln!(
+            s,
+            "  ode: {:?}, rtol {:e}, atol {:e}, output every {:e} s; engine: dt {:e} s, springs {:?}, half-step start {}, {} substep(s)",
+            self.solver.method, self.solver.rtol, self.solver.atol, self.solver.output_dt, self.engine.dt, self.engine.springs, self.engine.half_step_start, self.engine.substeps
+        );
+        s
+    }
+}
+
+/// Set the numeric value at a dotted path (`a.b.c`, or `a.b[1]` inside an array).
+fn set_key(table: &mut toml::Table, key: &str, value: f64) -> Result<(), String> {
+    let parts: Vec<&str> = key.split('.').collect();
+    let mut cur = table;
+    for p in &parts[..parts.len() - 1] {
+        cur = cur
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+            .as_table_mut()
+            .ok_or_else(|| format!("`{p}` is not a table"))?;
+    }
+    let last = parts[parts.len() - 1];
+    if let Some(open) = last.find('[') {
+        let name = &last[..open];
+        let idx: usize = last[open + 1..]
+            .trim_end_matches(']')
+            .parse()
+            .map_err(|_| format!("bad index in `{last}`"))?;
+        let entry = cur
+            .get_mut(name)
+            .ok_or_else(|| format!("no key `{name}` to index"))?;
+        if let Some(v) = entry.as_float().or(entry.as_integer().map(|i| i as f64)) {
+            *entry = toml::Value::Array(vec![toml::Value::Float(v), toml::Value::Float(v)]);
+        }
+        let arr = entry
+            .as_array_mut()
+            .ok_or_else(|| format!("`{name}` is not an array"))?;
+        let slot = arr
+            .get_mut(idx)
+            .ok_or_else(|| format!("index {idx} out of range"))?;
+        *slot = toml::Value::Float(value);
+    } else {
+        cur.insert(last.to_string(), toml::Value::Float(value));
+    }
+    Ok(())
+}
+
+fn build(ck: &Checker, f: File, path: &Path) -> Result<Scene, SceneError> {
+    let kind = *f.model.get_ref();
+    let t_end = ck.positive(&f.t_end, "t_end")?;
+    let width = ck.positive(&f.pad.width, "pad.width")?;
+    let height = ck.positive(&f.pad.height, "pad.height")?;
+    let mass = ck.positive(&f.pad.mass, "pad.mass")?;
+    let inertia = match &f.pad.inertia {
+        Some(v) => Some(ck.positive(v, "pad.inertia")?),
+        None => None,
+    };
+    let a1 = ck.finite(&f.support.a1_deg, "support.a1_deg")?;
+    let a2 = ck.finite(&f.support.a2_deg, "support.a2_deg")?;
+    let support_k = ck.pair_positive(&f.support.k, "support.k")?;
+    let support_l = ck.pair_positive(&f.support.free_length, "support.free_length")?;
+    let contact_k = ck.pair_positive(&f.contact.k, "contact.k")?;
+    let contact_l = ck.pair_positive(&f.contact.free_length, "contact.free_length")?;
+    let p0 = ck.positive(&f.contact.pretension, "contact.pretension")?;
+    if kind == ModelKind::Prior2 {
+        for (v, key) in [
+            (&f.contact.k, "contact.k"),
+            (&f.contact.free_length, "contact.free_length"),
+        ] {
+            let p = v.get_ref().get();
+            if p[0] != p[1] {
+                return Err(ck.err(
+                    v.span(),
+                    key,
+                    "the prior model has one contact spring: give a single number".into(),
+                ));
+            }
+        }
+    }
+    for j in 0..2 {
+        let delta0 = p0 / contact_k[j];
+        if delta0 >= contact_l[j] {
+            return Err(ck.err(
+                f.contact.pretension.span(),
+                "contact.pretension",
+                format!(
+                    "pretension {p0} N compresses contact spring {} by {delta0:e} m, past its free length {} m (zero or negative length)",
+                    j + 3,
+                    contact_l[j]
+                ),
+            ));
+        }
+    }
+    // Both contacts rest on one flat disc: L3 - P0/k3 must equal L4 - P0/k4 (MODEL.md).
+    let gap = |j: usize| contact_l[j] - p0 / contact_k[j];
+    if kind == ModelKind::Pad3 && (gap(0) - gap(1)).abs() > 1e-12 * contact_l[0].max(contact_l[1]) {
+        return Err(ck.err(
+            f.contact.free_length.span(),
+            "contact.free_length",
+            format!(
+                "the pretensioned contact springs must have equal lengths on a flat disc: L3 - P0/k3 = {:e} m but L4 - P0/k4 = {:e} m",
+                gap(0),
+                gap(1)
+            ),
+        ));
+    }
+    let switch = match *f.contact.switch.get_ref() {
+        SwitchKind::Hard => {
+            if let Some(s) = &f.contact.sigma {
+                return Err(ck.err(
+                    s.span(),
+                    "contact.sigma",
+                    "sigma only applies to switch = \"smooth\"".into(),
+                ));
+            }
+            Switch::Hard
+        }
+        SwitchKind::Smooth => Switch::Smooth {
+            sigma: ck.opt(&f.contact.sigma, "contact.sigma", 1e6, true)?,
+        },
+    };
+    let fr = &f.friction;
+    let friction = match fr.law {
+        LawKind::Coulomb => {
+            for (v, k) in [
+                (&fr.mu_static, "friction.mu_static"),
+                (&fr.mu_kinetic, "friction.mu_kinetic"),
+                (&fr.v_stribeck, "friction.v_stribeck"),
+            ] {
+                if let Some(v) = v {
+                    return Err(ck.err(v.span(), k, "only applies to law = \"stribeck\"".into()));
+                }
+            }
+            let mu = match &fr.mu {
+                Some(v) => ck.non_negative(v, "friction.mu")?,
+                None => 0.0,
+            };
+            Friction::Coulomb { mu }
+        }
+        LawKind::Stribeck => {
+            if let Some(v) = &fr.mu {
+                return Err(ck.err(
+                    v.span(),
+                    "friction.mu",
+                    "law = \"stribeck\" takes mu_static and mu_kinetic".into(),
+                ));
+            }
+            let need = |v: &Option<Num>, k: &str| -> Result<f64, SceneError> {
+                match v {
+                    Some(v) => ck.non_negative(v, k),
+                    None => Err(SceneError {
+                        file: path.to_path_buf(),
+                        line: None,
+                        key: Some(k.into()),
+                        message: "required by law = \"stribeck\"".into(),
+                    }),
+                }
+            };
+            let mu_static = need(&fr.mu_static, "friction.mu_static")?;
+            let mu_kinetic = need(&fr.mu_kinetic, "friction.mu_kinetic")?;
+            let v_stribeck = need(&fr.v_stribeck, "friction.v_stribeck")?;
+            if v_stribeck <= 0.0 {
+                let v = fr.v_stribeck.as_ref().unwrap();
+                return Err(ck.err(
+                    v.span(),
+                    "friction.v_stribeck",
+                    format!("must be positive (got {v_stribeck})"),
+                ));
+            }
+            Friction::Stribeck {
+                mu_static,
+                mu_kinetic,
+                v_stribeck,
+            }
+        }
+    };
+    let slip = match fr.slip {
+        SlipKind::Centre => Slip::Centre,
+        SlipKind::ContactPoint => Slip::ContactPoint,
+    };
+    let speed = ck.finite(&f.disc.speed, "disc.speed")?;
+    let pert = &f.initial.perturbation;
+    let mut perturbation = [0.0; 6];
+    for (i, (v, k)) in [
+        (&pert.x, "x"),
+        (&pert.y, "y"),
+        (&pert.theta, "theta"),
+        (&pert.vx, "vx"),
+        (&pert.vy, "vy"),
+        (&pert.omega, "omega"),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        perturbation[i] = ck.opt(v, &format!("initial.perturbation.{k}"), 0.0, false)?;
+    }
+    let start = match f.initial.start {
+        StartKind::Reference => Start::Reference,
+        StartKind::FrictionlessEquilibrium => Start::FrictionlessEquilibrium,
+        StartKind::Equilibrium => Start::Equilibrium,
+    };
+    let sv = &f.solver;
+    let output_dt = ck.opt(&sv.output_dt, "solver.output_dt", DEFAULT_OUTPUT_DT, true)?;
+    let solver = SolverSettings {
+        method: sv.method.unwrap_or(Method::Dopri5),
+        rtol: ck.opt(&sv.rtol, "solver.rtol", DEFAULT_RTOL, true)?,
+        atol: ck.opt(&sv.atol, "solver.atol", DEFAULT_ATOL, true)?,
+        dt: ck.opt(&sv.dt, "solver.dt", 1e-7, true)?,
+        max_steps: match &sv.max_steps {
+            None => 50_000_000,
+            Some(v) if *v.get_ref() > 0 => *v.get_ref() as u64,
+            Some(v) => {
+                return Err(ck.err(
+                    v.span(),
+                    "solver.max_steps",
+                    format!("must be positive (got {})", v.get_ref()),
+                ))
+            }
+        },
+        output_dt,
+    };
+    let ev = &f.engine;
+    let engine = EngineSettings {
+        dt: ck.opt(&ev.dt, "engine.dt", DEFAULT_ENGINE_DT, true)?,
+        springs: ev.springs.unwrap_or(SpringMode::Force),
+        half_step_start: ev.half_step_start.unwrap_or(true),
+        substeps: match &ev.substeps {
+            None => 1,
+            Some(v) if (1..=64).contains(v.get_ref()) => *v.get_ref() as usize,
+            Some(v) => {
+                return Err(ck.err(
+                    v.span(),
+                    "engine.substeps",
+                    format!("must be between 1 and 64 (got {})", v.get_ref()),
+                ))
+            }
+        },
+    };
+    if output_dt > t_end {
+        return Err(ck.err(
+            sv.output_dt.as_ref().unwrap().span(),
+            "solver.output_dt",
+            format!("output step {output_dt} s exceeds t_end = {t_end} s"),
+        ));
+    }
+    let params = PaperParams {
+        width,
+        height,
+        mass,
+        inertia,
+        a1_deg: a1,
+        a2_deg: a2,
+        support_k,
+        support_free_length: support_l,
+        contact_k,
+        contact_free_length: contact_l,
+        pretension: p0,
+        switch,
+        friction,
+        slip,
+        disc_speed: speed,
+        initial: Initial {
+            start,
+            perturbation,
+        },
+    };
+    let name = f.name.unwrap_or_else(|| {
+        path.file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    });
+    let model = match kind {
+        ModelKind::Pad3 => Model::pad3(&name, &params),
+        ModelKind::Prior2 => Model::prior2(&name, &params),
+    };
+    Ok(Scene {
+        path: path.to_path_buf(),
+        name,
+        kind,
+        model,
+        t_end,
+        solver,
+        engine,
+    })
+}
