@@ -33,17 +33,11 @@ fn free_coords(model: &Model) -> Vec<(usize, usize)> {
     v
 }
 
-/// Residual vector (forces in N, moments in N divided by the lever scale) at state `y`.
-fn residual(sys: &System, coords: &[(usize, usize)], y: &[f64], scale: &[f64]) -> DVector<f64> {
-    let m = sys.model();
-    let mut engaged = [true; MAX_CONTACTS];
-    let mut l = [0.0; MAX_CONTACTS];
-    sys.contact_lengths(y, &mut l);
-    for (j, c) in m.contacts.iter().enumerate() {
-        engaged[j] = l[j] < c.spring.free_length;
-    }
+/// Residual vector (forces in N, moments in N divided by the lever scale) at state `y`, hard
+/// contacts frozen at `engaged` so that the residual is smooth for Newton.
+fn residual(sys: &System, coords: &[(usize, usize)], y: &[f64], scale: &[f64], engaged: &[bool]) -> DVector<f64> {
     let mut q = [0.0; 3 * MAX_BODIES];
-    sys.loads(y, &engaged, &mut q);
+    sys.loads(y, engaged, &mut q);
     DVector::from_iterator(
         coords.len(),
         coords
@@ -55,8 +49,54 @@ fn residual(sys: &System, coords: &[(usize, usize)], y: &[f64], scale: &[f64]) -
 
 /// Static equilibrium of `model` at rest, with `friction` acting (slip speed V), by Newton's
 /// method from the reference configuration with a central-difference Jacobian.
+///
+/// Hard contact switches are handled by an active set: Newton solves with the set of engaged
+/// contacts frozen (all engaged first); a contact in tension is then released, a released one
+/// that penetrates is engaged, and the solve repeats until the set is consistent.
 pub fn equilibrium(model: &Model, friction: Friction) -> Result<Equilibrium, EquilibriumError> {
     let sys = System::with_friction(model, friction);
+    let nc = model.contacts.len();
+    let mut engaged = [true; MAX_CONTACTS];
+    let tol = 1e-9 * model.pretension;
+    let mut seen: Vec<[bool; MAX_CONTACTS]> = Vec::new();
+    let mut why = String::new();
+    for _pass in 0..=2 * nc {
+        seen.push(engaged);
+        let eq = newton(&sys, &engaged)?;
+        let mut l = [0.0; MAX_CONTACTS];
+        sys.contact_lengths(&eq.state, &mut l);
+        let mut consistent = true;
+        for (j, c) in model.contacts.iter().enumerate() {
+            if c.spring.switch != crate::laws::Switch::Hard {
+                continue;
+            }
+            let elastic = c.spring.k * (c.spring.free_length - l[j]);
+            if engaged[j] && elastic < -tol {
+                why += &format!("engaged, contact `{}` would pull with {:.3e} N; ", c.name, -elastic);
+                engaged[j] = false;
+                consistent = false;
+            } else if !engaged[j] && elastic > tol {
+                why += &format!("released, contact `{}` would penetrate by {:.3e} m; ", c.name, elastic / c.spring.k);
+                engaged[j] = true;
+                consistent = false;
+            }
+        }
+        if consistent {
+            return Ok(eq);
+        }
+        if seen.contains(&engaged) {
+            break;
+        }
+    }
+    Err(EquilibriumError(format!(
+        "no consistent set of engaged hard contacts ({}the equilibrium sits at a contact switch: use the smooth switch or start = \"reference\")",
+        why
+    )))
+}
+
+/// Newton's method with the hard contacts frozen at `engaged`.
+fn newton(sys: &System, engaged: &[bool]) -> Result<Equilibrium, EquilibriumError> {
+    let model = sys.model();
     let coords = free_coords(model);
     let lever: Vec<f64> = coords
         .iter()
@@ -72,7 +112,7 @@ pub fn equilibrium(model: &Model, friction: Friction) -> Result<Equilibrium, Equ
     let mut y = model.reference_state();
     let p0 = model.pretension;
     let norm = |r: &DVector<f64>| r.amax() / p0;
-    let mut r = residual(&sys, &coords, &y, &lever);
+    let mut r = residual(sys, &coords, &y, &lever, engaged);
     let mut it = 0;
     while norm(&r) > 1e-13 && it < 60 {
         it += 1;
@@ -85,7 +125,7 @@ pub fn equilibrium(model: &Model, friction: Friction) -> Result<Equilibrium, Equ
             yp[i] += h;
             let mut ym = y.clone();
             ym[i] -= h;
-            let d = (residual(&sys, &coords, &yp, &lever) - residual(&sys, &coords, &ym, &lever))
+            let d = (residual(sys, &coords, &yp, &lever, engaged) - residual(sys, &coords, &ym, &lever, engaged))
                 / (2.0 * h);
             jac.set_column(c, &d);
         }
@@ -99,7 +139,7 @@ pub fn equilibrium(model: &Model, friction: Friction) -> Result<Equilibrium, Equ
             for (c, &(b, k)) in coords.iter().enumerate() {
                 yn[BODY_DOF * b + k] += lambda * dx[c];
             }
-            let rn = residual(&sys, &coords, &yn, &lever);
+            let rn = residual(sys, &coords, &yn, &lever, engaged);
             if norm(&rn) < norm(&r) || lambda < 1e-6 {
                 let stalled = norm(&rn) >= norm(&r);
                 y = yn;

@@ -14,7 +14,7 @@ pub struct System<'m> {
     friction: Friction,
 }
 
-/// Pose of one body: centre, cos and sin of its angle, and its velocities.
+/// Pose of one body: centre, cos and sin of its angle, and the velocities friction needs.
 #[derive(Clone, Copy, Debug, Default)]
 struct Frame {
     x: f64,
@@ -22,7 +22,6 @@ struct Frame {
     c: f64,
     s: f64,
     vx: f64,
-    vy: f64,
     w: f64,
 }
 
