@@ -36,7 +36,6 @@ impl Frame {
             c,
             s,
             vx: y[o + 3],
-            vy: y[o + 4],
             w: y[o + 5],
         }
     }
