@@ -35,7 +35,13 @@ fn free_coords(model: &Model) -> Vec<(usize, usize)> {
 
 /// Residual vector (forces in N, moments in N divided by the lever scale) at state `y`, hard
 /// contacts frozen at `engaged` so that the residual is smooth for Newton.
-fn residual(sys: &System, coords: &[(usize, usize)], y: &[f64], scale: &[f64], engaged: &[bool]) -> DVector<f64> {
+fn residual(
+    sys: &System,
+    coords: &[(usize, usize)],
+    y: &[f64],
+    scale: &[f64],
+    engaged: &[bool],
+) -> DVector<f64> {
     let mut q = [0.0; 3 * MAX_BODIES];
     sys.loads(y, engaged, &mut q);
     DVector::from_iterator(
@@ -72,11 +78,18 @@ pub fn equilibrium(model: &Model, friction: Friction) -> Result<Equilibrium, Equ
             }
             let elastic = c.spring.k * (c.spring.free_length - l[j]);
             if engaged[j] && elastic < -tol {
-                why += &format!("engaged, contact `{}` would pull with {:.3e} N; ", c.name, -elastic);
+                why += &format!(
+                    "engaged, contact `{}` would pull with {:.3e} N; ",
+                    c.name, -elastic
+                );
                 engaged[j] = false;
                 consistent = false;
             } else if !engaged[j] && elastic > tol {
-                why += &format!("released, contact `{}` would penetrate by {:.3e} m; ", c.name, elastic / c.spring.k);
+                why += &format!(
+                    "released, contact `{}` would penetrate by {:.3e} m; ",
+                    c.name,
+                    elastic / c.spring.k
+                );
                 engaged[j] = true;
                 consistent = false;
             }
@@ -125,31 +138,34 @@ fn newton(sys: &System, engaged: &[bool]) -> Result<Equilibrium, EquilibriumErro
             yp[i] += h;
             let mut ym = y.clone();
             ym[i] -= h;
-            let d = (residual(sys, &coords, &yp, &lever, engaged) - residual(sys, &coords, &ym, &lever, engaged))
+            let d = (residual(sys, &coords, &yp, &lever, engaged)
+                - residual(sys, &coords, &ym, &lever, engaged))
                 / (2.0 * h);
             jac.set_column(c, &d);
         }
         let dx = jac.lu().solve(&(-&r)).ok_or_else(|| {
             EquilibriumError(format!("singular stiffness matrix at iteration {it}"))
         })?;
-        // Backtrack if the full Newton step makes the residual worse (contact switching).
+        // Backtrack if the full Newton step makes the residual worse (contact switching);
+        // stop when no step improves it (the round-off floor, about 1e-13 P0).
         let mut lambda = 1.0;
-        loop {
+        let mut improved = false;
+        while lambda >= 1e-6 {
             let mut yn = y.clone();
             for (c, &(b, k)) in coords.iter().enumerate() {
                 yn[BODY_DOF * b + k] += lambda * dx[c];
             }
             let rn = residual(sys, &coords, &yn, &lever, engaged);
-            if norm(&rn) < norm(&r) || lambda < 1e-6 {
-                let stalled = norm(&rn) >= norm(&r);
+            if norm(&rn) < norm(&r) {
                 y = yn;
                 r = rn;
-                if stalled {
-                    it = 60;
-                }
+                improved = true;
                 break;
             }
             lambda *= 0.5;
+        }
+        if !improved {
+            break;
         }
     }
     let res = norm(&r);
