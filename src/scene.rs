@@ -356,6 +356,31 @@ fn key_in_message(msg: &str) -> Option<String> {
     Some(msg[start..end].to_string())
 }
 
+/// The dotted key whose text holds byte offset `at`: the last `[section]` header above it
+/// and, if the line is `key = value`, that key. Used for messages the parser gives without one.
+fn key_at(src: &str, at: usize) -> (Option<String>, Option<String>) {
+    let at = at.min(src.len());
+    let line_start = src[..at].rfind('\n').map_or(0, |i| i + 1);
+    let line = src[line_start..].lines().next().unwrap_or("");
+    let upto_line_end = line_start + line.len();
+    let section = src[..upto_line_end].lines().rev().map(str::trim).find(|l| l.starts_with('[')).map(|l| {
+        l.trim_start_matches('[').split(']').next().unwrap_or("").trim().to_string()
+    });
+    let key = line.split_once('=').filter(|_| !line.trim_start().starts_with('[')).map(|(k, _)| k.trim().to_string()).filter(|k| !k.is_empty() && !k.starts_with('#'));
+    (section, key)
+}
+
+/// The best key path for a parse error: section from the position, field from the message
+/// ("missing field `mass`" in `[pad]` gives `pad.mass`) or from the `key =` at the position.
+fn error_key(src: &str, span: Option<std::ops::Range<usize>>, msg: &str) -> Option<String> {
+    let (section, at_key) = span.map(|s| key_at(src, s.start)).unwrap_or((None, None));
+    let field = key_in_message(msg).or(at_key)?;
+    Some(match section {
+        Some(sec) if !sec.is_empty() && !field.starts_with(&format!("{sec}.")) => format!("{sec}.{field}"),
+        _ => field,
+    })
+}
+
 impl Scene {
     /// Read and validate the scene file at `path`.
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
@@ -371,11 +396,11 @@ impl Scene {
     /// Parse and validate scene text `src`; `path` names it in messages and gives the default name.
     pub fn parse(src: &str, path: &Path) -> Result<Scene, SceneError> {
         let file: File = toml::from_str(src).map_err(|e| {
-            let msg = e.message().to_string();
+            let msg = e.message().trim_end().to_string();
             SceneError {
                 file: path.to_path_buf(),
                 line: e.span().map(|s| line_col(src, s.start)),
-                key: key_in_message(&msg),
+                key: error_key(src, e.span(), &msg),
                 message: msg,
             }
         })?;
