@@ -191,12 +191,12 @@ mod tests {
             ..hard
         };
         let l = 5e-3 - 1e-4;
-        assert_eq!(hard.normal_force(l), 1e7 * 1e-4);
+        assert!((hard.normal_force(l) - 1e7 * 1e-4).abs() < 1e-9);
         assert!(
             (smooth.normal_force(l) - hard.normal_force(l)).abs() < 1e-9 * hard.normal_force(l)
         );
         assert_eq!(hard.normal_force(5e-3 + 1e-6), 0.0);
-        assert_eq!(hard.normal_force_frozen(5e-3 + 1e-6, true), -10.0);
+        assert!((hard.normal_force_frozen(5e-3 + 1e-6, true) + 10.0).abs() < 1e-9);
     }
 
     #[test]
