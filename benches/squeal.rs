@@ -39,7 +39,8 @@ fn rhs(c: &mut Criterion) {
 fn steps(c: &mut Criterion) {
     let s = paper("case3", &[]);
     let sys = System::new(&s.model);
-    let y0 = SVector::<f64, 6>::from_column_slice(&squeal::statics::initial_state(&s.model).unwrap());
+    let y0 =
+        SVector::<f64, 6>::from_column_slice(&squeal::statics::initial_state(&s.model).unwrap());
     let engaged = [true; 8];
     let mut f = |_t: f64, y: &SVector<f64, 6>| {
         let mut dy = SVector::<f64, 6>::zeros();
@@ -63,7 +64,17 @@ fn steps(c: &mut Criterion) {
     });
     g.bench_function("ode_dopri5_rtol1e-9_x1000", |b| {
         b.iter_batched(
-            || Dopri5::new(0.0, y0, Options { rtol: 1e-9, atol: 1e-13, ..Options::default() }),
+            || {
+                Dopri5::new(
+                    0.0,
+                    y0,
+                    Options {
+                        rtol: 1e-9,
+                        atol: 1e-13,
+                        ..Options::default()
+                    },
+                )
+            },
             |mut st| {
                 for _ in 0..N {
                     st.step(&mut f, 1.0).unwrap();
@@ -80,10 +91,16 @@ fn runs(c: &mut Criterion) {
     let mut g = c.benchmark_group("run");
     g.sample_size(20);
     let case3 = paper("case3", &[("solver.rtol", 1e-9)]);
-    g.bench_function("ode_case3_rtol1e-9", |b| b.iter(|| squeal::simulate(&case3, Backend::Ode, &mut Discard).unwrap()));
+    g.bench_function("ode_case3_rtol1e-9", |b| {
+        b.iter(|| squeal::simulate(&case3, Backend::Ode, &mut Discard).unwrap())
+    });
     let case1 = paper("case1", &[]);
-    g.bench_function("ode_case1_0.3s", |b| b.iter(|| squeal::simulate(&case1, Backend::Ode, &mut Discard).unwrap()));
-    g.bench_function("table_ode", |b| b.iter(|| squeal::analysis::table::reproduce(Backend::Ode).unwrap()));
+    g.bench_function("ode_case1_0.3s", |b| {
+        b.iter(|| squeal::simulate(&case1, Backend::Ode, &mut Discard).unwrap())
+    });
+    g.bench_function("table_ode", |b| {
+        b.iter(|| squeal::analysis::table::reproduce(Backend::Ode).unwrap())
+    });
     g.finish();
 }
 

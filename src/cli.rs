@@ -192,13 +192,13 @@ pub fn summary_table(s: &Summary) -> String {
     );
     let _ = writeln!(
         o,
-        "{:<12} {:>8} {:>8} {:>8} {:>8} {:>10}",
+        "{:<16} {:>8} {:>8} {:>8} {:>8} {:>10}",
         "contact", "mean", "pp", "min", "max", "in_contact"
     );
     for (name, c) in &s.contacts {
         let _ = writeln!(
             o,
-            "{:<12} {:>8.4} {:>8.4} {:>8.4} {:>8.4} {:>10.4}",
+            "{:<16} {:>8.4} {:>8.4} {:>8.4} {:>8.4} {:>10.4}",
             name, c.mean, c.pp, c.min, c.max, c.in_contact
         );
     }

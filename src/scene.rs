@@ -4,8 +4,10 @@
 //!
 //! Every error names the file, the line and column, and the key. See `docs/scenes.md`.
 
+use crate::laws::ContactSpring;
 use crate::laws::{Friction, Switch};
-use crate::model::{Initial, Model, PaperParams, Slip, Start};
+use crate::model::{Anchor, Body, Contact, Face, Initial, Model, PaperParams, Slip, Spring, Start};
+use nalgebra::Vector2;
 use serde::Deserialize;
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -47,6 +49,8 @@ pub enum ModelKind {
     Pad3,
     /// The prior 2-DOF particle model (paper ref. 10).
     Prior2,
+    /// Any set of bodies, springs and contacts (e.g. a two-pad caliper), given as lists.
+    General,
 }
 
 /// Integration method of the ODE backend.
@@ -109,9 +113,14 @@ struct File {
     name: Option<String>,
     model: Spanned<ModelKind>,
     t_end: Num,
-    pad: PadSec,
-    support: SupportSec,
-    contact: ContactSec,
+    pad: Option<PadSec>,
+    support: Option<SupportSec>,
+    contact: Option<ContactSec>,
+    /// General form: the force unit N/P0 and the contacts' default pretension.
+    pretension: Option<Num>,
+    bodies: Option<Vec<BodySec>>,
+    springs: Option<Vec<SpringSec>>,
+    contacts: Option<Vec<ContactPointSec>>,
     #[serde(default)]
     friction: FrictionSec,
     disc: DiscSec,
@@ -213,6 +222,79 @@ struct FrictionSec {
 #[serde(deny_unknown_fields)]
 struct DiscSec {
     speed: Num,
+    /// Distance between the disc's two faces (general form, for contacts on the bottom face).
+    thickness: Option<Num>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BodySec {
+    name: Spanned<String>,
+    mass: Num,
+    inertia: Option<Num>,
+    width: Num,
+    height: Num,
+    x: Option<Num>,
+    y: Option<Num>,
+    theta_deg: Option<Num>,
+    #[serde(default)]
+    locked_rotation: bool,
+}
+
+#[derive(Deserialize, Clone, Copy, PartialEq)]
+#[serde(rename_all = "kebab-case")]
+enum Corner {
+    TopLeft,
+    TopRight,
+    BottomLeft,
+    BottomRight,
+    Centre,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SpringSec {
+    name: Option<String>,
+    body: Spanned<String>,
+    point: Option<[f64; 2]>,
+    corner: Option<Corner>,
+    k: Num,
+    free_length: Num,
+    /// "ground" (default) or a body name.
+    #[serde(default = "ground")]
+    anchor: Spanned<String>,
+    /// Direction from the attachment point to the anchor, from +x counter-clockwise: the
+    /// anchor is placed so the spring is unstretched in the reference configuration.
+    angle_deg: Option<Num>,
+    /// Or the anchor point itself, in the anchor's frame (world for the ground).
+    anchor_point: Option<Spanned<[f64; 2]>>,
+}
+
+fn ground() -> Spanned<String> {
+    Spanned::new(0..0, "ground".to_string())
+}
+
+#[derive(Deserialize, Clone, Copy, PartialEq)]
+#[serde(rename_all = "lowercase")]
+enum FaceKind {
+    Top,
+    Bottom,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ContactPointSec {
+    name: Spanned<String>,
+    body: Spanned<String>,
+    point: Option<[f64; 2]>,
+    corner: Option<Corner>,
+    face: FaceKind,
+    k: Num,
+    free_length: Num,
+    pretension: Option<Num>,
+    #[serde(default = "default_switch")]
+    switch: Spanned<SwitchKind>,
+    sigma: Option<Num>,
 }
 
 #[derive(Deserialize, Clone, Copy, PartialEq, Default)]
@@ -363,10 +445,24 @@ fn key_at(src: &str, at: usize) -> (Option<String>, Option<String>) {
     let line_start = src[..at].rfind('\n').map_or(0, |i| i + 1);
     let line = src[line_start..].lines().next().unwrap_or("");
     let upto_line_end = line_start + line.len();
-    let section = src[..upto_line_end].lines().rev().map(str::trim).find(|l| l.starts_with('[')).map(|l| {
-        l.trim_start_matches('[').split(']').next().unwrap_or("").trim().to_string()
-    });
-    let key = line.split_once('=').filter(|_| !line.trim_start().starts_with('[')).map(|(k, _)| k.trim().to_string()).filter(|k| !k.is_empty() && !k.starts_with('#'));
+    let section = src[..upto_line_end]
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| l.starts_with('['))
+        .map(|l| {
+            l.trim_start_matches('[')
+                .split(']')
+                .next()
+                .unwrap_or("")
+                .trim()
+                .to_string()
+        });
+    let key = line
+        .split_once('=')
+        .filter(|_| !line.trim_start().starts_with('['))
+        .map(|(k, _)| k.trim().to_string())
+        .filter(|k| !k.is_empty() && !k.starts_with('#'));
     (section, key)
 }
 
@@ -376,7 +472,9 @@ fn error_key(src: &str, span: Option<std::ops::Range<usize>>, msg: &str) -> Opti
     let (section, at_key) = span.map(|s| key_at(src, s.start)).unwrap_or((None, None));
     let field = key_in_message(msg).or(at_key)?;
     Some(match section {
-        Some(sec) if !sec.is_empty() && !field.starts_with(&format!("{sec}.")) => format!("{sec}.{field}"),
+        Some(sec) if !sec.is_empty() && !field.starts_with(&format!("{sec}.")) => {
+            format!("{sec}.{field}")
+        }
         _ => field,
     })
 }
@@ -537,77 +635,6 @@ fn set_key(table: &mut toml::Table, key: &str, value: f64) -> Result<(), String>
 fn build(ck: &Checker, f: File, path: &Path) -> Result<Scene, SceneError> {
     let kind = *f.model.get_ref();
     let t_end = ck.positive(&f.t_end, "t_end")?;
-    let width = ck.positive(&f.pad.width, "pad.width")?;
-    let height = ck.positive(&f.pad.height, "pad.height")?;
-    let mass = ck.positive(&f.pad.mass, "pad.mass")?;
-    let inertia = match &f.pad.inertia {
-        Some(v) => Some(ck.positive(v, "pad.inertia")?),
-        None => None,
-    };
-    let a1 = ck.finite(&f.support.a1_deg, "support.a1_deg")?;
-    let a2 = ck.finite(&f.support.a2_deg, "support.a2_deg")?;
-    let support_k = ck.pair_positive(&f.support.k, "support.k")?;
-    let support_l = ck.pair_positive(&f.support.free_length, "support.free_length")?;
-    let contact_k = ck.pair_positive(&f.contact.k, "contact.k")?;
-    let contact_l = ck.pair_positive(&f.contact.free_length, "contact.free_length")?;
-    let p0 = ck.positive(&f.contact.pretension, "contact.pretension")?;
-    if kind == ModelKind::Prior2 {
-        for (v, key) in [
-            (&f.contact.k, "contact.k"),
-            (&f.contact.free_length, "contact.free_length"),
-        ] {
-            let p = v.get_ref().get();
-            if p[0] != p[1] {
-                return Err(ck.err(
-                    v.span(),
-                    key,
-                    "the prior model has one contact spring: give a single number".into(),
-                ));
-            }
-        }
-    }
-    for j in 0..2 {
-        let delta0 = p0 / contact_k[j];
-        if delta0 >= contact_l[j] {
-            return Err(ck.err(
-                f.contact.pretension.span(),
-                "contact.pretension",
-                format!(
-                    "pretension {p0} N compresses contact spring {} by {delta0:e} m, past its free length {} m (zero or negative length)",
-                    j + 3,
-                    contact_l[j]
-                ),
-            ));
-        }
-    }
-    // Both contacts rest on one flat disc: L3 - P0/k3 must equal L4 - P0/k4 (MODEL.md).
-    let gap = |j: usize| contact_l[j] - p0 / contact_k[j];
-    if kind == ModelKind::Pad3 && (gap(0) - gap(1)).abs() > 1e-12 * contact_l[0].max(contact_l[1]) {
-        return Err(ck.err(
-            f.contact.free_length.span(),
-            "contact.free_length",
-            format!(
-                "the pretensioned contact springs must have equal lengths on a flat disc: L3 - P0/k3 = {:e} m but L4 - P0/k4 = {:e} m",
-                gap(0),
-                gap(1)
-            ),
-        ));
-    }
-    let switch = match *f.contact.switch.get_ref() {
-        SwitchKind::Hard => {
-            if let Some(s) = &f.contact.sigma {
-                return Err(ck.err(
-                    s.span(),
-                    "contact.sigma",
-                    "sigma only applies to switch = \"smooth\"".into(),
-                ));
-            }
-            Switch::Hard
-        }
-        SwitchKind::Smooth => Switch::Smooth {
-            sigma: ck.opt(&f.contact.sigma, "contact.sigma", 1e6, true)?,
-        },
-    };
     let fr = &f.friction;
     let friction = match fr.law {
         LawKind::Coulomb => {
@@ -732,7 +759,169 @@ fn build(ck: &Checker, f: File, path: &Path) -> Result<Scene, SceneError> {
             format!("output step {output_dt} s exceeds t_end = {t_end} s"),
         ));
     }
-    let params = PaperParams {
+    let initial = Initial {
+        start,
+        perturbation,
+    };
+    let name = f.name.clone().unwrap_or_else(|| {
+        path.file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    });
+    let model = match kind {
+        ModelKind::Pad3 | ModelKind::Prior2 => {
+            for (present, key) in [
+                (f.bodies.is_some(), "bodies"),
+                (f.springs.is_some(), "springs"),
+                (f.contacts.is_some(), "contacts"),
+                (f.pretension.is_some(), "pretension"),
+                (f.disc.thickness.is_some(), "disc.thickness"),
+            ] {
+                if present {
+                    return Err(ck.err(f.model.span(), key, "belongs to model = \"general\"; the paper models take [pad], [support] and [contact]".into()));
+                }
+            }
+            let need = |present: bool, key: &str| {
+                if present {
+                    Ok(())
+                } else {
+                    Err(ck.err(
+                        f.model.span(),
+                        key,
+                        format!("missing section [{key}] (required by this model)"),
+                    ))
+                }
+            };
+            need(f.pad.is_some(), "pad")?;
+            need(f.support.is_some(), "support")?;
+            need(f.contact.is_some(), "contact")?;
+            let params = paper_params(ck, &f, kind, friction, slip, speed, initial)?;
+            match kind {
+                ModelKind::Pad3 => Model::pad3(&name, &params),
+                _ => Model::prior2(&name, &params),
+            }
+        }
+        ModelKind::General => {
+            for (present, key) in [
+                (f.pad.is_some(), "pad"),
+                (f.support.is_some(), "support"),
+                (f.contact.is_some(), "contact"),
+            ] {
+                if present {
+                    return Err(ck.err(f.model.span(), key, "belongs to the paper models; model = \"general\" takes [[bodies]], [[springs]] and [[contacts]]".into()));
+                }
+            }
+            general_model(ck, &f, &name, friction, slip, speed, initial)?
+        }
+    };
+    Ok(Scene {
+        path: path.to_path_buf(),
+        name,
+        kind,
+        model,
+        t_end,
+        solver,
+        engine,
+    })
+}
+
+/// Contact switch from `switch` and `sigma` keys under `prefix`.
+fn parse_switch(
+    ck: &Checker,
+    switch: &Spanned<SwitchKind>,
+    sigma: &Option<Num>,
+    prefix: &str,
+) -> Result<Switch, SceneError> {
+    Ok(match *switch.get_ref() {
+        SwitchKind::Hard => {
+            if let Some(s) = sigma {
+                return Err(ck.err(
+                    s.span(),
+                    &format!("{prefix}sigma"),
+                    "sigma only applies to switch = \"smooth\"".into(),
+                ));
+            }
+            Switch::Hard
+        }
+        SwitchKind::Smooth => Switch::Smooth {
+            sigma: ck.opt(sigma, &format!("{prefix}sigma"), 1e6, true)?,
+        },
+    })
+}
+
+/// The paper models' parameters from [pad], [support] and [contact].
+fn paper_params(
+    ck: &Checker,
+    f: &File,
+    kind: ModelKind,
+    friction: Friction,
+    slip: Slip,
+    speed: f64,
+    initial: Initial,
+) -> Result<PaperParams, SceneError> {
+    let (pad, support, contact) = (
+        f.pad.as_ref().unwrap(),
+        f.support.as_ref().unwrap(),
+        f.contact.as_ref().unwrap(),
+    );
+    let width = ck.positive(&pad.width, "pad.width")?;
+    let height = ck.positive(&pad.height, "pad.height")?;
+    let mass = ck.positive(&pad.mass, "pad.mass")?;
+    let inertia = match &pad.inertia {
+        Some(v) => Some(ck.positive(v, "pad.inertia")?),
+        None => None,
+    };
+    let a1 = ck.finite(&support.a1_deg, "support.a1_deg")?;
+    let a2 = ck.finite(&support.a2_deg, "support.a2_deg")?;
+    let support_k = ck.pair_positive(&support.k, "support.k")?;
+    let support_l = ck.pair_positive(&support.free_length, "support.free_length")?;
+    let contact_k = ck.pair_positive(&contact.k, "contact.k")?;
+    let contact_l = ck.pair_positive(&contact.free_length, "contact.free_length")?;
+    let p0 = ck.positive(&contact.pretension, "contact.pretension")?;
+    if kind == ModelKind::Prior2 {
+        for (v, key) in [
+            (&contact.k, "contact.k"),
+            (&contact.free_length, "contact.free_length"),
+        ] {
+            let p = v.get_ref().get();
+            if p[0] != p[1] {
+                return Err(ck.err(
+                    v.span(),
+                    key,
+                    "the prior model has one contact spring: give a single number".into(),
+                ));
+            }
+        }
+    }
+    for j in 0..2 {
+        let delta0 = p0 / contact_k[j];
+        if delta0 >= contact_l[j] {
+            return Err(ck.err(
+                contact.pretension.span(),
+                "contact.pretension",
+                format!(
+                    "pretension {p0} N compresses contact spring {} by {delta0:e} m, past its free length {} m (zero or negative length)",
+                    j + 3,
+                    contact_l[j]
+                ),
+            ));
+        }
+    }
+    // Both contacts rest on one flat disc: L3 - P0/k3 must equal L4 - P0/k4 (MODEL.md).
+    let gap = |j: usize| contact_l[j] - p0 / contact_k[j];
+    if kind == ModelKind::Pad3 && (gap(0) - gap(1)).abs() > 1e-12 * contact_l[0].max(contact_l[1]) {
+        return Err(ck.err(
+            contact.free_length.span(),
+            "contact.free_length",
+            format!(
+                "the pretensioned contact springs must have equal lengths on a flat disc: L3 - P0/k3 = {:e} m but L4 - P0/k4 = {:e} m",
+                gap(0),
+                gap(1)
+            ),
+        ));
+    }
+    let switch = parse_switch(ck, &contact.switch, &contact.sigma, "contact.")?;
+    Ok(PaperParams {
         width,
         height,
         mass,
@@ -748,27 +937,293 @@ fn build(ck: &Checker, f: File, path: &Path) -> Result<Scene, SceneError> {
         friction,
         slip,
         disc_speed: speed,
-        initial: Initial {
-            start,
-            perturbation,
-        },
+        initial,
+    })
+}
+
+/// A body point given as `point = [u, v]` or `corner = "..."` (exactly one).
+fn body_point(
+    ck: &Checker,
+    point: Option<[f64; 2]>,
+    corner: Option<Corner>,
+    body: &Body,
+    key: &str,
+    span: std::ops::Range<usize>,
+) -> Result<Vector2<f64>, SceneError> {
+    let (w, h) = (body.half_width, body.half_height);
+    match (point, corner) {
+        (Some(p), None) if p.iter().all(|v| v.is_finite()) => Ok(Vector2::new(p[0], p[1])),
+        (Some(_), None) => Err(ck.err(span, &format!("{key}.point"), "must be finite".into())),
+        (None, Some(c)) => Ok(match c {
+            Corner::TopLeft => Vector2::new(-w, h),
+            Corner::TopRight => Vector2::new(w, h),
+            Corner::BottomLeft => Vector2::new(-w, -h),
+            Corner::BottomRight => Vector2::new(w, -h),
+            Corner::Centre => Vector2::zeros(),
+        }),
+        _ => Err(ck.err(
+            span,
+            key,
+            "give exactly one of `point` (body frame, m) and `corner`".into(),
+        )),
+    }
+}
+
+/// The general form: [[bodies]], [[springs]], [[contacts]] on a disc with a top face at y = 0
+/// and a bottom face at y = -thickness.
+fn general_model(
+    ck: &Checker,
+    f: &File,
+    name: &str,
+    friction: Friction,
+    slip: Slip,
+    speed: f64,
+    initial: Initial,
+) -> Result<Model, SceneError> {
+    let whole = || f.model.span();
+    let p0 = match &f.pretension {
+        Some(v) => ck.positive(v, "pretension")?,
+        None => {
+            return Err(ck.err(
+                whole(),
+                "pretension",
+                "required by model = \"general\" (the force unit of N/P0)".into(),
+            ))
+        }
     };
-    let name = f.name.unwrap_or_else(|| {
-        path.file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_default()
-    });
-    let model = match kind {
-        ModelKind::Pad3 => Model::pad3(&name, &params),
-        ModelKind::Prior2 => Model::prior2(&name, &params),
+    let thickness = match &f.disc.thickness {
+        Some(v) => Some(ck.positive(v, "disc.thickness")?),
+        None => None,
     };
-    Ok(Scene {
-        path: path.to_path_buf(),
-        name,
-        kind,
-        model,
-        t_end,
-        solver,
-        engine,
+    let secs = f.bodies.as_deref().unwrap_or_default();
+    if secs.is_empty() || secs.len() > crate::model::MAX_BODIES {
+        return Err(ck.err(
+            whole(),
+            "bodies",
+            format!("give 1 to {} [[bodies]]", crate::model::MAX_BODIES),
+        ));
+    }
+    let mut bodies: Vec<Body> = Vec::new();
+    for (i, b) in secs.iter().enumerate() {
+        let key = format!("bodies[{i}]");
+        let bname = b.name.get_ref().clone();
+        if bname == "ground" || bodies.iter().any(|o| o.name == bname) {
+            return Err(ck.err(
+                b.name.span(),
+                &format!("{key}.name"),
+                format!("body name `{bname}` is reserved or used twice"),
+            ));
+        }
+        let width = ck.positive(&b.width, &format!("{key}.width"))?;
+        let height = ck.positive(&b.height, &format!("{key}.height"))?;
+        let mass = ck.positive(&b.mass, &format!("{key}.mass"))?;
+        let inertia = match &b.inertia {
+            Some(v) => ck.positive(v, &format!("{key}.inertia"))?,
+            None => mass * (width * width + height * height) / 12.0,
+        };
+        bodies.push(Body {
+            name: bname,
+            mass,
+            inertia,
+            half_width: 0.5 * width,
+            half_height: 0.5 * height,
+            locked_rotation: b.locked_rotation,
+            reference: [
+                ck.opt(&b.x, &format!("{key}.x"), 0.0, false)?,
+                f64::NAN, // resolved below from y or the body's contacts
+                ck.opt(&b.theta_deg, &format!("{key}.theta_deg"), 0.0, false)?
+                    .to_radians(),
+            ],
+        });
+    }
+    let names: Vec<String> = bodies.iter().map(|b| b.name.clone()).collect();
+    let find = |n: &Spanned<String>, key: &str| -> Result<usize, SceneError> {
+        names
+            .iter()
+            .position(|b| b == n.get_ref())
+            .ok_or_else(|| ck.err(n.span(), key, format!("no body named `{}`", n.get_ref())))
+    };
+    // Contacts: each pretensioned by its own P (default P0) in the reference configuration.
+    let csecs = f.contacts.as_deref().unwrap_or_default();
+    if csecs.len() > crate::model::MAX_CONTACTS {
+        return Err(ck.err(
+            whole(),
+            "contacts",
+            format!("at most {} contacts", crate::model::MAX_CONTACTS),
+        ));
+    }
+    let mut contacts: Vec<Contact> = Vec::new();
+    let mut rest: Vec<(usize, f64, String, std::ops::Range<usize>)> = Vec::new(); // body, implied y0, key, span
+    for (i, c) in csecs.iter().enumerate() {
+        let key = format!("contacts[{i}]");
+        let cname = c.name.get_ref().clone();
+        if contacts.iter().any(|o| o.name == cname) {
+            return Err(ck.err(
+                c.name.span(),
+                &format!("{key}.name"),
+                format!("contact name `{cname}` used twice"),
+            ));
+        }
+        let b = find(&c.body, &format!("{key}.body"))?;
+        let point = body_point(ck, c.point, c.corner, &bodies[b], &key, c.name.span())?;
+        let k = ck.positive(&c.k, &format!("{key}.k"))?;
+        let free_length = ck.positive(&c.free_length, &format!("{key}.free_length"))?;
+        let p = match &c.pretension {
+            Some(v) => ck.positive(v, &format!("{key}.pretension"))?,
+            None => p0,
+        };
+        if p / k >= free_length {
+            return Err(ck.err(c.k.span(), &format!("{key}.pretension"), format!("pretension {p} N compresses the spring by {:e} m, past its free length {free_length} m", p / k)));
+        }
+        let face = match c.face {
+            FaceKind::Top => Face {
+                level: 0.0,
+                normal: 1.0,
+            },
+            FaceKind::Bottom => match thickness {
+                Some(t) => Face {
+                    level: -t,
+                    normal: -1.0,
+                },
+                None => {
+                    return Err(ck.err(
+                        c.name.span(),
+                        "disc.thickness",
+                        "required by contacts on the bottom face".into(),
+                    ))
+                }
+            },
+        };
+        let switch = parse_switch(ck, &c.switch, &c.sigma, &format!("{key}."))?;
+        // Centre height that gives this contact length L - P/k at the reference angle.
+        let th = bodies[b].reference[2];
+        let rel_y = point.x * th.sin() + point.y * th.cos();
+        let y0 = face.level + face.normal * (free_length - p / k) - rel_y;
+        rest.push((b, y0, format!("{key}.pretension"), c.k.span()));
+        contacts.push(Contact {
+            name: cname,
+            body: b,
+            point,
+            face,
+            spring: ContactSpring {
+                k,
+                free_length,
+                switch,
+            },
+        });
+    }
+    for (i, (b, sec)) in bodies.iter_mut().zip(secs).enumerate() {
+        let implied: Vec<_> = rest.iter().filter(|r| r.0 == i).collect();
+        let given = match &sec.y {
+            Some(v) => Some(ck.finite(v, &format!("bodies[{i}].y"))?),
+            None => None,
+        };
+        let y = match (given, implied.first()) {
+            (Some(y), _) => y,
+            (None, Some(r)) => r.1,
+            (None, None) => {
+                return Err(ck.err(
+                    sec.name.span(),
+                    &format!("bodies[{i}].y"),
+                    "required for a body without contacts".into(),
+                ))
+            }
+        };
+        for r in &implied {
+            if (r.1 - y).abs() > 1e-12 * (1.0 + y.abs()) {
+                return Err(ck.err(r.3.clone(), &r.2, format!("inconsistent with body `{}`: its pretension puts the centre at y = {:e} m, not {:e} m", b.name, r.1, y)));
+            }
+        }
+        b.reference[1] = y;
+    }
+    let mut springs = Vec::new();
+    for (i, sp) in f.springs.as_deref().unwrap_or_default().iter().enumerate() {
+        let key = format!("springs[{i}]");
+        let b = find(&sp.body, &format!("{key}.body"))?;
+        let point = body_point(ck, sp.point, sp.corner, &bodies[b], &key, sp.body.span())?;
+        let k = ck.positive(&sp.k, &format!("{key}.k"))?;
+        let free_length = ck.positive(&sp.free_length, &format!("{key}.free_length"))?;
+        let [x, y, th] = bodies[b].reference;
+        let p = crate::model::world_point(x, y, th, point);
+        let on = if sp.anchor.get_ref() == "ground" {
+            None
+        } else {
+            Some(find(&sp.anchor, &format!("{key}.anchor"))?)
+        };
+        if on == Some(b) {
+            return Err(ck.err(
+                sp.anchor.span(),
+                &format!("{key}.anchor"),
+                "a spring cannot join a body to itself".into(),
+            ));
+        }
+        let anchor_world = match (&sp.angle_deg, &sp.anchor_point) {
+            (Some(a), None) => {
+                let a = ck.finite(a, &format!("{key}.angle_deg"))?.to_radians();
+                p + Vector2::new(a.cos(), a.sin()) * free_length
+            }
+            (None, Some(ap)) => {
+                let q = *ap.get_ref();
+                if !q.iter().all(|v| v.is_finite()) {
+                    return Err(ck.err(
+                        ap.span(),
+                        &format!("{key}.anchor_point"),
+                        "must be finite".into(),
+                    ));
+                }
+                match on {
+                    None => Vector2::new(q[0], q[1]),
+                    Some(o) => {
+                        let [ox, oy, oth] = bodies[o].reference;
+                        crate::model::world_point(ox, oy, oth, Vector2::new(q[0], q[1]))
+                    }
+                }
+            }
+            _ => {
+                return Err(ck.err(
+                    sp.body.span(),
+                    &key,
+                    "give exactly one of `angle_deg` and `anchor_point`".into(),
+                ))
+            }
+        };
+        if (anchor_world - p).norm() <= 1e-9 * free_length {
+            return Err(ck.err(
+                sp.body.span(),
+                &key,
+                "the spring has zero length in the reference configuration".into(),
+            ));
+        }
+        let anchor = match on {
+            None => Anchor::Ground(anchor_world),
+            Some(o) => {
+                let [ox, oy, oth] = bodies[o].reference;
+                let d = anchor_world - Vector2::new(ox, oy);
+                let (s, c) = oth.sin_cos();
+                Anchor::Body {
+                    body: o,
+                    point: Vector2::new(c * d.x + s * d.y, -s * d.x + c * d.y),
+                }
+            }
+        };
+        springs.push(Spring {
+            name: sp.name.clone().unwrap_or_else(|| format!("spring{i}")),
+            body: b,
+            point,
+            anchor,
+            k,
+            free_length,
+        });
+    }
+    Ok(Model {
+        name: name.into(),
+        bodies,
+        springs,
+        contacts,
+        disc_speed: speed,
+        friction,
+        slip,
+        pretension: p0,
+        initial,
     })
 }

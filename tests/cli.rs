@@ -14,14 +14,30 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 fn paper_text(name: &str) -> String {
-    std::fs::read_to_string(format!("{}/scenes/paper/{name}.toml", env!("CARGO_MANIFEST_DIR"))).unwrap()
+    std::fs::read_to_string(format!(
+        "{}/scenes/paper/{name}.toml",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap()
 }
 
 /// Case 3 with the line starting `from` replaced by `to`.
 fn edited(from: &str, to: &str) -> String {
     let src = paper_text("case3");
-    assert!(src.lines().any(|l| l.starts_with(from)), "no line starts with {from:?}");
-    src.lines().map(|l| if l.starts_with(from) { to.to_string() } else { l.to_string() }).collect::<Vec<_>>().join("\n")
+    assert!(
+        src.lines().any(|l| l.starts_with(from)),
+        "no line starts with {from:?}"
+    );
+    src.lines()
+        .map(|l| {
+            if l.starts_with(from) {
+                to.to_string()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
 }
 
 fn line_of(src: &str, starts: &str) -> usize {
@@ -39,8 +55,19 @@ fn run_scene(name: &str, text: &str, extra: &[&str]) -> Outcome {
     let scene = d.join("scene.toml");
     std::fs::write(&scene, text).unwrap();
     let out_dir = d.join("out");
-    let o = Command::new(BIN).arg("run").arg(&scene).arg("--out").arg(&out_dir).args(extra).output().unwrap();
-    Outcome { code: o.status.code().unwrap_or(-1), stderr: String::from_utf8_lossy(&o.stderr).into_owned(), out_dir }
+    let o = Command::new(BIN)
+        .arg("run")
+        .arg(&scene)
+        .arg("--out")
+        .arg(&out_dir)
+        .args(extra)
+        .output()
+        .unwrap();
+    Outcome {
+        code: o.status.code().unwrap_or(-1),
+        stderr: String::from_utf8_lossy(&o.stderr).into_owned(),
+        out_dir,
+    }
 }
 
 /// A bad scene: exit code 2, the message names the file, the key and (given) the line, and
@@ -48,13 +75,32 @@ fn run_scene(name: &str, text: &str, extra: &[&str]) -> Outcome {
 fn assert_rejected(name: &str, text: &str, key: &str, line: Option<usize>, reason: &str) {
     let o = run_scene(name, text, &[]);
     assert_eq!(o.code, 2, "{name}: exit code {} ({})", o.code, o.stderr);
-    assert!(o.stderr.contains("scene.toml"), "{name}: file not named: {}", o.stderr);
-    assert!(o.stderr.contains(key), "{name}: key `{key}` not named: {}", o.stderr);
+    assert!(
+        o.stderr.contains("scene.toml"),
+        "{name}: file not named: {}",
+        o.stderr
+    );
+    assert!(
+        o.stderr.contains(key),
+        "{name}: key `{key}` not named: {}",
+        o.stderr
+    );
     if let Some(l) = line {
-        assert!(o.stderr.contains(&format!("scene.toml:{l}:")), "{name}: line {l} not named: {}", o.stderr);
+        assert!(
+            o.stderr.contains(&format!("scene.toml:{l}:")),
+            "{name}: line {l} not named: {}",
+            o.stderr
+        );
     }
-    assert!(o.stderr.contains(reason), "{name}: reason {reason:?} not given: {}", o.stderr);
-    assert!(!o.out_dir.exists(), "{name}: output directory created by a rejected scene");
+    assert!(
+        o.stderr.contains(reason),
+        "{name}: reason {reason:?} not given: {}",
+        o.stderr
+    );
+    assert!(
+        !o.out_dir.exists(),
+        "{name}: output directory created by a rejected scene"
+    );
 }
 
 #[test]
@@ -63,14 +109,24 @@ fn malformed_toml_names_line_and_column() {
     let o = run_scene("syntax", &text, &[]);
     assert_eq!(o.code, 2, "{}", o.stderr);
     let l = line_of(&text, "mass = ");
-    assert!(o.stderr.contains(&format!("scene.toml:{l}:")), "{}", o.stderr);
+    assert!(
+        o.stderr.contains(&format!("scene.toml:{l}:")),
+        "{}",
+        o.stderr
+    );
     assert!(!o.out_dir.exists());
 }
 
 #[test]
 fn unknown_key_is_rejected() {
     let text = edited("mass = ", "mass = 0.8\nmas = 0.8");
-    assert_rejected("unknown", &text, "mas", Some(line_of(&text, "mas =")), "unknown field");
+    assert_rejected(
+        "unknown",
+        &text,
+        "mas",
+        Some(line_of(&text, "mas =")),
+        "unknown field",
+    );
 }
 
 #[test]
@@ -82,48 +138,94 @@ fn missing_key_is_rejected() {
 #[test]
 fn wrong_type_is_rejected() {
     let text = edited("a1_deg = ", "a1_deg = \"ninety\"");
-    assert_rejected("type", &text, "a1_deg", Some(line_of(&text, "a1_deg")), "invalid type");
+    assert_rejected(
+        "type",
+        &text,
+        "a1_deg",
+        Some(line_of(&text, "a1_deg")),
+        "invalid type",
+    );
 }
 
 #[test]
 fn non_positive_mass_is_rejected() {
     let text = edited("mass = ", "mass = -0.8");
-    assert_rejected("mass", &text, "pad.mass", Some(line_of(&text, "mass =")), "must be positive");
+    assert_rejected(
+        "mass",
+        &text,
+        "pad.mass",
+        Some(line_of(&text, "mass =")),
+        "must be positive",
+    );
 }
 
 #[test]
 fn non_positive_inertia_is_rejected() {
     let text = edited("inertia = ", "inertia = 0.0");
-    assert_rejected("inertia", &text, "pad.inertia", Some(line_of(&text, "inertia =")), "must be positive");
+    assert_rejected(
+        "inertia",
+        &text,
+        "pad.inertia",
+        Some(line_of(&text, "inertia =")),
+        "must be positive",
+    );
 }
 
 #[test]
 fn non_positive_stiffness_is_rejected() {
     let text = edited("k = [2.0e7", "k = [2.0e7, -1.0]");
-    assert_rejected("stiffness", &text, "support.k[1]", Some(line_of(&text, "k = [2.0e7")), "must be positive");
+    assert_rejected(
+        "stiffness",
+        &text,
+        "support.k[1]",
+        Some(line_of(&text, "k = [2.0e7")),
+        "must be positive",
+    );
 }
 
 #[test]
 fn non_positive_free_length_is_rejected() {
     let text = edited("free_length = [0.005", "free_length = 0.0");
-    assert_rejected("free-length", &text, "contact.free_length[0]", Some(line_of(&text, "free_length = 0.0")), "must be positive");
+    assert_rejected(
+        "free-length",
+        &text,
+        "contact.free_length[0]",
+        Some(line_of(&text, "free_length = 0.0")),
+        "must be positive",
+    );
 }
 
 #[test]
 fn non_positive_sigma_is_rejected() {
     let text = edited("sigma = ", "sigma = 0");
-    assert_rejected("sigma", &text, "contact.sigma", Some(line_of(&text, "sigma =")), "must be positive");
+    assert_rejected(
+        "sigma",
+        &text,
+        "contact.sigma",
+        Some(line_of(&text, "sigma =")),
+        "must be positive",
+    );
 }
 
 #[test]
 fn non_positive_time_span_is_rejected() {
     let text = edited("t_end = ", "t_end = -0.01");
-    assert_rejected("t_end", &text, "t_end", Some(line_of(&text, "t_end =")), "must be positive");
+    assert_rejected(
+        "t_end",
+        &text,
+        "t_end",
+        Some(line_of(&text, "t_end =")),
+        "must be positive",
+    );
 }
 
 #[test]
 fn non_finite_numbers_are_rejected() {
-    for (from, to, key) in [("mass = ", "mass = nan", "pad.mass"), ("a1_deg = ", "a1_deg = inf", "support.a1_deg"), ("speed = ", "speed = -inf", "disc.speed")] {
+    for (from, to, key) in [
+        ("mass = ", "mass = nan", "pad.mass"),
+        ("a1_deg = ", "a1_deg = inf", "support.a1_deg"),
+        ("speed = ", "speed = -inf", "disc.speed"),
+    ] {
         let text = edited(from, to);
         assert_rejected("nonfinite", &text, key, Some(line_of(&text, to)), "finite");
     }
@@ -132,31 +234,53 @@ fn non_finite_numbers_are_rejected() {
 #[test]
 fn contact_spring_compressed_past_zero_length_is_rejected() {
     let text = edited("pretension = ", "pretension = 6.0e4");
-    assert_rejected("precompressed", &text, "contact.pretension", Some(line_of(&text, "pretension =")), "past its free length");
+    assert_rejected(
+        "precompressed",
+        &text,
+        "contact.pretension",
+        Some(line_of(&text, "pretension =")),
+        "past its free length",
+    );
 }
 
 #[test]
 fn missing_scene_file_is_bad_input() {
-    let o = Command::new(BIN).args(["run", "/nonexistent/scene.toml"]).output().unwrap();
+    let o = Command::new(BIN)
+        .args(["run", "/nonexistent/scene.toml"])
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("/nonexistent/scene.toml"));
 }
 
 #[test]
 fn bad_arguments_are_bad_input() {
-    let o = Command::new(BIN).args(["run", "x.toml", "--backend", "spice"]).output().unwrap();
+    let o = Command::new(BIN)
+        .args(["run", "x.toml", "--backend", "spice"])
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(2));
 }
 
 #[test]
 fn diverging_run_stops_with_time_and_state_and_leaves_nothing() {
     // RK4 at 1 ms on a 1 kHz system is unstable: the state overflows.
-    let text = edited("method = ", "method = \"rk4\"\ndt = 1.0e-3").replace("output_dt = 1.0e-6", "output_dt = 1.0e-3").replace("t_end = 0.01", "t_end = 0.5");
+    let text = edited("method = ", "method = \"rk4\"\ndt = 1.0e-3")
+        .replace("output_dt = 1.0e-6", "output_dt = 1.0e-3")
+        .replace("t_end = 0.01", "t_end = 0.5");
     let o = run_scene("diverge", &text, &[]);
     assert_eq!(o.code, 3, "{}", o.stderr);
     assert!(o.stderr.contains("diverged at t = "), "{}", o.stderr);
-    assert!(o.stderr.contains("pad: x = "), "state not named: {}", o.stderr);
-    assert!(!o.out_dir.exists(), "a diverged run left {:?}", std::fs::read_dir(&o.out_dir).map(|d| d.count()));
+    assert!(
+        o.stderr.contains("pad: x = "),
+        "state not named: {}",
+        o.stderr
+    );
+    assert!(
+        !o.out_dir.exists(),
+        "a diverged run left {:?}",
+        std::fs::read_dir(&o.out_dir).map(|d| d.count())
+    );
 }
 
 #[test]
@@ -174,9 +298,18 @@ fn failed_run_into_an_existing_directory_leaves_no_partial_file() {
     let d = scratch("existing");
     let scene = d.join("scene.toml");
     std::fs::write(&scene, text).unwrap();
-    let o = Command::new(BIN).arg("run").arg(&scene).arg("--out").arg(&d).output().unwrap();
+    let o = Command::new(BIN)
+        .arg("run")
+        .arg(&scene)
+        .arg("--out")
+        .arg(&d)
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(3));
-    let left: Vec<_> = std::fs::read_dir(&d).unwrap().map(|e| e.unwrap().file_name()).collect();
+    let left: Vec<_> = std::fs::read_dir(&d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
     assert_eq!(left, vec![std::ffi::OsString::from("scene.toml")]);
 }
 
@@ -187,11 +320,32 @@ fn run_writes_the_documented_files_and_the_same_bytes_twice() {
     let mut csvs = Vec::new();
     for i in 0..2 {
         let out = d.join(format!("run{i}"));
-        let o = Command::new(BIN).arg("run").arg(&scene).arg("--out").arg(&out).output().unwrap();
-        assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+        let o = Command::new(BIN)
+            .arg("run")
+            .arg(&scene)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
         csvs.push(std::fs::read(out.join("timeseries.csv")).unwrap());
-        let summary: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
-        for key in ["scene", "backend", "t_end", "wall_s", "steps", "rhs_evals", "contacts", "states"] {
+        let summary: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+        for key in [
+            "scene",
+            "backend",
+            "t_end",
+            "wall_s",
+            "steps",
+            "rhs_evals",
+            "contacts",
+            "states",
+        ] {
             assert!(summary.get(key).is_some(), "summary.json lacks {key}");
         }
         for c in ["leading", "trailing"] {
@@ -219,5 +373,8 @@ fn check_describes_the_scene() {
     let o = Command::new(BIN).arg("check").arg(&scene).output().unwrap();
     assert_eq!(o.status.code(), Some(0));
     let s = String::from_utf8_lossy(&o.stdout);
-    assert!(s.contains("rotation locked") && s.contains("contact contact"), "{s}");
+    assert!(
+        s.contains("rotation locked") && s.contains("contact contact"),
+        "{s}"
+    );
 }

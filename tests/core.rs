@@ -504,3 +504,102 @@ fn contact_spring_laws_are_those_of_the_paper() {
     let l = 4.95e-3;
     assert!((c.normal_force(l) - 1e7 * 5e-5 * (1.0 - (1e6f64 * -5e-5).tanh()) / 2.0).abs() < 1e-9);
 }
+
+/// The general scene form, written out for case 3 (one body, the paper's corners and angles,
+/// a2 = 135 mirrored is 45 from +x), gives the same model and the same run as `model = "pad3"`.
+#[test]
+fn general_form_reproduces_the_pad3_model() {
+    let pad3 = paper("case3", &[]);
+    let src = std::fs::read_to_string(format!(
+        "{}/scenes/paper/case3.toml",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap();
+    let tail = &src[src.find("[friction]").unwrap()..];
+    let general = format!(
+        r#"model = "general"
+t_end = 0.01
+pretension = 1000.0
+[[bodies]]
+name = "pad"
+width = 0.100
+height = 0.0614
+mass = 0.80
+inertia = 7.5276e-4
+[[springs]]
+name = "k1"
+body = "pad"
+corner = "top-left"
+angle_deg = 135.0
+k = 2.0e7
+free_length = 0.05
+[[springs]]
+name = "k2"
+body = "pad"
+corner = "top-right"
+angle_deg = 45.0
+k = 2.0e7
+free_length = 0.05
+[[contacts]]
+name = "leading"
+body = "pad"
+corner = "bottom-left"
+face = "top"
+k = 1.0e7
+free_length = 0.005
+sigma = 1.0e6
+[[contacts]]
+name = "trailing"
+body = "pad"
+corner = "bottom-right"
+face = "top"
+k = 1.0e7
+free_length = 0.005
+sigma = 1.0e6
+{tail}"#
+    );
+    let g = Scene::parse(&general, Path::new("general-case3.toml")).unwrap();
+    assert_eq!(g.model.bodies[0].reference, pad3.model.bodies[0].reference);
+    for (a, b) in g.model.springs.iter().zip(&pad3.model.springs) {
+        let (Anchor::Ground(p), Anchor::Ground(q)) = (&a.anchor, &b.anchor) else {
+            panic!("ground anchors")
+        };
+        assert!((p - q).norm() < 1e-15, "anchor {p} vs {q}");
+    }
+    assert_eq!(g.model.contacts, pad3.model.contacts);
+    let (a, b) = (record(&g), record(&pad3));
+    let d =
+        a.f.iter()
+            .zip(&b.f)
+            .flat_map(|(x, y)| x.iter().zip(y).map(|(p, q)| (p - q).abs()))
+            .fold(0.0, f64::max);
+    assert!(d < 1e-9, "general and pad3 forms differ by {d}");
+}
+
+#[test]
+fn two_pad_caliper_scene_runs_and_balances() {
+    let path = format!("{}/scenes/caliper/two-pad.toml", env!("CARGO_MANIFEST_DIR"));
+    let s = Scene::load(Path::new(&path)).unwrap();
+    assert_eq!(s.model.bodies.len(), 3);
+    let eq = squeal::statics::equilibrium(&s.model, Friction::Coulomb { mu: 0.0 }).unwrap();
+    assert!(eq.residual < 1e-9);
+    let mut st = Statistics::new(&s.model, 0.0);
+    squeal::simulate(&s, Backend::Ode, &mut st).unwrap();
+    // The caliper is free in y but for a soft bracket: the two pads' clamping forces balance
+    // through it, so the inner and outer pads carry (nearly) the same total force.
+    let total = |names: [&str; 2]| {
+        names
+            .iter()
+            .map(|n| st.contact(n).unwrap().mean)
+            .sum::<f64>()
+    };
+    let (inner, outer) = (
+        total(["inner.leading", "inner.trailing"]),
+        total(["outer.leading", "outer.trailing"]),
+    );
+    assert!(
+        (inner - outer).abs() < 1e-3 * inner,
+        "inner {inner} vs outer {outer}"
+    );
+    assert_eq!(st.states().len(), 2);
+}
