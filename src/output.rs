@@ -42,7 +42,6 @@ impl Pending {
     pub fn commit(mut self) -> std::io::Result<()> {
         let w = self.out.take().expect("committed once");
         let f = w.into_inner().map_err(|e| e.into_error())?;
-        f.sync_all().ok();
         drop(f);
         std::fs::rename(&self.tmp, &self.dest)
     }
@@ -63,42 +62,98 @@ pub fn write_atomic(dest: &Path, bytes: &[u8]) -> std::io::Result<()> {
     p.commit()
 }
 
+/// Rows per chunk handed from the simulation to the writer thread.
+const CHUNK_ROWS: usize = 2048;
+/// Chunks in flight at most (bounds the memory a fast run can queue: a few MB).
+const CHUNKS_IN_FLIGHT: usize = 4;
+
 /// Streams samples to `timeseries.csv`: `t`, each body's state, each contact's N/P0.
+///
+/// Formatting and writing run on a thread of their own, fed in bounded chunks, so on a
+/// machine with a spare core the output costs the simulation almost nothing, and memory stays
+/// bounded whatever the simulated time.
 pub struct CsvWriter {
-    file: Pending,
-    line: String,
+    width: usize,
+    chunk: Vec<f64>,
+    tx: Option<std::sync::mpsc::SyncSender<Vec<f64>>>,
+    worker: Option<std::thread::JoinHandle<std::io::Result<Pending>>>,
 }
 
 impl CsvWriter {
     /// Start a time series for `model` at `dest`, writing the header row.
     pub fn create(dest: &Path, model: &Model) -> std::io::Result<CsvWriter> {
         let mut file = Pending::create(dest)?;
-        writeln!(file.writer(), "{}", model.columns().join(","))?;
-        Ok(CsvWriter {
-            file,
-            line: String::with_capacity(512),
-        })
+        let columns = model.columns();
+        writeln!(file.writer(), "{}", columns.join(","))?;
+        let width = columns.len();
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<f64>>(CHUNKS_IN_FLIGHT);
+        let worker = std::thread::Builder::new().name("csv-writer".into()).spawn(move || {
+            let mut fmt = ryu::Buffer::new();
+            let mut line = Vec::with_capacity(32 * width);
+            for chunk in rx {
+                for row in chunk.chunks_exact(width) {
+                    // ryu: the shortest text that reads back to the same f64. Non-finite
+                    // values never reach here: a diverging run stops first.
+                    line.clear();
+                    for (i, &v) in row.iter().enumerate() {
+                        if i > 0 {
+                            line.push(b',');
+                        }
+                        line.extend_from_slice(fmt.format(v).as_bytes());
+                    }
+                    line.push(b'\n');
+                    file.writer().write_all(&line)?;
+                }
+            }
+            Ok(file)
+        })?;
+        Ok(CsvWriter { width, chunk: Vec::with_capacity(CHUNK_ROWS * width), tx: Some(tx), worker: Some(worker) })
     }
+
+    fn send(&mut self) -> Result<(), String> {
+        let full = std::mem::replace(&mut self.chunk, Vec::with_capacity(CHUNK_ROWS * self.width));
+        let tx = self.tx.as_ref().expect("sender lives until commit");
+        if tx.send(full).is_err() {
+            // The writer stopped: report its error.
+            self.tx = None;
+            return Err(match self.worker.take().map(|w| w.join()) {
+                Some(Ok(Err(e))) => e.to_string(),
+                _ => "the CSV writer stopped".into(),
+            });
+        }
+        Ok(())
+    }
+
     /// Finish and move the file into place.
-    pub fn commit(self) -> std::io::Result<()> {
-        self.file.commit()
+    pub fn commit(mut self) -> std::io::Result<()> {
+        if !self.chunk.is_empty() {
+            self.send().map_err(std::io::Error::other)?;
+        }
+        self.tx = None;
+        let file = self.worker.take().expect("committed once").join().map_err(|_| std::io::Error::other("CSV writer panicked"))??;
+        file.commit()
+    }
+}
+
+impl Drop for CsvWriter {
+    fn drop(&mut self) {
+        // Uncommitted: stop the writer; dropping its Pending file deletes the partial file.
+        self.tx = None;
+        if let Some(w) = self.worker.take() {
+            let _ = w.join();
+        }
     }
 }
 
 impl Observer for CsvWriter {
     fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> Result<(), String> {
-        use std::fmt::Write as _;
-        self.line.clear();
-        // `{:e}` is the shortest representation that reads back to the same f64.
-        let _ = write!(self.line, "{t:e}");
-        for v in state.iter().chain(forces) {
-            let _ = write!(self.line, ",{v:e}");
+        self.chunk.push(t);
+        self.chunk.extend_from_slice(state);
+        self.chunk.extend_from_slice(forces);
+        if self.chunk.len() >= CHUNK_ROWS * self.width {
+            self.send()?;
         }
-        self.line.push('\n');
-        self.file
-            .writer()
-            .write_all(self.line.as_bytes())
-            .map_err(|e| e.to_string())
+        Ok(())
     }
 }
 
