@@ -104,5 +104,71 @@ fn runs(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, rhs, steps, runs);
+/// Keeps only the normalised contact forces (for error measurement).
+#[derive(Default)]
+struct Forces(Vec<f64>);
+
+impl squeal::Observer for Forces {
+    fn sample(&mut self, _t: f64, _y: &[f64], f: &[f64]) -> Result<(), String> {
+        self.0.extend_from_slice(f);
+        Ok(())
+    }
+}
+
+fn forces(s: &Scene, backend: Backend) -> Option<Vec<f64>> {
+    let mut f = Forces::default();
+    squeal::simulate(s, backend, &mut f).ok().map(|_| f.0)
+}
+
+fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+}
+
+/// Cost at equal accuracy on case 3: for each target max error in N/P0 (against an ODE
+/// reference at rtol 1e-12), the cheapest ODE tolerance and the largest engine step that
+/// reach it, then each of those runs timed.
+fn accuracy(c: &mut Criterion) {
+    const OUT: f64 = 1e-5;
+    let base = |ov: &[(&str, f64)]| {
+        let mut v = vec![("solver.output_dt", OUT)];
+        v.extend_from_slice(ov);
+        paper("case3", &v)
+    };
+    let reference = forces(&base(&[("solver.rtol", 1e-12), ("solver.atol", 1e-15)]), Backend::Ode).unwrap();
+    let ode: Vec<(f64, f64)> = (3..=11)
+        .map(|e| {
+            let rtol = 10f64.powi(-e);
+            (rtol, max_diff(&forces(&base(&[("solver.rtol", rtol), ("solver.atol", rtol * 1e-3)]), Backend::Ode).unwrap(), &reference))
+        })
+        .collect();
+    let engine: Vec<(f64, f64)> = (0..=7)
+        .filter_map(|k| {
+            let dt = OUT / f64::from(1u32 << k);
+            forces(&base(&[("engine.dt", dt)]), Backend::Engine).map(|f| (dt, max_diff(&f, &reference)))
+        })
+        .collect();
+    eprintln!("case 3 max |error| in N/P0 vs ODE rtol 1e-12: ode (rtol, err) {ode:?}");
+    eprintln!("case 3 max |error| in N/P0 vs ODE rtol 1e-12: engine (dt, err) {engine:?}");
+    let mut g = c.benchmark_group("accuracy_case3");
+    g.sample_size(10);
+    for target in [1e-2, 1e-3, 1e-4] {
+        if let Some(&(rtol, err)) = ode.iter().find(|(_, e)| *e <= target) {
+            eprintln!("target {target:e}: ode rtol {rtol:e} gives {err:e}");
+            let s = base(&[("solver.rtol", rtol), ("solver.atol", rtol * 1e-3)]);
+            g.bench_function(format!("ode_err{target:e}"), |b| b.iter(|| squeal::simulate(&s, Backend::Ode, &mut Discard).unwrap()));
+        }
+        match engine.iter().find(|(_, e)| *e <= target) {
+            Some(&(dt, err)) => {
+                eprintln!("target {target:e}: engine dt {dt:e} gives {err:e}");
+                let s = base(&[("engine.dt", dt)]);
+                g.bench_function(format!("engine_err{target:e}"), |b| b.iter(|| squeal::simulate(&s, Backend::Engine, &mut Discard).unwrap()));
+            }
+            None => eprintln!("target {target:e}: no engine step down to {:e} s reaches it", OUT / 128.0),
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, rhs, steps, runs, accuracy);
 criterion_main!(benches);
