@@ -1,0 +1,1 @@
+//! Cross-validation of the engine against the ODE backend (placeholder).

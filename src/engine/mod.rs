@@ -1,0 +1,663 @@
+//! The engine backend: the model as a rapier2d-f64 rigid-body world, with the paper's
+//! elements applied as force hooks.
+//!
+//! Each model body is a dynamic rigid body (exact mass and inertia from the model, a cuboid
+//! collider of half-extents (w, h) with zero density, no gravity, never asleep; the prior
+//! model's particle has its rotation locked). The ground is a fixed body holding the spring
+//! anchors; the disc is a kinematic velocity-based body moving at V with one thin cuboid
+//! collider per disc face, its surface at the face level.
+//!
+//! Every step the force hook
+//! - computes the support springs' Hooke force with [`laws::spring_force`] from rapier's world
+//!   points (`springs = "force"`), or leaves them to rapier `SpringJoint`s (`springs = "joint"`);
+//! - finds each contact point's gap to the disc surface with a parry2d point projection on
+//!   the disc collider's shape and pose, and turns it into normal and friction forces through a
+//!   [`ContactLaw`] (by default [`CompliantContact`], the paper's law; any other law plugs in
+//!   through [`EngineWorld::with_laws`]);
+//! - resets the bodies' user forces (they persist in rapier) and applies the new resultant and
+//!   moment about the centre (the same as `add_force_at_point` at each point, but without
+//!   depending on rapier's cached world centre of mass).
+//!
+//! Rapier's own rigid contacts between bodies and disc are filtered off by collision groups
+//! (no body collider interacts with anything), so no rapier contact impulse ever acts.
+//!
+//! Integration: in force mode one solver iteration per step, so the step is symplectic Euler
+//! (kick with the start-of-step forces, then drift). With `half_step_start` the initial
+//! velocity is set to `v0 - dt/2 a(x0)` (a from this hook), which makes the scheme
+//! Stormer-Verlet (leapfrog): positions second order; the velocity reported at a sample is
+//! then the synchronised one, `v + dt/2 a(x)` with `a` from the forces at the sample's pose
+//! (the forces the next step uses anyway). Without it the stored (half-step) velocity is
+//! reported and the scheme is first order. In joint mode the springs are integrated
+//! implicitly by rapier (backward Euler at the substep, numerically damped);
+//! `half_step_start` is ignored there (the joint forces are not available to the hook) and
+//! the stored velocity is reported.
+//!
+//! The hard contact switch is evaluated as is at each step (no event location): the step
+//! that straddles a switch sees the force jump at the wrong time, a first-order local error
+//! in the impulse (at most k |l - L| dt per switch, but since the force is continuous at
+//! l = L the jump is in its derivative only: the error is O(dt^2) per switch).
+//!
+//! Speed-dependent friction uses the stored half-step velocity, a first-order error for a
+//! friction law whose value depends on the speed (Stribeck); the paper's Coulomb law only
+//! uses the sign of the sliding speed.
+//!
+//! The step loop does not allocate (checked by a test with a counting allocator).
+
+pub mod compare;
+
+use crate::laws::{CompliantContact, ContactLaw};
+use crate::model::{Anchor, Model, Slip, BODY_DOF};
+use crate::run::{Backend, Observer, RunError, RunStats, Sampler};
+use crate::scene::{EngineSettings, Scene, SpringMode};
+use rapier2d_f64::parry::query::PointQuery;
+use rapier2d_f64::parry::shape::Cuboid;
+use rapier2d_f64::prelude::*;
+
+/// Half-length of the disc colliders along x, m: the pad stays over them while |V| t < this.
+pub const DISC_HALF_LENGTH: f64 = 1.0e4;
+/// Half-thickness of the disc colliders, m (a power of two, so that the face level is exact
+/// for a face at y = 0).
+pub const DISC_HALF_THICKNESS: f64 = 0.0625;
+
+/// Run `scene` on the engine backend, feeding every output sample to `obs`.
+///
+/// The samples are on the [`Sampler`] grid of `scene.solver.output_dt`, which must be a whole
+/// multiple of `scene.engine.dt` (the engine samples at its own steps, no interpolation).
+pub fn run(scene: &Scene, obs: &mut dyn Observer) -> Result<RunStats, RunError> {
+    run_model(
+        &scene.model,
+        &scene.engine,
+        scene.t_end,
+        scene.solver.output_dt,
+        obs,
+    )
+}
+
+/// Run `model` from its initial state (`model.initial`) for `t_end` seconds with the engine
+/// `settings`, sampling every `output_dt` (a whole multiple of `settings.dt`).
+pub fn run_model(
+    model: &Model,
+    settings: &EngineSettings,
+    t_end: f64,
+    output_dt: f64,
+    obs: &mut dyn Observer,
+) -> Result<RunStats, RunError> {
+    let per_sample = steps_per_sample(settings.dt, output_dt)?;
+    let y0 = crate::statics::initial_state(model).map_err(|e| RunError::Setup(e.to_string()))?;
+    let mut w = EngineWorld::new(model, settings)?;
+    w.start(&y0)?;
+    let nc = model.contacts.len();
+    let nb = model.bodies.len();
+    let mut state = vec![0.0; BODY_DOF * nb];
+    let mut forces = vec![0.0; nc];
+    let mut sampler = Sampler::new(t_end, output_dt);
+    let started = std::time::Instant::now();
+    let emit = |w: &EngineWorld,
+                    t: f64,
+                    state: &mut [f64],
+                    forces: &mut [f64],
+                    obs: &mut dyn Observer|
+     -> Result<(), RunError> {
+        w.state(state);
+        w.normalised_contact_forces(forces);
+        obs.sample(t, state, forces).map_err(RunError::Output)
+    };
+    while let Some(t) = sampler.next_time() {
+        if t > 0.0 {
+            for _ in 0..per_sample {
+                w.step()?;
+            }
+        }
+        emit(&w, t, &mut state, &mut forces, obs)?;
+        sampler.advance();
+    }
+    Ok(RunStats {
+        backend: Backend::Engine,
+        steps: w.steps(),
+        rejected: 0,
+        rhs_evals: w.evaluations(),
+        wall_s: started.elapsed().as_secs_f64(),
+    })
+}
+
+/// Engine steps per output sample: `output_dt / dt`, which must be a whole number.
+pub fn steps_per_sample(dt: f64, output_dt: f64) -> Result<u64, RunError> {
+    if !(dt > 0.0 && dt.is_finite()) {
+        return Err(RunError::Setup(format!(
+            "engine.dt must be positive and finite (got {dt})"
+        )));
+    }
+    let r = output_dt / dt;
+    let n = r.round();
+    if n < 1.0 || (r - n).abs() > 1e-9 * n {
+        return Err(RunError::Setup(format!(
+            "solver.output_dt = {output_dt:e} s is not a whole multiple of engine.dt = {dt:e} s \
+             (ratio {r}): the engine backend samples at its own steps; choose an output step \
+             that is a multiple of the engine step"
+        )));
+    }
+    Ok(n as u64)
+}
+
+#[inline]
+fn v2(p: nalgebra::Vector2<f64>) -> Vector {
+    Vector::new(p.x, p.y)
+}
+
+/// A support spring realised by the force hook.
+#[derive(Clone, Copy, Debug)]
+struct HookSpring {
+    body: usize,
+    point: Vector,
+    /// Anchor: ground point (world) or a point of another body.
+    anchor_body: Option<usize>,
+    anchor_point: Vector,
+    k: f64,
+    free_length: f64,
+}
+
+/// A compliant contact realised by the force hook.
+#[derive(Clone, Copy, Debug)]
+struct HookContact {
+    body: usize,
+    point: Vector,
+    /// Index into the disc colliders.
+    face: usize,
+    /// +1: the face looks to +y.
+    normal: f64,
+}
+
+/// The model as a rapier world plus its force hook. [`run_model`] drives one; it is public so
+/// that tests and tools can set a state, evaluate the hook and step by hand.
+pub struct EngineWorld {
+    world: PhysicsWorld,
+    mode: SpringMode,
+    dt: f64,
+    half_step: bool,
+    ground: RigidBodyHandle,
+    disc: RigidBodyHandle,
+    bodies: Vec<RigidBodyHandle>,
+    body_colliders: Vec<ColliderHandle>,
+    disc_colliders: Vec<(ColliderHandle, Cuboid)>,
+    inv_mass: Vec<f64>,
+    inv_inertia: Vec<f64>,
+    locked: Vec<bool>,
+    springs: Vec<HookSpring>,
+    contacts: Vec<HookContact>,
+    laws: Vec<Box<dyn ContactLaw>>,
+    slip: Slip,
+    pretension: f64,
+    /// Resultant force and moment about the centre on each body from the hook, at the current
+    /// pose (valid when `fresh`).
+    loads: Vec<[f64; 3]>,
+    /// Normal force (N) and contact spring length (m) of each contact at the current pose.
+    normal: Vec<f64>,
+    length: Vec<f64>,
+    fresh: bool,
+    /// Unwrapped angle of each body (rapier keeps the angle in (-pi, pi]).
+    theta: Vec<f64>,
+    last_angle: Vec<f64>,
+    steps: u64,
+    evals: u64,
+    /// For divergence messages.
+    model: Model,
+}
+
+impl EngineWorld {
+    /// The world of `model` with the paper's contact law at every contact.
+    pub fn new(model: &Model, settings: &EngineSettings) -> Result<EngineWorld, RunError> {
+        let laws = model
+            .contacts
+            .iter()
+            .map(|c| {
+                Box::new(CompliantContact {
+                    spring: c.spring,
+                    friction: model.friction,
+                }) as Box<dyn ContactLaw>
+            })
+            .collect();
+        Self::with_laws(model, settings, laws)
+    }
+
+    /// The world of `model` with one contact law per contact (in model order).
+    pub fn with_laws(
+        model: &Model,
+        settings: &EngineSettings,
+        laws: Vec<Box<dyn ContactLaw>>,
+    ) -> Result<EngineWorld, RunError> {
+        if laws.len() != model.contacts.len() {
+            return Err(RunError::Setup(format!(
+                "{} contact laws for {} contacts",
+                laws.len(),
+                model.contacts.len()
+            )));
+        }
+        if !(settings.dt > 0.0 && settings.dt.is_finite()) {
+            return Err(RunError::Setup(format!(
+                "engine.dt must be positive and finite (got {})",
+                settings.dt
+            )));
+        }
+        if settings.springs == SpringMode::Force && settings.substeps != 1 {
+            return Err(RunError::Setup(format!(
+                "engine.substeps = {} with springs = \"force\": hand-applied forces are held \
+                 over the substeps, which is not symplectic and gains energy; substeps apply \
+                 to springs = \"joint\" only (use 1 and a smaller engine.dt instead)",
+                settings.substeps
+            )));
+        }
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::ZERO;
+        let ip = &mut world.integration_parameters;
+        ip.dt = settings.dt;
+        ip.num_solver_iterations = match settings.springs {
+            SpringMode::Force => 1,
+            SpringMode::Joint => settings.substeps.max(1),
+        };
+        ip.max_ccd_substeps = 0;
+        // No speed cap: a blow-up must show as a blow-up.
+        ip.normalized_max_linear_velocity = Real::MAX;
+
+        // No collider takes part in rapier's collision detection: contacts are force hooks.
+        let isolated = InteractionGroups::none();
+
+        let ground = world.insert_body(RigidBodyBuilder::fixed());
+        let disc = world.insert_body(
+            RigidBodyBuilder::kinematic_velocity_based()
+                .linvel(Vector::new(model.disc_speed, 0.0))
+                .can_sleep(false),
+        );
+        // One disc collider per distinct face, its surface (top for normal +1) at the level.
+        let mut faces: Vec<(f64, f64)> = Vec::new();
+        let mut disc_colliders = Vec::new();
+        let mut contacts = Vec::new();
+        for c in &model.contacts {
+            let key = (c.face.level, c.face.normal);
+            let face = match faces.iter().position(|f| *f == key) {
+                Some(i) => i,
+                None => {
+                    let centre_y = c.face.level - c.face.normal.signum() * DISC_HALF_THICKNESS;
+                    let col = ColliderBuilder::cuboid(DISC_HALF_LENGTH, DISC_HALF_THICKNESS)
+                        .translation(Vector::new(0.0, centre_y))
+                        .density(0.0)
+                        .collision_groups(isolated)
+                        .solver_groups(isolated)
+                        .build();
+                    let shape = *col.shape().as_cuboid().expect("a cuboid");
+                    let h = world.insert_collider(col, Some(disc));
+                    faces.push(key);
+                    disc_colliders.push((h, shape));
+                    faces.len() - 1
+                }
+            };
+            contacts.push(HookContact {
+                body: c.body,
+                point: v2(c.point),
+                face,
+                normal: c.face.normal.signum(),
+            });
+        }
+
+        let mut bodies = Vec::new();
+        let mut body_colliders = Vec::new();
+        for b in &model.bodies {
+            let mut rb = RigidBodyBuilder::dynamic()
+                .pose(Pose::new(
+                    Vector::new(b.reference[0], b.reference[1]),
+                    b.reference[2],
+                ))
+                .additional_mass_properties(MassProperties::new(Vector::ZERO, b.mass, b.inertia))
+                .can_sleep(false);
+            if b.locked_rotation {
+                rb = rb.lock_rotations();
+            }
+            let (h, ch) = world.insert(
+                rb,
+                ColliderBuilder::cuboid(b.half_width, b.half_height)
+                    .density(0.0)
+                    .collision_groups(isolated)
+                    .solver_groups(isolated),
+            );
+            bodies.push(h);
+            body_colliders.push(ch);
+        }
+
+        let mut springs = Vec::new();
+        for s in &model.springs {
+            let (anchor_body, anchor_point) = match &s.anchor {
+                Anchor::Ground(a) => (None, v2(*a)),
+                Anchor::Body { body, point } => (Some(*body), v2(*point)),
+            };
+            match settings.springs {
+                SpringMode::Force => springs.push(HookSpring {
+                    body: s.body,
+                    point: v2(s.point),
+                    anchor_body,
+                    anchor_point,
+                    k: s.k,
+                    free_length: s.free_length,
+                }),
+                SpringMode::Joint => {
+                    let holder = anchor_body.map_or(ground, |b| bodies[b]);
+                    let joint = SpringJointBuilder::new(s.free_length, s.k, 0.0)
+                        .spring_model(MotorModel::ForceBased)
+                        .local_anchor1(anchor_point)
+                        .local_anchor2(v2(s.point))
+                        .contacts_enabled(false);
+                    world.insert_impulse_joint(holder, bodies[s.body], joint);
+                }
+            }
+        }
+
+        let nb = model.bodies.len();
+        Ok(EngineWorld {
+            world,
+            mode: settings.springs,
+            dt: settings.dt,
+            half_step: settings.half_step_start && settings.springs == SpringMode::Force,
+            ground,
+            disc,
+            bodies,
+            body_colliders,
+            disc_colliders,
+            inv_mass: model.bodies.iter().map(|b| 1.0 / b.mass).collect(),
+            inv_inertia: model
+                .bodies
+                .iter()
+                .map(|b| {
+                    if b.locked_rotation {
+                        0.0
+                    } else {
+                        1.0 / b.inertia
+                    }
+                })
+                .collect(),
+            locked: model.bodies.iter().map(|b| b.locked_rotation).collect(),
+            springs,
+            contacts,
+            laws,
+            slip: model.slip,
+            pretension: model.pretension,
+            loads: vec![[0.0; 3]; nb],
+            normal: vec![0.0; model.contacts.len()],
+            length: vec![0.0; model.contacts.len()],
+            fresh: false,
+            theta: model.bodies.iter().map(|b| b.reference[2]).collect(),
+            last_angle: model.bodies.iter().map(|b| Rotation::new(b.reference[2]).angle()).collect(),
+            steps: 0,
+            evals: 0,
+            model: model.clone(),
+        })
+    }
+
+    /// Put every body at the state `y` (6 per body: x, y, theta, vx, vy, omega of the centre).
+    /// The velocity is set as given (no half-step shift: see [`EngineWorld::start`]).
+    pub fn set_state(&mut self, y: &[f64]) {
+        for (b, &h) in self.bodies.iter().enumerate() {
+            let o = BODY_DOF * b;
+            let rb = &mut self.world.bodies[h];
+            rb.set_position(Pose::new(Vector::new(y[o], y[o + 1]), y[o + 2]), true);
+            rb.set_linvel(Vector::new(y[o + 3], y[o + 4]), true);
+            if !self.locked[b] {
+                rb.set_angvel(y[o + 5], true);
+            }
+            self.theta[b] = y[o + 2];
+            self.last_angle[b] = rb.rotation().angle();
+        }
+        self.fresh = false;
+    }
+
+    /// Start a run from `y0`: set the state, evaluate the hook at x0 and, with the half-step
+    /// start, shift the velocities to `v0 - dt/2 a(x0)`.
+    pub fn start(&mut self, y0: &[f64]) -> Result<(), RunError> {
+        self.set_state(y0);
+        self.evaluate()?;
+        if self.half_step {
+            let hdt = 0.5 * self.dt;
+            for (b, &h) in self.bodies.iter().enumerate() {
+                let [fx, fy, m] = self.loads[b];
+                let rb = &mut self.world.bodies[h];
+                let v = rb.linvel();
+                let im = self.inv_mass[b];
+                rb.set_linvel(Vector::new(v.x - hdt * fx * im, v.y - hdt * fy * im), true);
+                if !self.locked[b] {
+                    let w = rb.angvel();
+                    rb.set_angvel(w - hdt * m * self.inv_inertia[b], true);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Evaluate the force hook at the current pose and stored velocity: support springs (force
+    /// mode) and contacts, into per-body loads and per-contact normal forces.
+    pub fn evaluate(&mut self) -> Result<(), RunError> {
+        for l in self.loads.iter_mut() {
+            *l = [0.0; 3];
+        }
+        let bodies = &self.world.bodies;
+        let centre = |b: usize| bodies[self.bodies[b]].translation();
+        let pose = |b: usize| *bodies[self.bodies[b]].position();
+        for s in &self.springs {
+            let p = pose(s.body).transform_point(s.point);
+            let a = match s.anchor_body {
+                None => bodies[self.ground].position().transform_point(s.anchor_point),
+                Some(ab) => pose(ab).transform_point(s.anchor_point),
+            };
+            let f = crate::laws::spring_force(
+                nalgebra::Vector2::new(p.x, p.y),
+                nalgebra::Vector2::new(a.x, a.y),
+                s.k,
+                s.free_length,
+            );
+            let f = Vector::new(f.x, f.y);
+            let r = p - centre(s.body);
+            let l = &mut self.loads[s.body];
+            l[0] += f.x;
+            l[1] += f.y;
+            l[2] += r.perp_dot(f);
+            if let Some(ab) = s.anchor_body {
+                let ra = a - centre(ab);
+                let l = &mut self.loads[ab];
+                l[0] -= f.x;
+                l[1] -= f.y;
+                l[2] -= ra.perp_dot(f);
+            }
+        }
+        let disc = &bodies[self.disc];
+        let v_disc = disc.linvel();
+        for (j, c) in self.contacts.iter().enumerate() {
+            let rb = &bodies[self.bodies[c.body]];
+            let p = rb.position().transform_point(c.point);
+            let (ch, shape) = &self.disc_colliders[c.face];
+            let proj = shape.project_point(self.world.colliders[*ch].position(), p, false);
+            let d = (p - proj.point).length();
+            let l = if proj.is_inside { -d } else { d };
+            let r = p - rb.translation();
+            let v = rb.linvel();
+            let vx = match self.slip {
+                Slip::Centre => v.x,
+                Slip::ContactPoint => v.x - rb.angvel() * r.y,
+            };
+            let (n, t) = self.laws[j].forces(l, v_disc.x - vx);
+            let f = Vector::new(t, c.normal * n);
+            let ld = &mut self.loads[c.body];
+            ld[0] += f.x;
+            ld[1] += f.y;
+            ld[2] += r.perp_dot(f);
+            self.normal[j] = n;
+            self.length[j] = l;
+        }
+        self.evals += 1;
+        self.fresh = true;
+        let finite = self.loads.iter().flatten().all(|x| x.is_finite());
+        if !finite {
+            return Err(self.diverged("non-finite force from the hook"));
+        }
+        Ok(())
+    }
+
+    /// One engine step: the hook's forces at the current pose (evaluated if not yet), applied
+    /// for the whole step, then rapier's step; afterwards the hook is evaluated at the new pose.
+    pub fn step(&mut self) -> Result<(), RunError> {
+        if !self.fresh {
+            self.evaluate()?;
+        }
+        for (b, &h) in self.bodies.iter().enumerate() {
+            let [fx, fy, m] = self.loads[b];
+            let rb = &mut self.world.bodies[h];
+            rb.reset_forces(false);
+            rb.reset_torques(false);
+            rb.add_force(Vector::new(fx, fy), false);
+            if !self.locked[b] {
+                rb.add_torque(m, false);
+            }
+        }
+        self.world.step();
+        self.steps += 1;
+        self.fresh = false;
+        if !self.world.quarantine().is_empty() {
+            return Err(self.diverged("rapier quarantined a body with non-finite state"));
+        }
+        for (b, &h) in self.bodies.iter().enumerate() {
+            let rb = &self.world.bodies[h];
+            let p = rb.translation();
+            let v = rb.linvel();
+            if !(p.x + p.y + v.x + v.y + rb.angvel()).is_finite() {
+                return Err(self.diverged("non-finite state"));
+            }
+            // Unwrap the angle (the change per step is far below pi).
+            let a = rb.rotation().angle();
+            let mut d = a - self.last_angle[b];
+            if d > std::f64::consts::PI {
+                d -= std::f64::consts::TAU;
+            } else if d < -std::f64::consts::PI {
+                d += std::f64::consts::TAU;
+            }
+            self.theta[b] += d;
+            self.last_angle[b] = a;
+        }
+        self.evaluate()
+    }
+
+    fn diverged(&self, reason: &str) -> RunError {
+        let mut y = vec![0.0; BODY_DOF * self.bodies.len()];
+        self.raw_state(&mut y);
+        RunError::Diverged {
+            t: self.time(),
+            reason: reason.to_string(),
+            state: crate::ode::describe_state(&self.model, &y),
+        }
+    }
+
+    /// Engine time: steps times dt.
+    pub fn time(&self) -> f64 {
+        self.steps as f64 * self.dt
+    }
+
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Force-hook evaluations so far.
+    pub fn evaluations(&self) -> u64 {
+        self.evals
+    }
+
+    /// The state as rapier stores it (velocity: the last half-step velocity).
+    pub fn raw_state(&self, out: &mut [f64]) {
+        for (b, &h) in self.bodies.iter().enumerate() {
+            let rb = &self.world.bodies[h];
+            let o = BODY_DOF * b;
+            let p = rb.translation();
+            let v = rb.linvel();
+            out[o] = p.x;
+            out[o + 1] = p.y;
+            out[o + 2] = self.theta[b];
+            out[o + 3] = v.x;
+            out[o + 4] = v.y;
+            out[o + 5] = rb.angvel();
+        }
+    }
+
+    /// The state reported at a sample: pose, and the synchronised velocity `v + dt/2 a(x)`
+    /// with the half-step start (the stored velocity otherwise). Needs the hook evaluated at
+    /// the current pose (true after [`EngineWorld::start`] and [`EngineWorld::step`]).
+    pub fn state(&self, out: &mut [f64]) {
+        self.raw_state(out);
+        if self.half_step {
+            debug_assert!(self.fresh);
+            let hdt = 0.5 * self.dt;
+            for b in 0..self.bodies.len() {
+                let o = BODY_DOF * b;
+                let [fx, fy, m] = self.loads[b];
+                out[o + 3] += hdt * fx * self.inv_mass[b];
+                out[o + 4] += hdt * fy * self.inv_mass[b];
+                out[o + 5] += hdt * m * self.inv_inertia[b];
+            }
+        }
+    }
+
+    /// Normal force of each contact at the last evaluation, N.
+    pub fn contact_forces(&self) -> &[f64] {
+        &self.normal
+    }
+
+    /// Contact spring length of each contact at the last evaluation (from the parry query), m.
+    pub fn contact_lengths(&self) -> &[f64] {
+        &self.length
+    }
+
+    /// Normal forces divided by the pretension P0.
+    pub fn normalised_contact_forces(&self, out: &mut [f64]) {
+        for (o, n) in out.iter_mut().zip(&self.normal) {
+            *o = n / self.pretension;
+        }
+    }
+
+    /// Resultant force (x, y) and moment about the centre of the hook on each body, at the
+    /// last evaluation.
+    pub fn loads(&self) -> &[[f64; 3]] {
+        &self.loads
+    }
+
+    /// Sum of the magnitudes of all rapier contact impulses of the last step (zero when rapier's
+    /// own contacts are filtered off, as they are).
+    pub fn rapier_contact_impulse(&self) -> f64 {
+        self.world
+            .narrow_phase
+            .contact_pairs()
+            .map(|p| p.total_impulse_magnitude())
+            .sum()
+    }
+
+    /// Number of collider pairs with an active rapier contact.
+    pub fn rapier_active_contacts(&self) -> usize {
+        self.world
+            .narrow_phase
+            .contact_pairs()
+            .filter(|p| p.has_any_active_contact())
+            .count()
+    }
+
+    /// Let rapier's own collision detection and contact solver act between the bodies and the
+    /// disc (wrong for the paper's model: for tests and measurements only).
+    #[doc(hidden)]
+    pub fn enable_rapier_contacts(&mut self) {
+        for &h in self.body_colliders.iter().chain(self.disc_colliders.iter().map(|(h, _)| h)) {
+            let c = &mut self.world.colliders[h];
+            c.set_collision_groups(InteractionGroups::all());
+            c.set_solver_groups(InteractionGroups::all());
+        }
+    }
+
+    /// How the support springs are realised.
+    pub fn spring_mode(&self) -> SpringMode {
+        self.mode
+    }
+
+    /// The underlying rapier world (read only).
+    pub fn physics(&self) -> &PhysicsWorld {
+        &self.world
+    }
+}
