@@ -45,6 +45,27 @@ enum Command {
     },
     /// Validate a scene and print what it describes.
     Check { scene: PathBuf },
+    /// Run one scene on both backends and compare the normalised contact forces; writes
+    /// DIR/compare.json.
+    Compare {
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// Output directory [default: out/<scene file stem>-compare].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Agreement tolerance on N/P0.
+        #[arg(long, default_value_t = crate::engine::compare::DEFAULT_TOLERANCE)]
+        tolerance: f64,
+        /// Override the scene's engine.springs ("force" or "joint").
+        #[arg(long)]
+        springs: Option<String>,
+        /// Override the scene's engine.dt, s.
+        #[arg(long)]
+        engine_dt: Option<f64>,
+        /// Override the scene's engine.substeps.
+        #[arg(long)]
+        substeps: Option<usize>,
+    },
 }
 
 /// A failure, with the exit code it maps to.
@@ -100,6 +121,14 @@ fn dispatch(cmd: Command) -> Result<(), Failure> {
             no_csv,
         } => cmd_run(&scene, backend, out, no_csv),
         Command::Table { backend, out } => cmd_table(backend, &out),
+        Command::Compare {
+            scene,
+            out,
+            tolerance,
+            springs,
+            engine_dt,
+            substeps,
+        } => cmd_compare(&scene, out, tolerance, springs, engine_dt, substeps),
         Command::Check { scene } => {
             let s = Scene::load(&scene)?;
             print!("{}", s.describe());
@@ -210,6 +239,68 @@ pub fn summary_table(s: &Summary) -> String {
         );
     }
     o
+}
+
+fn cmd_compare(
+    path: &Path,
+    out: Option<PathBuf>,
+    tolerance: f64,
+    springs: Option<String>,
+    engine_dt: Option<f64>,
+    substeps: Option<usize>,
+) -> Result<(), Failure> {
+    use crate::scene::SpringMode;
+    let mut scene = Scene::load(path)?;
+    if !(tolerance > 0.0 && tolerance.is_finite()) {
+        return Err(Failure::Input(format!(
+            "--tolerance must be positive (got {tolerance})"
+        )));
+    }
+    if let Some(s) = springs {
+        scene.engine.springs = match s.as_str() {
+            "force" => SpringMode::Force,
+            "joint" => SpringMode::Joint,
+            _ => {
+                return Err(Failure::Input(format!(
+                    "--springs must be \"force\" or \"joint\" (got {s:?})"
+                )))
+            }
+        };
+    }
+    if let Some(dt) = engine_dt {
+        if !(dt > 0.0 && dt.is_finite()) {
+            return Err(Failure::Input(format!("--engine-dt must be positive (got {dt})")));
+        }
+        scene.engine.dt = dt;
+    }
+    if let Some(n) = substeps {
+        if !(1..=64).contains(&n) {
+            return Err(Failure::Input(format!(
+                "--substeps must be between 1 and 64 (got {n})"
+            )));
+        }
+        scene.engine.substeps = n;
+    }
+    // An output step that the engine cannot sample on is bad input (exit 2).
+    crate::engine::steps_per_sample(scene.engine.dt, scene.solver.output_dt)
+        .map_err(|e| Failure::Input(format!("{}: {e}", path.display())))?;
+    let cmp = crate::engine::compare::compare(&scene, tolerance).map_err(|e| match e {
+        crate::RunError::Output(m) => Failure::Io(m),
+        e => Failure::Simulation(format!("{}: {e}", path.display())),
+    })?;
+    let dir = out.unwrap_or_else(|| {
+        Path::new("out").join(format!(
+            "{}-compare",
+            path.file_stem().unwrap_or_default().to_string_lossy()
+        ))
+    });
+    let dir = OutDir::create(&dir)?;
+    let p = dir.file("compare.json");
+    write_atomic(&p, cmp.to_json().as_bytes()).map_err(io(&p))?;
+    print!("{}", cmp.table());
+    println!("wrote {}", p.display());
+    dir.keep();
+    Ok(())
 }
 
 fn cmd_table(backend: Backend, out: &Path) -> Result<(), Failure> {

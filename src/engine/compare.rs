@@ -1,1 +1,239 @@
-//! Cross-validation of the engine against the ODE backend (placeholder).
+//! Cross-validation of the engine backend against the ODE backend: both run one scene, the
+//! normalised contact forces are recorded in memory on the common output grid and compared
+//! sample by sample.
+
+use crate::model::Model;
+use crate::run::{Backend, Observer, RunError, RunStats};
+use crate::scene::Scene;
+use serde::Serialize;
+
+/// Default agreement tolerance on N/P0.
+pub const DEFAULT_TOLERANCE: f64 = 5e-3;
+
+/// An observer that keeps the time and every contact's N/P0 series in memory.
+#[derive(Clone, Debug, Default)]
+pub struct Recorder {
+    pub t: Vec<f64>,
+    /// One series per contact.
+    pub forces: Vec<Vec<f64>>,
+}
+
+impl Recorder {
+    pub fn new(model: &Model) -> Recorder {
+        Recorder {
+            t: Vec::new(),
+            forces: vec![Vec::new(); model.contacts.len()],
+        }
+    }
+}
+
+impl Observer for Recorder {
+    fn sample(&mut self, t: f64, _state: &[f64], forces: &[f64]) -> Result<(), String> {
+        self.t.push(t);
+        for (s, f) in self.forces.iter_mut().zip(forces) {
+            s.push(*f);
+        }
+        Ok(())
+    }
+}
+
+/// How one contact's normalised force differs between the backends.
+#[derive(Clone, Debug, Serialize)]
+pub struct ContactDiff {
+    pub contact: String,
+    /// max over samples of |engine - ode|.
+    pub max_abs: f64,
+    /// Time of the largest difference, s.
+    pub t_max_abs: f64,
+    /// RMS of engine - ode over the samples.
+    pub rms: f64,
+    pub mean_ode: f64,
+    pub mean_engine: f64,
+    /// mean(engine) - mean(ode).
+    pub mean_diff: f64,
+    pub pp_ode: f64,
+    pub pp_engine: f64,
+    /// pp(engine) - pp(ode).
+    pub pp_diff: f64,
+    /// Last sample time up to which |engine - ode| <= tolerance at every sample, s.
+    pub agree_until: f64,
+}
+
+/// The comparison of one scene (written as `compare.json`).
+#[derive(Clone, Debug, Serialize)]
+pub struct Comparison {
+    pub scene: String,
+    pub scene_file: String,
+    pub t_end: f64,
+    pub output_dt: f64,
+    pub samples: usize,
+    pub tolerance: f64,
+    pub engine_dt: f64,
+    pub engine_springs: String,
+    pub engine_substeps: usize,
+    pub engine_half_step_start: bool,
+    pub ode: RunStats,
+    pub engine: RunStats,
+    pub contacts: Vec<ContactDiff>,
+    /// Largest of the contacts' max_abs.
+    pub max_abs: f64,
+    /// Earliest of the contacts' agree_until: the backends agree within the tolerance on
+    /// every contact up to this time.
+    pub agree_until: f64,
+    /// Whether the backends agree within the tolerance over the whole span.
+    pub agree: bool,
+}
+
+impl Comparison {
+    pub fn to_json(&self) -> String {
+        let mut s = serde_json::to_string_pretty(self).expect("comparison serialises");
+        s.push('\n');
+        s
+    }
+
+    /// A short human-readable table.
+    pub fn table(&self) -> String {
+        use std::fmt::Write;
+        let mut o = String::new();
+        let _ = writeln!(
+            o,
+            "{}: engine (dt {:e} s, springs {}, {} substep(s)) vs ode, {} samples over {} s, tolerance {:e}",
+            self.scene,
+            self.engine_dt,
+            self.engine_springs,
+            self.engine_substeps,
+            self.samples,
+            self.t_end,
+            self.tolerance
+        );
+        let _ = writeln!(
+            o,
+            "wall time: ode {:.3} s ({} steps), engine {:.3} s ({} steps, {:.3} us/step incl. output)",
+            self.ode.wall_s,
+            self.ode.steps,
+            self.engine.wall_s,
+            self.engine.steps,
+            1e6 * self.engine.wall_s / self.engine.steps.max(1) as f64
+        );
+        let _ = writeln!(
+            o,
+            "{:<10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>12}",
+            "contact", "max|d|", "rms", "mean ode", "d mean", "pp ode", "d pp", "agree until"
+        );
+        for c in &self.contacts {
+            let _ = writeln!(
+                o,
+                "{:<10} {:>10.3e} {:>10.3e} {:>10.4} {:>10.2e} {:>10.4} {:>10.2e} {:>11.5}s",
+                c.contact, c.max_abs, c.rms, c.mean_ode, c.mean_diff, c.pp_ode, c.pp_diff, c.agree_until
+            );
+        }
+        if self.agree {
+            let _ = writeln!(o, "the backends agree within {:e} over the whole span", self.tolerance);
+        } else {
+            let _ = writeln!(
+                o,
+                "the backends agree within {:e} up to t = {} s only (of {} s)",
+                self.tolerance, self.agree_until, self.t_end
+            );
+        }
+        o
+    }
+}
+
+fn mean_pp(s: &[f64]) -> (f64, f64) {
+    let n = s.len().max(1) as f64;
+    let mean = s.iter().sum::<f64>() / n;
+    let (lo, hi) = s
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+    (mean, hi - lo)
+}
+
+/// Compare two recordings of `model` on the same grid.
+pub fn diffs(model: &Model, ode: &Recorder, engine: &Recorder, tol: f64) -> Result<Vec<ContactDiff>, RunError> {
+    if ode.t.len() != engine.t.len() {
+        return Err(RunError::Setup(format!(
+            "the backends produced {} and {} samples",
+            ode.t.len(),
+            engine.t.len()
+        )));
+    }
+    let t = &ode.t;
+    Ok(model
+        .contacts
+        .iter()
+        .enumerate()
+        .map(|(j, c)| {
+            let (a, b) = (&ode.forces[j], &engine.forces[j]);
+            let mut max_abs = 0.0;
+            let mut t_max = 0.0;
+            let mut sq = 0.0;
+            let mut agree_until = None;
+            let mut last_ok = 0.0;
+            for k in 0..a.len() {
+                let d = (b[k] - a[k]).abs();
+                if !(d <= max_abs) {
+                    max_abs = d;
+                    t_max = t[k];
+                }
+                sq += d * d;
+                if agree_until.is_none() {
+                    if d <= tol {
+                        last_ok = t[k];
+                    } else {
+                        agree_until = Some(last_ok);
+                    }
+                }
+            }
+            let (mo, po) = mean_pp(a);
+            let (me, pe) = mean_pp(b);
+            ContactDiff {
+                contact: c.name.clone(),
+                max_abs,
+                t_max_abs: t_max,
+                rms: (sq / a.len().max(1) as f64).sqrt(),
+                mean_ode: mo,
+                mean_engine: me,
+                mean_diff: me - mo,
+                pp_ode: po,
+                pp_engine: pe,
+                pp_diff: pe - po,
+                agree_until: agree_until.unwrap_or(last_ok),
+            }
+        })
+        .collect())
+}
+
+/// Run `scene` on both backends and compare the normalised contact forces.
+pub fn compare(scene: &Scene, tol: f64) -> Result<Comparison, RunError> {
+    let model = &scene.model;
+    let mut ode = Recorder::new(model);
+    let ode_stats = crate::simulate(scene, Backend::Ode, &mut ode)?;
+    let mut eng = Recorder::new(model);
+    let eng_stats = crate::simulate(scene, Backend::Engine, &mut eng)?;
+    let contacts = diffs(model, &ode, &eng, tol)?;
+    let max_abs = contacts.iter().map(|c| c.max_abs).fold(0.0, f64::max);
+    let agree_until = contacts
+        .iter()
+        .map(|c| c.agree_until)
+        .fold(f64::INFINITY, f64::min);
+    let agree = contacts.iter().all(|c| c.max_abs <= tol);
+    Ok(Comparison {
+        scene: scene.name.clone(),
+        scene_file: scene.path.display().to_string(),
+        t_end: scene.t_end,
+        output_dt: scene.solver.output_dt,
+        samples: ode.t.len(),
+        tolerance: tol,
+        engine_dt: scene.engine.dt,
+        engine_springs: format!("{:?}", scene.engine.springs).to_lowercase(),
+        engine_substeps: scene.engine.substeps,
+        engine_half_step_start: scene.engine.half_step_start,
+        ode: ode_stats,
+        engine: eng_stats,
+        contacts,
+        max_abs,
+        agree_until: if agree_until.is_finite() { agree_until } else { scene.t_end },
+        agree,
+    })
+}
