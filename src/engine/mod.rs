@@ -41,7 +41,10 @@
 //! friction law whose value depends on the speed (Stribeck); the paper's Coulomb law only
 //! uses the sign of the sliding speed.
 //!
-//! The step loop does not allocate (checked by a test with a counting allocator).
+//! The engine's own step code does not allocate. rapier 0.36 allocates two small blocks per
+//! step through its public API (its staged solver builds a `StageSync` each step, and the
+//! mutable body access needed to set user forces pushes onto a modified-bodies list that the
+//! pipeline drops each step); a test with a counting allocator pins that count.
 
 pub mod compare;
 
@@ -659,5 +662,12 @@ impl EngineWorld {
     /// The underlying rapier world (read only).
     pub fn physics(&self) -> &PhysicsWorld {
         &self.world
+    }
+}
+impl EngineWorld {
+    /// One bare rapier step with whatever user forces are set (no hook): for measurements.
+    #[doc(hidden)]
+    pub fn step_rapier_only(&mut self) {
+        self.world.step();
     }
 }

@@ -1,0 +1,494 @@
+//! The engine backend (rapier2d-f64 with force hooks) against exact solutions and against the
+//! ODE backend.
+
+use nalgebra::Vector2;
+use squeal::engine::compare::{compare, Comparison, Recorder};
+use squeal::engine::{run_model, EngineWorld};
+use squeal::laws::{CompliantContact, ContactLaw, Friction};
+use squeal::model::{Anchor, Body, Initial, Model, Slip, Spring, Start};
+use squeal::scene::{EngineSettings, SpringMode};
+use squeal::{Observer, Scene};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::path::Path;
+
+// ---------------------------------------------------------------- allocation counting
+
+struct Counting;
+
+thread_local! {
+    static ALLOCS: Cell<u64> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations() -> u64 {
+    ALLOCS.with(|c| c.get())
+}
+
+// ---------------------------------------------------------------- helpers
+
+fn scene_path(name: &str) -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes/paper")
+        .join(format!("{name}.toml"))
+}
+
+fn scene(name: &str, overrides: &[(&str, f64)]) -> Scene {
+    let p = scene_path(name);
+    let src = std::fs::read_to_string(&p).unwrap();
+    let ov: Vec<(String, f64)> = overrides.iter().map(|(k, v)| (k.to_string(), *v)).collect();
+    Scene::parse_with(&src, &p, &ov).unwrap()
+}
+
+fn settings(dt: f64, springs: SpringMode, substeps: usize) -> EngineSettings {
+    EngineSettings {
+        dt,
+        springs,
+        half_step_start: true,
+        substeps,
+    }
+}
+
+const K: f64 = 1.0e6;
+const M: f64 = 0.2;
+const A: f64 = 1.0e-4;
+
+/// One body on one vertical spring to the ground (no contacts), released from a displacement
+/// A along the spring: y(t) = A cos(w t), w = sqrt(k/m).
+fn oscillator() -> Model {
+    Model {
+        name: "oscillator".into(),
+        bodies: vec![Body {
+            name: "mass".into(),
+            mass: M,
+            inertia: 1e-4,
+            half_width: 0.01,
+            half_height: 0.01,
+            locked_rotation: false,
+            reference: [0.0, 0.0, 0.0],
+        }],
+        springs: vec![Spring {
+            name: "k".into(),
+            body: 0,
+            point: Vector2::zeros(),
+            anchor: Anchor::Ground(Vector2::new(0.0, 0.05)),
+            k: K,
+            free_length: 0.05,
+        }],
+        contacts: vec![],
+        disc_speed: 0.0,
+        friction: Friction::Coulomb { mu: 0.0 },
+        slip: Slip::Centre,
+        pretension: 1.0,
+        initial: Initial {
+            start: Start::Reference,
+            perturbation: [0.0, A, 0.0, 0.0, 0.0, 0.0],
+        },
+    }
+}
+
+/// Samples of (t, y, vy) of the first body.
+#[derive(Default)]
+struct Track(Vec<(f64, f64, f64)>);
+
+impl Observer for Track {
+    fn sample(&mut self, t: f64, s: &[f64], _: &[f64]) -> Result<(), String> {
+        self.0.push((t, s[1], s[4]));
+        Ok(())
+    }
+}
+
+/// Max position and velocity error relative to the amplitude, against the exact solution.
+fn oscillator_error(set: &EngineSettings, t_end: f64, output_dt: f64) -> (f64, f64) {
+    let mut tr = Track::default();
+    run_model(&oscillator(), set, t_end, output_dt, &mut tr).unwrap();
+    let w = (K / M).sqrt();
+    let mut ey: f64 = 0.0;
+    let mut ev: f64 = 0.0;
+    for &(t, y, v) in &tr.0 {
+        ey = ey.max((y - A * (w * t).cos()).abs() / A);
+        ev = ev.max((v + A * w * (w * t).sin()).abs() / (A * w));
+    }
+    (ey, ev)
+}
+
+/// Amplitude left (fraction of A) after `t_end`, from the last sample's position and velocity.
+fn amplitude_left(set: &EngineSettings, t_end: f64) -> f64 {
+    let mut tr = Track::default();
+    run_model(&oscillator(), set, t_end, 1e-4, &mut tr).unwrap();
+    let w = (K / M).sqrt();
+    let &(_, y, v) = tr.0.last().unwrap();
+    (y * y + (v / w) * (v / w)).sqrt() / A
+}
+
+fn check_agreement(c: &Comparison) {
+    print!("{}", c.table());
+    for d in &c.contacts {
+        assert!(
+            d.max_abs < 5e-3,
+            "{}: {} max |d| {:e}",
+            c.scene,
+            d.contact,
+            d.max_abs
+        );
+        assert!(
+            d.mean_diff.abs() < 2e-3,
+            "{}: {} mean diff {:e}",
+            c.scene,
+            d.contact,
+            d.mean_diff
+        );
+        assert!(
+            d.pp_diff.abs() < 2e-3,
+            "{}: {} pp diff {:e}",
+            c.scene,
+            d.contact,
+            d.pp_diff
+        );
+    }
+}
+
+// ---------------------------------------------------------------- exact solutions
+
+#[test]
+fn force_mode_oscillator_is_second_order_with_half_step_start() {
+    let dts = [4e-6, 2e-6, 1e-6];
+    let errs: Vec<(f64, f64)> = dts
+        .iter()
+        .map(|&dt| oscillator_error(&settings(dt, SpringMode::Force, 1), 0.01, 2e-5))
+        .collect();
+    for (dt, (ey, ev)) in dts.iter().zip(&errs) {
+        println!("force mode, half-step start, dt {dt:e}: max error/A position {ey:.3e}, velocity {ev:.3e}");
+    }
+    for i in 0..2 {
+        let oy = (errs[i].0 / errs[i + 1].0).log2();
+        let ov = (errs[i].1 / errs[i + 1].1).log2();
+        println!("observed order: position {oy:.3}, velocity {ov:.3}");
+        assert!((1.9..2.1).contains(&oy), "position order {oy}");
+        assert!((1.9..2.1).contains(&ov), "velocity order {ov}");
+    }
+    assert!(errs[2].0 < 1e-4);
+}
+
+#[test]
+fn force_mode_without_half_step_start_is_first_order() {
+    let mut errs = Vec::new();
+    for dt in [2e-6, 1e-6] {
+        let mut s = settings(dt, SpringMode::Force, 1);
+        s.half_step_start = false;
+        errs.push(oscillator_error(&s, 0.01, 2e-5).0);
+    }
+    let o = (errs[0] / errs[1]).log2();
+    println!("naive start: errors {errs:?}, order {o:.3}");
+    assert!((0.9..1.1).contains(&o), "order {o}");
+}
+
+#[test]
+fn force_mode_preserves_amplitude() {
+    let a = amplitude_left(&settings(1e-6, SpringMode::Force, 1), 0.1);
+    println!("force mode amplitude left after 0.1 s: {a}");
+    assert!((a - 1.0).abs() < 1e-5, "amplitude {a}");
+}
+
+#[test]
+fn joint_mode_damping_shrinks_with_dt_and_substeps() {
+    let w2 = K / M;
+    let t = 0.1;
+    let mut prev = 0.0;
+    let mut lns = Vec::new();
+    for dt in [4e-6, 2e-6, 1e-6] {
+        let a = amplitude_left(&settings(dt, SpringMode::Joint, 1), t);
+        let expect = (-w2 * dt * t / 2.0).exp();
+        println!("joint mode, dt {dt:e}, 1 substep: amplitude left after {t} s {a:.4} (backward Euler predicts {expect:.4})");
+        assert!(a > prev, "damping must shrink with dt");
+        prev = a;
+        lns.push(a.ln());
+    }
+    for i in 0..2 {
+        let r = lns[i] / lns[i + 1];
+        println!("log-decrement ratio as dt halves: {r:.3}");
+        assert!((1.8..2.2).contains(&r), "damping not first order in dt: {r}");
+    }
+    let mut prev = 0.0;
+    for n in [1, 2, 4, 8] {
+        let a = amplitude_left(&settings(1e-6, SpringMode::Joint, n), t);
+        println!("joint mode, dt 1e-6, {n} substeps: amplitude left {a:.4}");
+        assert!(a > prev);
+        prev = a;
+    }
+}
+
+// ---------------------------------------------------------------- the contact hook
+
+#[test]
+fn contact_hook_gives_the_exact_spring_and_friction_force() {
+    let sc = scene("case3", &[]);
+    let m = &sc.model;
+    let set = settings(1e-6, SpringMode::Force, 1);
+    let mut w = EngineWorld::new(m, &set).unwrap();
+    let h = m.bodies[0].half_height;
+    for (theta, gap) in [(0.0, 4.93e-3), (0.0, 5.2e-3), (0.004, 4.9e-3), (-0.01, 4.95e-3)] {
+        let yc = h + gap;
+        let y = [0.0123, yc, theta, 0.0, 0.0, 0.0];
+        w.set_state(&y);
+        w.evaluate().unwrap();
+        for (j, c) in m.contacts.iter().enumerate() {
+            let p = squeal::model::world_point(y[0], y[1], theta, c.point);
+            let l = p.y - c.face.level;
+            assert!(
+                (w.contact_lengths()[j] - l).abs() < 1e-16,
+                "length {} vs {l}",
+                w.contact_lengths()[j]
+            );
+            let law = CompliantContact {
+                spring: c.spring,
+                friction: m.friction,
+            };
+            let (n, f) = law.forces(l, m.disc_speed);
+            let got = w.contact_forces()[j];
+            assert!((got - n).abs() <= 1e-9 * n.abs().max(1.0), "N {got} vs {n}");
+            assert!((got * 0.39 - f).abs() <= 1e-9 * f.abs().max(1.0));
+        }
+        // Resultant: the contacts plus the support springs, as the ODE's load sum gives.
+        let sys = squeal::ode::System::new(m);
+        let mut q = [0.0; 9];
+        let engaged = [true; 8];
+        sys.loads(&y, &engaged, &mut q);
+        let ld = w.loads()[0];
+        for k in 0..3 {
+            let tol = 1e-9 * q[k].abs().max(1.0) + if k == 2 { 1e-9 } else { 0.0 };
+            assert!(
+                (ld[k] - q[k]).abs() <= tol,
+                "load {k}: engine {} vs ode {}",
+                ld[k],
+                q[k]
+            );
+        }
+    }
+}
+
+#[test]
+fn no_rapier_contact_impulse_acts_between_pad_and_disc() {
+    let sc = scene("case3", &[]);
+    let m = &sc.model;
+    let dt = 1e-6;
+    let set = settings(dt, SpringMode::Force, 1);
+    // The pad's collider overlaps the disc's by 1 mm (its edges 1 mm inside the disc) and
+    // moves into the disc at 0.5 m/s: a rigid contact would have to push back.
+    let h = m.bodies[0].half_height;
+    let vy0 = -0.5;
+    let y = [0.0, h - 1e-3, 0.0, 0.0, vy0, 0.0];
+    let mut w = EngineWorld::new(m, &set).unwrap();
+    w.set_state(&y);
+    w.evaluate().unwrap();
+    let ld = w.loads()[0];
+    assert!(w.contact_lengths()[0] < 0.0, "the edge is inside the disc");
+    w.step().unwrap();
+    assert_eq!(w.rapier_active_contacts(), 0);
+    assert_eq!(w.rapier_contact_impulse(), 0.0);
+    // The velocity change is exactly the hook's impulse.
+    let mut s = [0.0; 6];
+    w.raw_state(&mut s);
+    let b = &m.bodies[0];
+    for (got, want) in [
+        (s[3], dt * ld[0] / b.mass),
+        (s[4] - vy0, dt * ld[1] / b.mass),
+        (s[5], dt * ld[2] / b.inertia),
+    ] {
+        assert!((got - want).abs() <= 1e-12 * want.abs().max(1e-9), "{got} vs {want}");
+    }
+    // Control: with rapier's contacts left on, the same checks see rapier's contact act.
+    // (Contact law switched off, so that only rapier's contact can stop the pad.)
+    struct Off;
+    impl ContactLaw for Off {
+        fn forces(&self, _: f64, _: f64) -> (f64, f64) {
+            (0.0, 0.0)
+        }
+    }
+    let laws: Vec<Box<dyn ContactLaw>> = vec![Box::new(Off), Box::new(Off)];
+    let mut w = EngineWorld::with_laws(m, &set, laws).unwrap();
+    w.enable_rapier_contacts();
+    w.set_state(&y);
+    let mut s2 = [0.0; 6];
+    let mut seen: f64 = 0.0;
+    for k in 0..3 {
+        w.evaluate().unwrap();
+        let ld = w.loads()[0];
+        w.raw_state(&mut s2);
+        let v0 = s2[4];
+        w.step().unwrap();
+        w.raw_state(&mut s2);
+        println!(
+            "control step {k}, rapier contacts on: {} active pairs, impulse {:e} N s, vy change {:e} vs hook's {:e}",
+            w.rapier_active_contacts(),
+            w.rapier_contact_impulse(),
+            s2[4] - v0,
+            dt * ld[1] / b.mass
+        );
+        seen = seen.max(w.rapier_contact_impulse());
+    }
+    assert!(w.rapier_active_contacts() > 0);
+    assert!(seen > 0.0, "the control must see rapier's contact impulse");
+}
+
+/// The engine's own code allocates nothing per step. rapier 0.36 itself allocates two small
+/// blocks per step through its public API: `PhysicsPipeline::step` builds a `StageSync` (one
+/// Vec) in the staged solver every step, and any mutable access to a body (needed to reset and
+/// set its user force) pushes it onto the modified-bodies list, which the pipeline takes and
+/// drops every step. This test pins that count, so any allocation of ours would show.
+#[test]
+fn the_step_loop_allocates_nothing_beyond_rapiers_own_two_per_step() {
+    let sc = scene("case3", &[]);
+    let y0 = squeal::statics::initial_state(&sc.model).unwrap();
+    let mut w = EngineWorld::new(&sc.model, &sc.engine).unwrap();
+    w.start(&y0).unwrap();
+    let mut state = [0.0; 6];
+    let mut forces = [0.0; 2];
+    for _ in 0..100 {
+        w.step().unwrap();
+    }
+    let n = 2000;
+    // A bare rapier step, no body touched.
+    let before = allocations();
+    for _ in 0..n {
+        w.step_rapier_only();
+    }
+    let bare = allocations() - before;
+    // The engine step with its hook and a sample read-out.
+    let before = allocations();
+    for _ in 0..n {
+        w.step().unwrap();
+        w.state(&mut state);
+        w.normalised_contact_forces(&mut forces);
+    }
+    let full = allocations() - before;
+    println!("allocations in {n} steps: bare rapier step {bare}, engine step {full}");
+    assert_eq!(bare, n, "rapier's solver: one StageSync per step");
+    assert_eq!(full, 2 * n, "plus rapier's modified-body list; nothing of ours");
+}
+
+#[test]
+fn output_step_must_be_a_multiple_of_the_engine_step() {
+    let sc = scene("case3", &[("engine.dt", 3e-7)]);
+    let e = squeal::engine::run(&sc, &mut squeal::run::Discard).unwrap_err();
+    let msg = e.to_string();
+    assert!(msg.contains("whole multiple"), "{msg}");
+    let mut sc = scene("case3", &[]);
+    sc.engine.substeps = 4;
+    let e = squeal::engine::run(&sc, &mut squeal::run::Discard).unwrap_err();
+    assert!(e.to_string().contains("substeps"), "{e}");
+}
+
+#[test]
+fn divergence_is_reported_with_time_and_state() {
+    // A step far beyond the stability limit of the contact springs (w dt >> 2).
+    let sc = scene(
+        "case3",
+        &[("engine.dt", 1e-3), ("solver.output_dt", 1e-3), ("t_end", 5.0)],
+    );
+    match squeal::engine::run(&sc, &mut squeal::run::Discard) {
+        Err(squeal::RunError::Diverged { t, state, reason }) => {
+            println!("diverged at {t}: {reason}; {state}");
+            assert!(t > 0.0 && state.contains("pad: x ="));
+        }
+        other => panic!("expected divergence, got {other:?}"),
+    }
+}
+
+// ---------------------------------------------------------------- against the ODE
+
+#[test]
+fn engine_agrees_with_ode_on_cases_2_3_4() {
+    for c in ["case2", "case3", "case4"] {
+        check_agreement(&compare(&scene(c, &[]), 5e-3).unwrap());
+    }
+}
+
+#[test]
+fn engine_agrees_with_ode_on_the_prior_model() {
+    for c in ["prior-case1", "prior-case2", "prior-case3", "prior-case4"] {
+        check_agreement(&compare(&scene(c, &[]), 5e-3).unwrap());
+    }
+}
+
+#[test]
+fn case1_agrees_over_the_first_20_ms() {
+    let c = compare(&scene("case1", &[("t_end", 0.03)]), 5e-3).unwrap();
+    print!("{}", c.table());
+    assert!(c.agree_until >= 0.02, "agrees only up to {} s", c.agree_until);
+}
+
+#[test]
+fn halving_the_engine_step_cuts_the_difference_by_3_or_more_on_case3() {
+    let a = compare(&scene("case3", &[]), 5e-3).unwrap().max_abs;
+    let b = compare(&scene("case3", &[("engine.dt", 5e-7)]), 5e-3)
+        .unwrap()
+        .max_abs;
+    println!("case 3 max |d|: dt 1e-6 {a:e}, dt 5e-7 {b:e}, ratio {:.3}", a / b);
+    assert!(a / b >= 3.0, "ratio {}", a / b);
+}
+
+#[test]
+fn a_user_contact_law_plugs_in() {
+    /// Twice the paper's contact stiffness, no friction.
+    struct Stiff(squeal::laws::ContactSpring);
+    impl ContactLaw for Stiff {
+        fn forces(&self, l: f64, _v: f64) -> (f64, f64) {
+            (2.0 * self.0.normal_force(l), 0.0)
+        }
+    }
+    let sc = scene("case3", &[]);
+    let laws: Vec<Box<dyn ContactLaw>> = sc
+        .model
+        .contacts
+        .iter()
+        .map(|c| Box::new(Stiff(c.spring)) as Box<dyn ContactLaw>)
+        .collect();
+    let mut w = EngineWorld::with_laws(&sc.model, &sc.engine, laws).unwrap();
+    let y = squeal::statics::initial_state(&sc.model).unwrap();
+    w.set_state(&y);
+    w.evaluate().unwrap();
+    let mut r = Recorder::new(&sc.model);
+    r.sample(0.0, &y, w.contact_forces()).unwrap();
+    let sys = squeal::ode::System::new(&sc.model);
+    let mut n = [0.0; 8];
+    sys.contact_forces(&y, &[true; 8], &mut n);
+    assert!((r.forces[0][0] - 2.0 * n[0]).abs() < 1e-9 * n[0]);
+    assert!((r.forces[1][0] - 2.0 * n[1]).abs() < 1e-9 * n[1]);
+}
+
+/// Engine step cost, force mode, one pad (run with --ignored --nocapture; timing is noisy).
+#[test]
+#[ignore]
+fn step_cost() {
+    for (name, springs) in [
+        ("case3", SpringMode::Force),
+        ("case3", SpringMode::Joint),
+        ("prior-case1", SpringMode::Force),
+    ] {
+        let mut sc = scene(name, &[("t_end", 0.2), ("solver.output_dt", 1e-3)]);
+        sc.engine.springs = springs;
+        let mut best = f64::INFINITY;
+        for _ in 0..3 {
+            let st = squeal::engine::run(&sc, &mut squeal::run::Discard).unwrap();
+            best = best.min(st.wall_s / st.steps as f64);
+        }
+        println!("{name} {springs:?}: {:.3} us/step (best of 3, 200k steps)", best * 1e6);
+    }
+}
