@@ -491,4 +491,21 @@ fn step_cost() {
         }
         println!("{name} {springs:?}: {:.3} us/step (best of 3, 200k steps)", best * 1e6);
     }
+    // Split: the hook alone and a bare rapier step (forces left as set), case 3, force mode.
+    let sc = scene("case3", &[]);
+    let y0 = squeal::statics::initial_state(&sc.model).unwrap();
+    let mut w = EngineWorld::new(&sc.model, &sc.engine).unwrap();
+    w.start(&y0).unwrap();
+    let n = 200_000;
+    let t = std::time::Instant::now();
+    for _ in 0..n {
+        w.evaluate().unwrap();
+    }
+    let hook = t.elapsed().as_secs_f64() / n as f64;
+    let t = std::time::Instant::now();
+    for _ in 0..n {
+        w.step_rapier_only();
+    }
+    let bare = t.elapsed().as_secs_f64() / n as f64;
+    println!("case3 force: hook evaluation {:.3} us, bare rapier step {:.3} us", hook * 1e6, bare * 1e6);
 }
