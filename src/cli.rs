@@ -183,6 +183,11 @@ fn cmd_run(
     no_csv: bool,
 ) -> Result<(), Failure> {
     let scene = Scene::load(path)?;
+    if backend == Backend::Engine {
+        // An output step that the engine cannot sample on is bad input (exit 2).
+        crate::engine::steps_per_sample(scene.engine.dt, scene.solver.output_dt)
+            .map_err(|e| Failure::Input(format!("{}: {e}", path.display())))?;
+    }
     let dir = out.unwrap_or_else(|| Path::new("out").join(path.file_stem().unwrap_or_default()));
     let dir = OutDir::create(&dir)?;
     let mut stats = Statistics::new(&scene.model, 0.0);

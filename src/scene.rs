@@ -433,7 +433,7 @@ fn line_col(src: &str, at: usize) -> (usize, usize) {
 
 /// Pull the key out of a serde message such as "unknown field `foo`" or "missing field `bar`".
 fn key_in_message(msg: &str) -> Option<String> {
-    let start = msg.find('`')? + 1;
+    let start = msg.find("field `")? + "field `".len();
     let end = start + msg[start..].find('`')?;
     Some(msg[start..end].to_string())
 }
@@ -531,7 +531,13 @@ impl Scene {
             })?;
         }
         let text = toml::to_string(&table).expect("a parsed table serialises");
-        Scene::parse(&text, path)
+        // Line numbers would point into the rewritten text: name the overrides instead.
+        Scene::parse(&text, path).map_err(|mut e| {
+            e.line = None;
+            let list: Vec<String> = overrides.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+            e.message = format!("{} (with {})", e.message, list.join(", "));
+            e
+        })
     }
 
     /// A one-paragraph description of what the scene holds (for `squeal check`).
@@ -595,6 +601,9 @@ impl Scene {
     }
 }
 
+/// Scene keys that take integers.
+const INTEGER_KEYS: [&str; 2] = ["engine.substeps", "solver.max_steps"];
+
 /// Set the numeric value at a dotted path (`a.b.c`, or `a.b[1]` inside an array).
 fn set_key(table: &mut toml::Table, key: &str, value: f64) -> Result<(), String> {
     let parts: Vec<&str> = key.split('.').collect();
@@ -627,7 +636,13 @@ fn set_key(table: &mut toml::Table, key: &str, value: f64) -> Result<(), String>
             .ok_or_else(|| format!("index {idx} out of range"))?;
         *slot = toml::Value::Float(value);
     } else {
-        cur.insert(last.to_string(), toml::Value::Float(value));
+        // Integer keys (substeps, max_steps) stay integers when the value is whole.
+        let v = match cur.get(last) {
+            _ if INTEGER_KEYS.contains(&key) && value.fract() == 0.0 && value.abs() < 9e15 => toml::Value::Integer(value as i64),
+            Some(toml::Value::Integer(_)) if value.fract() == 0.0 && value.abs() < 9e15 => toml::Value::Integer(value as i64),
+            _ => toml::Value::Float(value),
+        };
+        cur.insert(last.to_string(), v);
     }
     Ok(())
 }

@@ -603,3 +603,13 @@ fn two_pad_caliper_scene_runs_and_balances() {
     );
     assert_eq!(st.states().len(), 2);
 }
+
+#[test]
+fn integer_keys_can_be_overridden() {
+    let s = paper("case3", &[("engine.substeps", 4.0), ("solver.max_steps", 1000.0)]);
+    assert_eq!(s.engine.substeps, 4);
+    assert_eq!(s.solver.max_steps, 1000);
+    let src = std::fs::read_to_string(format!("{}/scenes/paper/case3.toml", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let e = Scene::parse_with(&src, Path::new("case3.toml"), &[("engine.substeps".into(), 2.5)]).unwrap_err();
+    assert_eq!(e.key.as_deref(), Some("engine.substeps"), "{e}");
+}
