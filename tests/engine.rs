@@ -509,3 +509,12 @@ fn step_cost() {
     let bare = t.elapsed().as_secs_f64() / n as f64;
     println!("case3 force: hook evaluation {:.3} us, bare rapier step {:.3} us", hook * 1e6, bare * 1e6);
 }
+
+/// Three bodies, springs anchored to another body, contacts on both disc faces: the general
+/// model runs on the engine and agrees with the ODE like the paper's pad.
+#[test]
+fn engine_agrees_with_ode_on_the_two_pad_caliper() {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/caliper/two-pad.toml");
+    let s = Scene::load(&p).unwrap();
+    check_agreement(&compare(&s, 5e-3).unwrap());
+}
