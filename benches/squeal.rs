@@ -102,6 +102,12 @@ fn runs(c: &mut Criterion) {
         b.iter(|| squeal::analysis::table::reproduce(Backend::Ode).unwrap())
     });
     g.finish();
+    let mut g = c.benchmark_group("run_engine");
+    g.sample_size(10);
+    let case3 = paper("case3", &[]);
+    g.bench_function("engine_case3_dt1e-6", |b| b.iter(|| squeal::simulate(&case3, Backend::Engine, &mut Discard).unwrap()));
+    g.bench_function("engine_case1_0.3s_dt1e-6", |b| b.iter(|| squeal::simulate(&case1, Backend::Engine, &mut Discard).unwrap()));
+    g.finish();
 }
 
 /// Keeps only the normalised contact forces (for error measurement).
