@@ -1,6 +1,9 @@
 //! Analyses of runs: streaming statistics of the contact forces (the paper's mean and
 //! peak-to-peak, contact-loss fractions, the four contact states) and Table 1.
 
+pub mod spectrum;
+pub mod stability;
+pub mod sweep;
 pub mod table;
 
 use crate::model::Model;

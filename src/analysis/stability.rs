@@ -1,0 +1,557 @@
+//! Linear stability of a static equilibrium: complex eigenvalue analysis (CEA), the brake
+//! engineer's standard squeal-propensity check.
+//!
+//! The first-order system dy/dt = f(y) is linearised about the static equilibrium with
+//! friction acting (`statics::equilibrium(model, friction)`, slip speed V, at rest). Only the
+//! free coordinates enter: a locked rotation (the prior model's particle) has a zero row and
+//! column and is dropped, so the reduced state is z = (q, dq/dt) with q the free
+//! coordinates. Its Jacobian
+//!
+//! ```text
+//!     A = [ 0   I ]      K-block: d(acceleration)/dq,  C-block: d(acceleration)/d(dq/dt)
+//!         [ K   C ]
+//! ```
+//!
+//! is found by central differences of [`System::derivative`] (the kinematic rows are exact);
+//! its error is estimated by Richardson's comparison of steps h and 2h (truncation O(h^2),
+//! so `|J_h - J_2h| / 3`), and the eigenvalues of both are compared as a second, direct
+//! estimate of what the finite differences cost in the eigenvalues. With Coulomb friction
+//! the C-block is exactly zero (mu does not depend on the sliding speed near V).
+//!
+//! Each eigenvalue s = sigma + i omega is a mode: frequency omega / 2 pi (Hz), growth rate
+//! sigma (1/s). The equilibrium is unstable when some sigma exceeds [`GROWTH_TOLERANCE`] x
+//! the spectral radius (the Schur rounding level). The mechanism is named from the
+//! spectrum's structure: **mode coupling** (flutter) when the unstable eigenvalue has a
+//! partner at the same frequency with the opposite growth rate (two modes merged, the
+//! signature of a non-symmetric friction stiffness with C = 0), **divergence** when the
+//! unstable eigenvalue is real, **negative damping** otherwise (a falling mu(v) curve).
+
+use crate::laws::Friction;
+use crate::model::{Model, BODY_DOF, MAX_CONTACTS};
+use crate::ode::System;
+use crate::statics;
+use nalgebra::{Complex, DMatrix, SMatrix, Schur};
+use serde::Serialize;
+
+/// An eigenvalue's real part counts as growth when above this fraction of the spectral
+/// radius (the rounding level of the Schur decomposition on the balanced matrix is ~1e-15).
+pub const GROWTH_TOLERANCE: f64 = 1e-8;
+/// Bound on the Francis QR iterations of the Schur decomposition.
+pub const MAX_SCHUR_ITERATIONS: usize = 10_000;
+/// Finite-difference steps: positions (m), angles (rad), velocities (m/s, rad/s). The
+/// smooth contact switch varies over 1/sigma = 1 um, far above these.
+pub const FD_STEP_POSITION: f64 = 1e-9;
+pub const FD_STEP_ANGLE: f64 = 1e-8;
+pub const FD_STEP_VELOCITY: f64 = 1e-6;
+
+/// Why a stability analysis failed.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum StabilityError {
+    #[error("{0}")]
+    Equilibrium(#[from] statics::EquilibriumError),
+    #[error("Schur decomposition did not converge in {MAX_SCHUR_ITERATIONS} iterations")]
+    NoConvergence,
+    #[error("matrix of size {0} not supported (even sizes 2 to 18)")]
+    Size(usize),
+    #[error("non-finite Jacobian entry (row {0}, column {1})")]
+    NonFinite(usize, usize),
+}
+
+/// The linearisation of a model about its static equilibrium with friction.
+#[derive(Clone, Debug)]
+pub struct Linearisation {
+    /// Free coordinates (body, component 0 = x, 1 = y, 2 = theta).
+    pub coords: Vec<(usize, usize)>,
+    /// Their names, e.g. `pad.theta`.
+    pub names: Vec<String>,
+    /// The full equilibrium state (6 per body, at rest).
+    pub state: Vec<f64>,
+    /// Equilibrium residual relative to P0 (from the Newton solve).
+    pub residual: f64,
+    /// Contact forces N/P0 at the equilibrium, in model order.
+    pub contact_forces: Vec<f64>,
+    /// Reduced first-order Jacobian (2n x 2n, positions then velocities), step h.
+    pub matrix: DMatrix<f64>,
+    /// The same with steps 2h (for error estimates).
+    pub matrix_2h: DMatrix<f64>,
+    /// Richardson estimate of the relative Jacobian error: per row max |J_h - J_2h| / 3
+    /// over max |J_h|, the largest over rows.
+    pub jacobian_rel_error: f64,
+    /// Whether the velocity (damping) block is exactly zero.
+    pub undamped: bool,
+}
+
+/// Free coordinates of a model (locked rotations dropped).
+pub fn free_coords(model: &Model) -> Vec<(usize, usize)> {
+    let mut v = Vec::new();
+    for (b, body) in model.bodies.iter().enumerate() {
+        v.push((b, 0));
+        v.push((b, 1));
+        if !body.locked_rotation {
+            v.push((b, 2));
+        }
+    }
+    v
+}
+
+fn fd_jacobian(sys: &System, coords: &[(usize, usize)], y0: &[f64], engaged: &[bool], scale: f64) -> DMatrix<f64> {
+    let n = coords.len();
+    let mut a = DMatrix::zeros(2 * n, 2 * n);
+    for i in 0..n {
+        a[(i, n + i)] = 1.0;
+    }
+    let mut dyp = vec![0.0; y0.len()];
+    let mut dym = vec![0.0; y0.len()];
+    for j in 0..2 * n {
+        let (b, k) = coords[j % n];
+        let vel = j >= n;
+        let idx = BODY_DOF * b + k + if vel { 3 } else { 0 };
+        let h = scale
+            * if vel {
+                FD_STEP_VELOCITY
+            } else if k == 2 {
+                FD_STEP_ANGLE
+            } else {
+                FD_STEP_POSITION
+            };
+        let mut yp = y0.to_vec();
+        let mut ym = y0.to_vec();
+        yp[idx] += h;
+        ym[idx] -= h;
+        let h2 = yp[idx] - ym[idx];
+        sys.derivative(&yp, engaged, &mut dyp);
+        sys.derivative(&ym, engaged, &mut dym);
+        for (i, &(bi, ki)) in coords.iter().enumerate() {
+            let r = BODY_DOF * bi + 3 + ki;
+            a[(n + i, j)] = (dyp[r] - dym[r]) / h2;
+        }
+    }
+    a
+}
+
+/// Linearise `model` about its static equilibrium with `friction` acting.
+pub fn linearise(model: &Model, friction: Friction) -> Result<Linearisation, StabilityError> {
+    let eq = statics::equilibrium(model, friction)?;
+    let sys = System::with_friction(model, friction);
+    let coords = free_coords(model);
+    // Hard switches frozen at their equilibrium state (as the statics decide them).
+    let mut l = [0.0; MAX_CONTACTS];
+    sys.contact_lengths(&eq.state, &mut l);
+    let engaged: Vec<bool> = model
+        .contacts
+        .iter()
+        .enumerate()
+        .map(|(j, c)| c.spring.gap(l[j]) < 0.0)
+        .collect();
+    let mut f = vec![0.0; model.contacts.len()];
+    sys.contact_forces(&eq.state, &engaged, &mut f);
+    f.iter_mut().for_each(|v| *v /= model.pretension);
+    let a = fd_jacobian(&sys, &coords, &eq.state, &engaged, 1.0);
+    let a2 = fd_jacobian(&sys, &coords, &eq.state, &engaged, 2.0);
+    let n = coords.len();
+    for i in 0..2 * n {
+        for j in 0..2 * n {
+            if !a[(i, j)].is_finite() {
+                return Err(StabilityError::NonFinite(i, j));
+            }
+        }
+    }
+    let mut rel: f64 = 0.0;
+    for i in n..2 * n {
+        let big = (0..2 * n).map(|j| a[(i, j)].abs()).fold(0.0, f64::max);
+        let d = (0..2 * n)
+            .map(|j| (a[(i, j)] - a2[(i, j)]).abs() / 3.0)
+            .fold(0.0, f64::max);
+        if big > 0.0 {
+            rel = rel.max(d / big);
+        }
+    }
+    let undamped = (n..2 * n).all(|i| (n..2 * n).all(|j| a[(i, j)] == 0.0));
+    let names = coords
+        .iter()
+        .map(|&(b, k)| format!("{}.{}", model.bodies[b].name, ["x", "y", "theta"][k]))
+        .collect();
+    Ok(Linearisation {
+        coords,
+        names,
+        state: eq.state,
+        residual: eq.residual,
+        contact_forces: f,
+        matrix: a,
+        matrix_2h: a2,
+        jacobian_rel_error: rel,
+        undamped,
+    })
+}
+
+/// Parlett-Reinsch balancing by powers of two (exact in floating point): a diagonal
+/// similarity D^-1 A D that evens out row and column norms, so that the Schur rounding
+/// (relative to the matrix norm) does not swamp the small growth rates of a badly scaled
+/// mechanical system (unit entries beside stiffness/mass entries of 1e10).
+pub fn balance(a: &DMatrix<f64>) -> DMatrix<f64> {
+    let mut m = a.clone();
+    let n = m.nrows();
+    for _ in 0..100 {
+        let mut done = true;
+        for i in 0..n {
+            let c: f64 = (0..n).filter(|&k| k != i).map(|k| m[(k, i)].abs()).sum();
+            let r: f64 = (0..n).filter(|&k| k != i).map(|k| m[(i, k)].abs()).sum();
+            if c == 0.0 || r == 0.0 {
+                continue;
+            }
+            let mut f = 1.0;
+            let s = c + r;
+            let (mut c2, mut r2) = (c, r);
+            while c2 < r2 / 2.0 {
+                c2 *= 2.0;
+                r2 /= 2.0;
+                f *= 2.0;
+            }
+            while c2 > r2 * 2.0 {
+                c2 /= 2.0;
+                r2 *= 2.0;
+                f /= 2.0;
+            }
+            if (c2 + r2) < 0.95 * s {
+                done = false;
+                for k in 0..n {
+                    m[(i, k)] /= f;
+                    m[(k, i)] *= f;
+                }
+            }
+        }
+        if done {
+            break;
+        }
+    }
+    m
+}
+
+macro_rules! eig_sizes {
+    ($a:expr, $($n:literal),*) => {
+        match $a.nrows() {
+            $($n => {
+                let m = SMatrix::<f64, $n, $n>::from_iterator($a.iter().cloned());
+                Schur::try_new(m, f64::EPSILON, MAX_SCHUR_ITERATIONS)
+                    .map(|s| s.complex_eigenvalues().iter().cloned().collect::<Vec<_>>())
+                    .ok_or(StabilityError::NoConvergence)
+            })*
+            n => Err(StabilityError::Size(n)),
+        }
+    };
+}
+
+/// Complex eigenvalues of a square real matrix (size 1..=18: up to 3 bodies).
+///
+/// An undamped second-order system's matrix `[[0, I], [K, 0]]` (exact zeros and identity,
+/// as [`linearise`] builds it for Coulomb friction) is solved in half size: s^2 = mu_k, the
+/// eigenvalues of K, so s = +-sqrt(mu_k). This keeps the spectrum's symmetry exact (a real
+/// negative mu_k gives a purely imaginary pair; a complex one the quadruple +-s, +-conj(s)
+/// of mode coupling) and halves the work. Any other matrix goes to
+/// [`eigenvalues_general`]. Sorted by imaginary part, then real part.
+pub fn eigenvalues(a: &DMatrix<f64>) -> Result<Vec<Complex<f64>>, StabilityError> {
+    assert!(a.is_square());
+    let n2 = a.nrows();
+    if n2 % 2 == 0 && n2 > 0 {
+        let n = n2 / 2;
+        let structured = (0..n).all(|i| {
+            (0..n).all(|j| {
+                a[(i, j)] == 0.0
+                    && a[(i, n + j)] == if i == j { 1.0 } else { 0.0 }
+                    && a[(n + i, n + j)] == 0.0
+            })
+        });
+        if structured {
+            let k = a.view((n, 0), (n, n)).clone_owned();
+            let mut v = Vec::with_capacity(n2);
+            for m in schur_eigenvalues(&balance(&k))? {
+                let s = m.sqrt();
+                v.push(s);
+                v.push(-s);
+            }
+            sort(&mut v);
+            return Ok(v);
+        }
+    }
+    eigenvalues_general(a)
+}
+
+/// Complex eigenvalues of any square real matrix by a bounded real Schur decomposition
+/// (Francis QR, at most MAX_SCHUR_ITERATIONS) of a balanced stack copy. Accurate to
+/// ~eps |A| for simple eigenvalues, but only ~sqrt(eps |A|) at a defective (Jordan)
+/// eigenvalue such as the exact merging point of mode coupling.
+pub fn eigenvalues_general(a: &DMatrix<f64>) -> Result<Vec<Complex<f64>>, StabilityError> {
+    let mut v = schur_eigenvalues(&balance(a))?;
+    sort(&mut v);
+    Ok(v)
+}
+
+fn schur_eigenvalues(b: &DMatrix<f64>) -> Result<Vec<Complex<f64>>, StabilityError> {
+    eig_sizes!(b, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18)
+}
+
+fn sort(v: &mut [Complex<f64>]) {
+    v.sort_by(|x, y| x.im.total_cmp(&y.im).then(x.re.total_cmp(&y.re)));
+}
+
+/// One mode: an eigenvalue with non-negative imaginary part.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Mode {
+    /// Im(s) / 2 pi, Hz.
+    pub frequency_hz: f64,
+    /// Re(s), 1/s: positive grows.
+    pub growth_rate: f64,
+    /// -Re(s) / |s| (negative: the mode grows).
+    pub damping_ratio: f64,
+}
+
+/// The modes of a spectrum: one eigenvalue of each conjugate pair (Im >= 0), real
+/// eigenvalues as modes of zero frequency; sorted by frequency, then growth rate.
+pub fn modes(eigs: &[Complex<f64>]) -> Vec<Mode> {
+    let radius = eigs.iter().map(|e| e.norm()).fold(0.0, f64::max);
+    let tiny = 1e-12 * radius;
+    let mut out: Vec<Mode> = eigs
+        .iter()
+        .filter(|e| e.im > tiny || e.im.abs() <= tiny)
+        .map(|e| Mode {
+            frequency_hz: e.im.max(0.0) / (2.0 * std::f64::consts::PI),
+            growth_rate: e.re,
+            damping_ratio: if e.norm() > 0.0 { -e.re / e.norm() } else { 0.0 },
+        })
+        .collect();
+    out.sort_by(|a, b| {
+        a.frequency_hz
+            .total_cmp(&b.frequency_hz)
+            .then(a.growth_rate.total_cmp(&b.growth_rate))
+    });
+    out
+}
+
+/// How an unstable equilibrium goes unstable.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Mechanism {
+    /// Two modes merged in frequency: eigenvalues s and -conj(s) (flutter).
+    ModeCoupling,
+    /// A real positive eigenvalue (static instability).
+    Divergence,
+    /// A complex eigenvalue without a mirrored partner (negative damping, e.g. Stribeck).
+    NegativeDamping,
+}
+
+/// The stability of one equilibrium.
+#[derive(Clone, Debug, Serialize)]
+pub struct Analysis {
+    pub mu: f64,
+    /// Free coordinates of the reduced system.
+    pub coordinates: Vec<String>,
+    /// Equilibrium positions of the free coordinates (m, rad).
+    pub equilibrium: Vec<f64>,
+    pub equilibrium_residual: f64,
+    /// Contact forces N/P0 at the equilibrium, by contact in model order.
+    pub contact_forces: Vec<f64>,
+    pub modes: Vec<Mode>,
+    /// Largest real part over all eigenvalues, 1/s.
+    pub max_growth_rate: f64,
+    /// The growth threshold used: GROWTH_TOLERANCE x spectral radius, 1/s.
+    pub growth_threshold: f64,
+    pub unstable: bool,
+    pub mechanism: Option<Mechanism>,
+    /// Frequency of the fastest-growing mode, Hz (when unstable).
+    pub unstable_frequency_hz: Option<f64>,
+    /// Richardson estimate of the Jacobian's relative error.
+    pub jacobian_rel_error: f64,
+    /// Largest eigenvalue difference (1/s, as |ds|) between the Jacobians of steps h and 2h.
+    pub eigenvalue_fd_change: f64,
+    /// Whether the damping (velocity) block of the Jacobian is exactly zero.
+    pub undamped: bool,
+}
+
+/// Classify the spectrum `eigs` (all 2n eigenvalues).
+pub fn classify(eigs: &[Complex<f64>]) -> (f64, f64, bool, Option<Mechanism>, Option<f64>) {
+    let radius = eigs.iter().map(|e| e.norm()).fold(0.0, f64::max);
+    let thr = GROWTH_TOLERANCE * radius;
+    let top = eigs
+        .iter()
+        .copied()
+        .max_by(|a, b| a.re.total_cmp(&b.re).then(a.im.abs().total_cmp(&b.im.abs())))
+        .unwrap_or_default();
+    let unstable = top.re > thr;
+    let mechanism = unstable.then(|| {
+        if top.im.abs() <= thr {
+            Mechanism::Divergence
+        } else {
+            let partner = eigs.iter().any(|e| {
+                (e.im.abs() - top.im.abs()).abs() <= 1e-6 * top.im.abs() + thr
+                    && (e.re + top.re).abs() <= 1e-3 * top.re + thr
+            });
+            if partner {
+                Mechanism::ModeCoupling
+            } else {
+                Mechanism::NegativeDamping
+            }
+        }
+    });
+    let f = unstable.then(|| top.im.abs() / (2.0 * std::f64::consts::PI));
+    (top.re, thr, unstable, mechanism, f)
+}
+
+/// Largest distance from each eigenvalue of `a` to the nearest of `b`.
+fn spectrum_distance(a: &[Complex<f64>], b: &[Complex<f64>]) -> f64 {
+    a.iter()
+        .map(|x| b.iter().map(|y| (x - y).norm()).fold(f64::INFINITY, f64::min))
+        .fold(0.0, f64::max)
+}
+
+/// Complex eigenvalue analysis of `model` about its equilibrium with `friction`.
+pub fn analyse(model: &Model, friction: Friction) -> Result<Analysis, StabilityError> {
+    let lin = linearise(model, friction)?;
+    let eigs = eigenvalues(&lin.matrix)?;
+    let eigs2 = eigenvalues(&lin.matrix_2h)?;
+    let (max_growth, thr, unstable, mechanism, f) = classify(&eigs);
+    Ok(Analysis {
+        mu: friction.nominal_mu(),
+        coordinates: lin.names.clone(),
+        equilibrium: lin
+            .coords
+            .iter()
+            .map(|&(b, k)| lin.state[BODY_DOF * b + k])
+            .collect(),
+        equilibrium_residual: lin.residual,
+        contact_forces: lin.contact_forces.clone(),
+        modes: modes(&eigs),
+        max_growth_rate: max_growth,
+        growth_threshold: thr,
+        unstable,
+        mechanism,
+        unstable_frequency_hz: f,
+        jacobian_rel_error: lin.jacobian_rel_error,
+        eigenvalue_fd_change: spectrum_distance(&eigs, &eigs2).max(spectrum_distance(&eigs2, &eigs)),
+        undamped: lin.undamped,
+    })
+}
+
+/// Largest linear growth rate (1/s) of `model` at its own friction (for sweeps).
+pub fn max_growth_rate(model: &Model) -> Result<f64, StabilityError> {
+    let lin = linearise(model, model.friction)?;
+    let eigs = eigenvalues(&lin.matrix)?;
+    Ok(classify(&eigs).0)
+}
+
+/// One point of a mu sweep.
+#[derive(Clone, Debug, Serialize)]
+pub struct LocusPoint {
+    pub mu: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub modes: Option<Vec<Mode>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_growth_rate: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub unstable: Option<bool>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+}
+
+/// Where the first mode goes unstable as mu grows.
+#[derive(Clone, Debug, Serialize)]
+pub struct Onset {
+    /// Critical mu, refined by bisection between the last stable and first unstable grid
+    /// points (to `mu_tolerance`).
+    pub critical_mu: f64,
+    pub mu_tolerance: f64,
+    pub mechanism: Option<Mechanism>,
+    /// Frequency at which the modes merge (of the unstable mode just past the onset), Hz.
+    pub frequency_hz: f64,
+    /// The two modes (frequencies at the last stable grid mu, Hz) nearest the merge
+    /// frequency: the pair that couples.
+    pub merging_modes_hz: Option<[f64; 2]>,
+}
+
+/// Eigenvalue loci over mu (Coulomb friction of coefficient mu replacing the model's law).
+#[derive(Clone, Debug, Serialize)]
+pub struct Loci {
+    pub points: Vec<LocusPoint>,
+    /// None when no grid point is unstable (or the first one already is: then `unstable_from_start`).
+    pub onset: Option<Onset>,
+    pub unstable_from_start: bool,
+}
+
+fn coulomb(mu: f64) -> Friction {
+    Friction::Coulomb { mu }
+}
+
+/// Eigenvalue loci of `model` at each mu of `mus` (increasing), and the critical mu.
+pub fn loci(model: &Model, mus: &[f64]) -> Loci {
+    let runs: Vec<Result<Analysis, StabilityError>> =
+        mus.iter().map(|&mu| analyse(model, coulomb(mu))).collect();
+    let points = mus
+        .iter()
+        .zip(&runs)
+        .map(|(&mu, r)| match r {
+            Ok(a) => LocusPoint {
+                mu,
+                modes: Some(a.modes.clone()),
+                max_growth_rate: Some(a.max_growth_rate),
+                unstable: Some(a.unstable),
+                error: None,
+            },
+            Err(e) => LocusPoint {
+                mu,
+                modes: None,
+                max_growth_rate: None,
+                unstable: None,
+                error: Some(e.to_string()),
+            },
+        })
+        .collect();
+    let mut onset = None;
+    let mut unstable_from_start = false;
+    let first = runs.iter().position(|r| matches!(r, Ok(a) if a.unstable));
+    if let Some(i) = first {
+        let prev = (0..i).rev().find(|&k| matches!(&runs[k], Ok(a) if !a.unstable));
+        match prev {
+            None => unstable_from_start = true,
+            Some(k) => {
+                let (mut lo, mut hi) = (mus[k], mus[i]);
+                let tol = 1e-9 * hi.abs().max(1e-3);
+                let mut hi_an = runs[i].as_ref().unwrap().clone();
+                while hi - lo > tol {
+                    let mid = 0.5 * (lo + hi);
+                    match analyse(model, coulomb(mid)) {
+                        Ok(a) if a.unstable => {
+                            hi = mid;
+                            hi_an = a;
+                        }
+                        Ok(_) => lo = mid,
+                        Err(_) => break,
+                    }
+                }
+                let f = hi_an.unstable_frequency_hz.unwrap_or(0.0);
+                let stable = runs[k].as_ref().unwrap();
+                let mut near: Vec<f64> = stable
+                    .modes
+                    .iter()
+                    .map(|m| m.frequency_hz)
+                    .filter(|&x| x > 0.0)
+                    .collect();
+                near.sort_by(|a, b| (a - f).abs().total_cmp(&(b - f).abs()));
+                let merging = (near.len() >= 2).then(|| {
+                    let (a, b) = (near[0].min(near[1]), near[0].max(near[1]));
+                    [a, b]
+                });
+                onset = Some(Onset {
+                    critical_mu: 0.5 * (lo + hi),
+                    mu_tolerance: hi - lo,
+                    mechanism: hi_an.mechanism,
+                    frequency_hz: f,
+                    merging_modes_hz: merging,
+                });
+            }
+        }
+    }
+    Loci {
+        points,
+        onset,
+        unstable_from_start,
+    }
+}
