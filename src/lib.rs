@@ -13,6 +13,7 @@ pub mod laws;
 pub mod model;
 pub mod ode;
 pub mod output;
+pub mod plot;
 pub mod run;
 pub mod scene;
 pub mod statics;

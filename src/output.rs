@@ -124,6 +124,10 @@ pub struct Summary {
     pub states: Option<StateFractions>,
     /// Contact states of every pad, by body name.
     pub body_states: BTreeMap<String, StateFractions>,
+    /// Spectrum of each contact force (dominant frequency), by contact name; filled by
+    /// the caller that buffered the forces (`analysis::spectrum::ForceBuffer`).
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub spectrum: BTreeMap<String, crate::analysis::spectrum::SpectrumSummary>,
 }
 
 impl Summary {
@@ -145,6 +149,7 @@ impl Summary {
             contacts: stats.contacts().into_iter().collect(),
             states: (body_states.len() == 1).then(|| *body_states.values().next().unwrap()),
             body_states,
+            spectrum: BTreeMap::new(),
         }
     }
 

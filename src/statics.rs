@@ -56,6 +56,16 @@ fn residual(sys: &System, coords: &[(usize, usize)], y: &[f64], scale: &[f64]) -
 /// Static equilibrium of `model` at rest, with `friction` acting (slip speed V), by Newton's
 /// method from the reference configuration with a central-difference Jacobian.
 pub fn equilibrium(model: &Model, friction: Friction) -> Result<Equilibrium, EquilibriumError> {
+    equilibrium_from(model, friction, &model.reference_state())
+}
+
+/// As [`equilibrium`], with Newton started from the state `start` (e.g. the equilibrium at a
+/// nearby friction coefficient, for continuation).
+pub fn equilibrium_from(
+    model: &Model,
+    friction: Friction,
+    start: &[f64],
+) -> Result<Equilibrium, EquilibriumError> {
     let sys = System::with_friction(model, friction);
     let coords = free_coords(model);
     let lever: Vec<f64> = coords
@@ -69,7 +79,7 @@ pub fn equilibrium(model: &Model, friction: Friction) -> Result<Equilibrium, Equ
             }
         })
         .collect();
-    let mut y = model.reference_state();
+    let mut y = start.to_vec();
     let p0 = model.pretension;
     let norm = |r: &DVector<f64>| r.amax() / p0;
     let mut r = residual(&sys, &coords, &y, &lever);

@@ -1,0 +1,239 @@
+//! Spectra of the contact forces: the dominant frequency of each (real FFT of the
+//! mean-removed, Hann-windowed series after an optional transient cut).
+//!
+//! The [`ForceBuffer`] observer keeps the series with bounded memory: at most `cap`
+//! samples per contact. When the buffer fills, adjacent pairs are averaged and every later
+//! sample is accumulated in boxes of the doubled stride, so the series stays uniformly
+//! sampled at `stride x dt` (a box average: a crude anti-alias filter, first null at the
+//! new sampling rate). With the default cap of 2^16, a 0.01 s run at 1e-6 s (10 001
+//! samples) is kept whole; the 0.3 s case-1 run (300 001) ends at stride 8 (8 us, Nyquist
+//! 62.5 kHz, far above the pad's kHz modes), 65 536 x 8 bytes = 512 KiB per contact.
+
+use crate::model::Model;
+use crate::run::Observer;
+use realfft::RealFftPlanner;
+use serde::Serialize;
+
+/// Default most samples kept per contact by [`ForceBuffer`].
+pub const DEFAULT_CAP: usize = 1 << 16;
+
+/// A uniformly sampled series.
+#[derive(Clone, Debug, Default)]
+pub struct Series {
+    pub dt: f64,
+    /// Time of the first value, s.
+    pub t0: f64,
+    pub values: Vec<f64>,
+}
+
+/// Buffers every contact force (N/P0) from `t_from` on, decimating to stay within `cap`.
+#[derive(Clone, Debug)]
+pub struct ForceBuffer {
+    names: Vec<String>,
+    cap: usize,
+    dt: f64,
+    t_from: f64,
+    t0: Option<f64>,
+    stride: usize,
+    in_box: usize,
+    acc: Vec<f64>,
+    data: Vec<Vec<f64>>,
+}
+
+impl ForceBuffer {
+    /// A buffer for `model`'s contacts sampled every `dt`, counting samples at t >= `t_from`,
+    /// keeping at most `cap` (>= 2, even) values per contact.
+    pub fn new(model: &Model, dt: f64, t_from: f64, cap: usize) -> ForceBuffer {
+        let nc = model.contacts.len();
+        ForceBuffer {
+            names: model.contacts.iter().map(|c| c.name.clone()).collect(),
+            cap: cap.max(2) & !1,
+            dt,
+            t_from,
+            t0: None,
+            stride: 1,
+            in_box: 0,
+            acc: vec![0.0; nc],
+            data: vec![Vec::new(); nc],
+        }
+    }
+
+    /// The buffered series of each contact, by name in model order.
+    pub fn series(&self) -> Vec<(String, Series)> {
+        self.names
+            .iter()
+            .zip(&self.data)
+            .map(|(n, d)| {
+                (
+                    n.clone(),
+                    Series {
+                        dt: self.dt * self.stride as f64,
+                        t0: self.t0.unwrap_or(0.0),
+                        values: d.clone(),
+                    },
+                )
+            })
+            .collect()
+    }
+
+    /// Current decimation stride (1: every sample kept).
+    pub fn stride(&self) -> usize {
+        self.stride
+    }
+
+    /// Dominant frequency of each contact's force, by name in model order.
+    pub fn dominant(&self) -> Vec<(String, SpectrumSummary)> {
+        self.series()
+            .into_iter()
+            .map(|(n, s)| {
+                let p = dominant(&s.values, s.dt);
+                (
+                    n,
+                    SpectrumSummary {
+                        dominant_hz: p.map(|p| p.frequency_hz),
+                        amplitude: p.map(|p| p.amplitude),
+                        resolution_hz: resolution(s.values.len(), s.dt),
+                        samples: s.values.len(),
+                        sample_dt: s.dt,
+                        from_s: self.t_from,
+                    },
+                )
+            })
+            .collect()
+    }
+}
+
+impl Observer for ForceBuffer {
+    fn sample(&mut self, t: f64, _state: &[f64], forces: &[f64]) -> Result<(), String> {
+        if t < self.t_from {
+            return Ok(());
+        }
+        if self.t0.is_none() {
+            self.t0 = Some(t);
+        }
+        for (a, f) in self.acc.iter_mut().zip(forces) {
+            *a += f;
+        }
+        self.in_box += 1;
+        if self.in_box < self.stride {
+            return Ok(());
+        }
+        let k = self.stride as f64;
+        for (d, a) in self.data.iter_mut().zip(self.acc.iter_mut()) {
+            d.push(*a / k);
+            *a = 0.0;
+        }
+        self.in_box = 0;
+        if self.data.first().is_some_and(|d| d.len() >= self.cap) {
+            for d in &mut self.data {
+                let half: Vec<f64> = d.chunks_exact(2).map(|p| 0.5 * (p[0] + p[1])).collect();
+                *d = half;
+            }
+            self.stride *= 2;
+        }
+        Ok(())
+    }
+}
+
+/// What summary.json reports of one contact force's spectrum.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct SpectrumSummary {
+    /// Frequency of the largest spectral peak (Gaussian interpolation between bins), Hz;
+    /// null when the force does not vary.
+    pub dominant_hz: Option<f64>,
+    /// Its amplitude (N/P0, Hann-corrected single-sided estimate).
+    pub amplitude: Option<f64>,
+    /// Bin spacing 1 / (samples x sample_dt), Hz.
+    pub resolution_hz: f64,
+    pub samples: usize,
+    pub sample_dt: f64,
+    /// Transient cut: samples before this time are left out, s.
+    pub from_s: f64,
+}
+
+/// FFT bin spacing of `n` samples `dt` apart, Hz.
+pub fn resolution(n: usize, dt: f64) -> f64 {
+    if n == 0 {
+        f64::NAN
+    } else {
+        1.0 / (n as f64 * dt)
+    }
+}
+
+/// Single-sided amplitude spectrum of `x` (mean removed, Hann window, amplitudes corrected
+/// for the window's coherent gain): (frequencies Hz, amplitudes).
+pub fn amplitude_spectrum(x: &[f64], dt: f64) -> (Vec<f64>, Vec<f64>) {
+    let n = x.len();
+    if n < 4 {
+        return (Vec::new(), Vec::new());
+    }
+    let mean = x.iter().sum::<f64>() / n as f64;
+    let mut buf: Vec<f64> = x
+        .iter()
+        .enumerate()
+        .map(|(i, v)| {
+            let w = 0.5 - 0.5 * (2.0 * std::f64::consts::PI * i as f64 / n as f64).cos();
+            (v - mean) * w
+        })
+        .collect();
+    let mut planner = RealFftPlanner::<f64>::new();
+    let fft = planner.plan_fft_forward(n);
+    let mut out = fft.make_output_vec();
+    fft.process(&mut buf, &mut out).expect("lengths from the plan");
+    // Hann coherent gain 1/2: amplitude of a tone = 2 |X_k| / (n/2).
+    let scale = 4.0 / n as f64;
+    let df = resolution(n, dt);
+    let f = (0..out.len()).map(|k| k as f64 * df).collect();
+    let a = out.iter().map(|c| c.norm() * scale).collect();
+    (f, a)
+}
+
+/// A spectral peak.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Peak {
+    pub frequency_hz: f64,
+    pub amplitude: f64,
+}
+
+/// Frequency of bin `k` refined by a parabola through the log magnitudes of bins k-1..k+1
+/// (Gaussian interpolation; bias below 0.05 bin for the Hann window).
+fn refine(a: &[f64], k: usize, df: f64) -> f64 {
+    if k == 0 || k + 1 >= a.len() || a[k - 1] <= 0.0 || a[k + 1] <= 0.0 {
+        return k as f64 * df;
+    }
+    let (l, c, r) = (a[k - 1].ln(), a[k].ln(), a[k + 1].ln());
+    let den = l - 2.0 * c + r;
+    let d = if den < 0.0 { 0.5 * (l - r) / den } else { 0.0 };
+    (k as f64 + d.clamp(-0.5, 0.5)) * df
+}
+
+/// The `count` largest local maxima of the spectrum of `x` (bin 0 excluded), largest first.
+pub fn peaks(x: &[f64], dt: f64, count: usize) -> Vec<Peak> {
+    let (_, a) = amplitude_spectrum(x, dt);
+    if a.len() < 3 {
+        return Vec::new();
+    }
+    let df = resolution(x.len(), dt);
+    let top = a.iter().skip(1).cloned().fold(0.0, f64::max);
+    let scale = x.iter().map(|v| v.abs()).fold(0.0, f64::max).max(f64::MIN_POSITIVE);
+    if top <= 1e-12 * scale {
+        return Vec::new();
+    }
+    let mut p: Vec<(usize, f64)> = (1..a.len())
+        .filter(|&k| a[k] >= a[k - 1] && (k + 1 >= a.len() || a[k] > a[k + 1]))
+        .map(|k| (k, a[k]))
+        .collect();
+    p.sort_by(|x, y| y.1.total_cmp(&x.1).then(x.0.cmp(&y.0)));
+    p.into_iter()
+        .take(count)
+        .map(|(k, v)| Peak {
+            frequency_hz: refine(&a, k, df),
+            amplitude: v,
+        })
+        .collect()
+}
+
+/// The dominant (largest) spectral peak of `x`, or None when `x` does not vary.
+pub fn dominant(x: &[f64], dt: f64) -> Option<Peak> {
+    peaks(x, dt, 1).into_iter().next()
+}

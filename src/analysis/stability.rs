@@ -79,6 +79,8 @@ pub struct Linearisation {
     pub jacobian_rel_error: f64,
     /// Whether the velocity (damping) block is exactly zero.
     pub undamped: bool,
+    /// Whether the equilibrium needed continuation in mu (direct Newton failed).
+    pub continued: bool,
 }
 
 /// Free coordinates of a model (locked rotations dropped).
@@ -129,9 +131,46 @@ fn fd_jacobian(sys: &System, coords: &[(usize, usize)], y0: &[f64], engaged: &[b
     a
 }
 
+/// Steps of the fallback continuation in mu (see [`friction_equilibrium`]).
+pub const CONTINUATION_STEPS: usize = 64;
+
+/// The static equilibrium with `friction`: Newton from the reference configuration
+/// (`statics::equilibrium`), or, when that fails for Coulomb friction, by continuation in
+/// mu from the frictionless equilibrium (CONTINUATION_STEPS equal steps, each Newton
+/// started from the previous solution). Returns the equilibrium and whether continuation
+/// was needed; the error names the last mu reached.
+pub fn friction_equilibrium(
+    model: &Model,
+    friction: Friction,
+) -> Result<(statics::Equilibrium, bool), StabilityError> {
+    let direct = match statics::equilibrium(model, friction) {
+        Ok(e) => return Ok((e, false)),
+        Err(e) => e,
+    };
+    let Friction::Coulomb { mu } = friction else {
+        return Err(direct.into());
+    };
+    let mut eq = statics::equilibrium(model, friction.off())?;
+    for k in 1..=CONTINUATION_STEPS {
+        let m = mu * k as f64 / CONTINUATION_STEPS as f64;
+        match statics::equilibrium_from(model, Friction::Coulomb { mu: m }, &eq.state) {
+            Ok(e) => eq = e,
+            Err(e) => {
+                let reached = mu * (k - 1) as f64 / CONTINUATION_STEPS as f64;
+                return Err(statics::EquilibriumError(format!(
+                    "{}; continuation from mu = 0 reached mu = {reached:.4} and failed at mu = {m:.4}: {}",
+                    direct.0, e.0
+                ))
+                .into());
+            }
+        }
+    }
+    Ok((eq, true))
+}
+
 /// Linearise `model` about its static equilibrium with `friction` acting.
 pub fn linearise(model: &Model, friction: Friction) -> Result<Linearisation, StabilityError> {
-    let eq = statics::equilibrium(model, friction)?;
+    let (eq, continued) = friction_equilibrium(model, friction)?;
     let sys = System::with_friction(model, friction);
     let coords = free_coords(model);
     // Hard switches frozen at their equilibrium state (as the statics decide them).
@@ -181,6 +220,7 @@ pub fn linearise(model: &Model, friction: Friction) -> Result<Linearisation, Sta
         matrix_2h: a2,
         jacobian_rel_error: rel,
         undamped,
+        continued,
     })
 }
 
@@ -365,6 +405,8 @@ pub struct Analysis {
     pub eigenvalue_fd_change: f64,
     /// Whether the damping (velocity) block of the Jacobian is exactly zero.
     pub undamped: bool,
+    /// Whether the equilibrium was reached by continuation in mu (direct Newton failed).
+    pub equilibrium_by_continuation: bool,
 }
 
 /// Classify the spectrum `eigs` (all 2n eigenvalues).
@@ -428,6 +470,7 @@ pub fn analyse(model: &Model, friction: Friction) -> Result<Analysis, StabilityE
         jacobian_rel_error: lin.jacobian_rel_error,
         eigenvalue_fd_change: spectrum_distance(&eigs, &eigs2).max(spectrum_distance(&eigs2, &eigs)),
         undamped: lin.undamped,
+        equilibrium_by_continuation: lin.continued,
     })
 }
 
@@ -474,6 +517,21 @@ pub struct Loci {
     /// None when no grid point is unstable (or the first one already is: then `unstable_from_start`).
     pub onset: Option<Onset>,
     pub unstable_from_start: bool,
+    /// Where the static equilibrium with friction stops existing as mu grows (a fold: the
+    /// lowest mode softens to zero frequency, a divergence instability), if it does.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub equilibrium_lost: Option<EquilibriumLost>,
+}
+
+/// The end of the equilibrium branch, refined by bisection.
+#[derive(Clone, Debug, Serialize)]
+pub struct EquilibriumLost {
+    /// Largest mu found with an equilibrium, and smallest without (bisection bracket).
+    pub last_mu_with: f64,
+    pub first_mu_without: f64,
+    /// Lowest modal frequency at `last_mu_with`, Hz (tends to 0 at a fold).
+    pub lowest_frequency_hz: f64,
+    pub growth_rate_there: f64,
 }
 
 fn coulomb(mu: f64) -> Friction {
@@ -549,9 +607,34 @@ pub fn loci(model: &Model, mus: &[f64]) -> Loci {
             }
         }
     }
+    let mut equilibrium_lost = None;
+    if let Some(f) = runs.iter().position(|r| r.is_err()) {
+        if let Some(k) = (0..f).rev().find(|&k| runs[k].is_ok()) {
+            let (mut lo, mut hi) = (mus[k], mus[f]);
+            let mut lo_an = runs[k].as_ref().unwrap().clone();
+            let tol = 1e-7 * hi.abs().max(1e-3);
+            while hi - lo > tol {
+                let mid = 0.5 * (lo + hi);
+                match analyse(model, coulomb(mid)) {
+                    Ok(a) => {
+                        lo = mid;
+                        lo_an = a;
+                    }
+                    Err(_) => hi = mid,
+                }
+            }
+            equilibrium_lost = Some(EquilibriumLost {
+                last_mu_with: lo,
+                first_mu_without: hi,
+                lowest_frequency_hz: lo_an.modes.first().map_or(f64::NAN, |m| m.frequency_hz),
+                growth_rate_there: lo_an.max_growth_rate,
+            });
+        }
+    }
     Loci {
         points,
         onset,
         unstable_from_start,
+        equilibrium_lost,
     }
 }

@@ -1,0 +1,437 @@
+//! Parameter sweeps: a scene run over a grid of any numeric scene keys (re-parsed with
+//! [`Scene::parse_with`] at each point), in parallel, with per-point summaries only (never
+//! time histories), written as one CSV row per grid point.
+//!
+//! The grid is the Cartesian product of the axes in the order given, the first axis
+//! outermost; point `i` is the same point whatever the thread count or shard. A shard
+//! `K/N` runs the points with `i % N == K - 1` (round robin, so neighbouring, similarly
+//! expensive points spread over the shards); [`merge`] joins shard outputs back into the
+//! bytes a single run writes.
+
+use super::spectrum::{ForceBuffer, DEFAULT_CAP};
+use super::stability;
+use super::Statistics;
+use crate::run::Backend;
+use crate::scene::Scene;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// One swept key and its values.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Axis {
+    /// Dotted scene key, e.g. `support.a1_deg`, `contact.k[0]`, `friction.mu`, `t_end`.
+    pub key: String,
+    pub values: Vec<f64>,
+}
+
+/// Parse `FROM:TO:STEP` (inclusive, values `FROM + i STEP` computed without accumulation),
+/// a comma list `A,B,C`, or a single value.
+pub fn parse_values(s: &str) -> Result<Vec<f64>, String> {
+    let num = |t: &str| -> Result<f64, String> {
+        let v: f64 = t
+            .trim()
+            .parse()
+            .map_err(|_| format!("`{t}` is not a number"))?;
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(format!("`{t}` is not finite"))
+        }
+    };
+    if s.contains(':') {
+        let p: Vec<&str> = s.split(':').collect();
+        if p.len() != 3 {
+            return Err(format!("`{s}`: expected FROM:TO:STEP"));
+        }
+        let (a, b, h) = (num(p[0])?, num(p[1])?, num(p[2])?);
+        if h == 0.0 || (b - a) * h < 0.0 {
+            return Err(format!("`{s}`: STEP must be non-zero and lead from FROM to TO"));
+        }
+        let n = ((b - a) / h + 1e-9).floor() as usize + 1;
+        if n > 1_000_000 {
+            return Err(format!("`{s}`: {n} values is too many"));
+        }
+        // Rounded to 12 significant digits, so 0:0.5:0.01 gives 0.09, not 0.09000000000000001.
+        Ok((0..n)
+            .map(|i| {
+                let v = a + i as f64 * h;
+                format!("{v:.11e}").parse().expect("a formatted float parses")
+            })
+            .collect())
+    } else {
+        s.split(',').map(num).collect()
+    }
+}
+
+/// The sweep grid.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Grid {
+    pub axes: Vec<Axis>,
+}
+
+impl Grid {
+    /// Number of grid points.
+    pub fn len(&self) -> usize {
+        self.axes.iter().map(|a| a.values.len()).product()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// Values of point `i` (first axis outermost, last fastest).
+    pub fn point(&self, mut i: usize) -> Vec<f64> {
+        let mut v = vec![0.0; self.axes.len()];
+        for (k, a) in self.axes.iter().enumerate().rev() {
+            let n = a.values.len();
+            v[k] = a.values[i % n];
+            i /= n;
+        }
+        v
+    }
+    /// The (key, value) overrides of point `i`.
+    pub fn overrides(&self, i: usize) -> Vec<(String, f64)> {
+        self.axes
+            .iter()
+            .map(|a| a.key.clone())
+            .zip(self.point(i))
+            .collect()
+    }
+}
+
+/// A slice `k` of `n` (1-based) of the grid.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    pub k: usize,
+    pub n: usize,
+}
+
+impl Shard {
+    pub const ALL: Shard = Shard { k: 1, n: 1 };
+    /// Parse `K/N`, 1 <= K <= N.
+    pub fn parse(s: &str) -> Result<Shard, String> {
+        let (a, b) = s
+            .split_once('/')
+            .ok_or_else(|| format!("`{s}`: expected K/N"))?;
+        let k: usize = a.trim().parse().map_err(|_| format!("`{s}`: bad K"))?;
+        let n: usize = b.trim().parse().map_err(|_| format!("`{s}`: bad N"))?;
+        if n == 0 || k == 0 || k > n {
+            return Err(format!("`{s}`: need 1 <= K <= N"));
+        }
+        Ok(Shard { k, n })
+    }
+    /// The grid indices of this shard, increasing.
+    pub fn indices(&self, total: usize) -> Vec<usize> {
+        (self.k - 1..total).step_by(self.n).collect()
+    }
+}
+
+/// What a sweep runs.
+#[derive(Clone, Debug)]
+pub struct Spec {
+    /// Scene text and its path (for messages and the manifest).
+    pub scene_src: String,
+    pub scene_path: PathBuf,
+    pub grid: Grid,
+    pub backend: Backend,
+    /// Transient cut of the spectra, s (the statistics count every sample, as `run` does).
+    pub transient: f64,
+}
+
+/// One row of sweep.csv (all cells already formatted).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Row {
+    pub index: usize,
+    pub cells: Vec<String>,
+}
+
+/// FNV-1a 64 of the scene text: the manifest's check that shards ran the same scene.
+pub fn fingerprint(s: &str) -> String {
+    let mut h: u64 = 0xcbf29ce484222325;
+    for b in s.bytes() {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x100000001b3);
+    }
+    format!("{h:016x}")
+}
+
+/// Columns of sweep.csv for `base` (the scene at the grid's first point).
+pub fn header(base: &Scene, grid: &Grid) -> Vec<String> {
+    let mut h = vec!["index".to_string()];
+    h.extend(grid.axes.iter().map(|a| a.key.clone()));
+    for c in &base.model.contacts {
+        for s in ["mean", "pp", "min", "max", "in_contact", "dominant_hz"] {
+            h.push(format!("{}.{s}", c.name));
+        }
+    }
+    for b in 0..base.model.bodies.len() {
+        if base.model.contacts_of(b).len() >= 2 {
+            for s in ["both", "leading_only", "trailing_only", "none"] {
+                h.push(format!("{}.{s}", base.model.bodies[b].name));
+            }
+        }
+    }
+    h.push("max_growth_rate".into());
+    h.push("error".into());
+    h
+}
+
+fn fmt(v: f64) -> String {
+    format!("{v}")
+}
+
+/// Run grid point `i` of `spec` (its row has `width` cells after the index).
+pub fn run_point(spec: &Spec, i: usize, width: usize) -> Row {
+    let point = spec.grid.point(i);
+    let mut cells: Vec<String> = point.iter().map(|v| fmt(*v)).collect();
+    let n_metrics = width - cells.len() - 1;
+    let mut errors = Vec::new();
+    match Scene::parse_with(&spec.scene_src, &spec.scene_path, &spec.grid.overrides(i)) {
+        Err(e) => {
+            cells.extend(std::iter::repeat_n(String::new(), n_metrics));
+            errors.push(format!("scene: {e}"));
+        }
+        Ok(scene) => {
+            let mut stats = Statistics::new(&scene.model, 0.0);
+            let mut buf =
+                ForceBuffer::new(&scene.model, scene.solver.output_dt, spec.transient, DEFAULT_CAP);
+            let run = crate::simulate(&scene, spec.backend, &mut (&mut stats, &mut buf));
+            let mut m = Vec::with_capacity(n_metrics);
+            match run {
+                Ok(_) => {
+                    let dom = buf.dominant();
+                    for ((_, c), (_, d)) in stats.contacts().iter().zip(&dom) {
+                        m.extend([c.mean, c.pp, c.min, c.max, c.in_contact].map(fmt));
+                        m.push(d.dominant_hz.map(fmt).unwrap_or_default());
+                    }
+                    for f in stats.states().values() {
+                        m.extend([f.both, f.leading_only, f.trailing_only, f.none].map(fmt));
+                    }
+                }
+                Err(e) => errors.push(format!("run: {e}")),
+            }
+            m.resize(n_metrics - 1, String::new());
+            match stability::max_growth_rate(&scene.model) {
+                Ok(g) => m.push(fmt(g)),
+                Err(e) => {
+                    m.push(String::new());
+                    errors.push(format!("stability: {e}"));
+                }
+            }
+            cells.extend(m);
+        }
+    }
+    cells.push(errors.join("; ").replace(['\n', '\r'], " "));
+    let mut all = vec![i.to_string()];
+    all.extend(cells);
+    Row {
+        index: i,
+        cells: all,
+    }
+}
+
+/// The manifest written beside sweep.csv (`sweep.json`): what was swept, so shards can be
+/// checked and merged. Holds nothing run-dependent (no wall time), so a merged sweep's
+/// manifest equals a single run's.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    pub scene_file: String,
+    pub scene_fingerprint: String,
+    pub backend: String,
+    pub transient_s: f64,
+    pub grid: Grid,
+    pub points: usize,
+    pub shard: Shard,
+    pub columns: Vec<String>,
+}
+
+impl Manifest {
+    pub fn to_json(&self) -> String {
+        let mut s = serde_json::to_string_pretty(self).expect("manifest serialises");
+        s.push('\n');
+        s
+    }
+}
+
+/// A finished sweep (or shard of one).
+pub struct Output {
+    pub manifest: Manifest,
+    pub rows: Vec<Row>,
+}
+
+/// Check the scene and keys at the grid's first point and build the header.
+pub fn prepare(spec: &Spec) -> Result<Vec<String>, crate::SceneError> {
+    let base = Scene::parse_with(&spec.scene_src, &spec.scene_path, &spec.grid.overrides(0))?;
+    Ok(header(&base, &spec.grid))
+}
+
+/// Run `shard` of the sweep on a local pool of `jobs` threads; `progress` is called once
+/// per finished point (from worker threads). Rows come back in grid order.
+pub fn run(
+    spec: &Spec,
+    shard: Shard,
+    jobs: usize,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Output, crate::SceneError> {
+    let columns = prepare(spec)?;
+    let width = columns.len() - 1;
+    let idx = shard.indices(spec.grid.len());
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs.max(1))
+        .build()
+        .expect("thread pool");
+    let rows: Vec<Row> = pool.install(|| {
+        idx.par_iter()
+            .map(|&i| {
+                let r = run_point(spec, i, width);
+                progress();
+                r
+            })
+            .collect()
+    });
+    Ok(Output {
+        manifest: Manifest {
+            scene_file: spec.scene_path.display().to_string(),
+            scene_fingerprint: fingerprint(&spec.scene_src),
+            backend: spec.backend.to_string(),
+            transient_s: spec.transient,
+            points: spec.grid.len(),
+            grid: spec.grid.clone(),
+            shard,
+            columns,
+        },
+        rows,
+    })
+}
+
+/// sweep.csv text: header, then rows (RFC 4180 quoting where needed).
+pub fn csv_text(columns: &[String], rows: &[Row]) -> String {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(columns).expect("in-memory write");
+    for r in rows {
+        w.write_record(&r.cells).expect("in-memory write");
+    }
+    String::from_utf8(w.into_inner().expect("in-memory flush")).expect("utf-8 cells")
+}
+
+/// Read a sweep directory (sweep.json + sweep.csv).
+pub fn read_dir(dir: &Path) -> Result<Output, String> {
+    let mp = dir.join("sweep.json");
+    let text = std::fs::read_to_string(&mp).map_err(|e| format!("{}: {e}", mp.display()))?;
+    let manifest: Manifest =
+        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", mp.display()))?;
+    let cp = dir.join("sweep.csv");
+    let mut rd = csv::Reader::from_path(&cp).map_err(|e| format!("{}: {e}", cp.display()))?;
+    let head: Vec<String> = rd
+        .headers()
+        .map_err(|e| format!("{}: {e}", cp.display()))?
+        .iter()
+        .map(String::from)
+        .collect();
+    if head != manifest.columns {
+        return Err(format!("{}: columns differ from its sweep.json", cp.display()));
+    }
+    let mut rows = Vec::new();
+    for rec in rd.records() {
+        let rec = rec.map_err(|e| format!("{}: {e}", cp.display()))?;
+        let cells: Vec<String> = rec.iter().map(String::from).collect();
+        let index: usize = cells
+            .first()
+            .and_then(|c| c.parse().ok())
+            .ok_or_else(|| format!("{}: row without an index", cp.display()))?;
+        rows.push(Row { index, cells });
+    }
+    Ok(Output { manifest, rows })
+}
+
+/// Join shard outputs into the complete sweep: same scene, grid and columns, every shard
+/// 1..N exactly once, every grid point exactly once.
+pub fn merge(parts: Vec<Output>) -> Result<Output, String> {
+    let first = parts.first().ok_or("no shard directories given")?;
+    let n = first.manifest.shard.n;
+    let mut seen = vec![false; n];
+    for p in &parts {
+        let m = &p.manifest;
+        let f = &first.manifest;
+        if m.scene_fingerprint != f.scene_fingerprint
+            || m.grid != f.grid
+            || m.columns != f.columns
+            || m.backend != f.backend
+            || m.transient_s != f.transient_s
+            || m.scene_file != f.scene_file
+        {
+            return Err(format!(
+                "shard {}/{} is not from the same sweep as shard {}/{}",
+                m.shard.k, m.shard.n, f.shard.k, f.shard.n
+            ));
+        }
+        if m.shard.n != n {
+            return Err(format!("shard counts differ ({} and {n})", m.shard.n));
+        }
+        if std::mem::replace(&mut seen[m.shard.k - 1], true) {
+            return Err(format!("shard {}/{n} given twice", m.shard.k));
+        }
+    }
+    if let Some(k) = seen.iter().position(|s| !s) {
+        return Err(format!("shard {}/{n} is missing", k + 1));
+    }
+    let total = first.manifest.points;
+    let mut manifest = first.manifest.clone();
+    manifest.shard = Shard::ALL;
+    let mut slots: Vec<Option<Row>> = vec![None; total];
+    for p in parts {
+        for r in p.rows {
+            let i = r.index;
+            if i >= total {
+                return Err(format!("row index {i} beyond the grid's {total} points"));
+            }
+            if slots[i].replace(r).is_some() {
+                return Err(format!("grid point {i} appears twice"));
+            }
+        }
+    }
+    let rows = slots
+        .into_iter()
+        .enumerate()
+        .map(|(i, r)| r.ok_or_else(|| format!("grid point {i} is missing")))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(Output { manifest, rows })
+}
+
+/// A metric's values over the rows: a column by name, or `<contact>.loss` = 1 - in_contact.
+/// Empty or unparsable cells are None.
+pub fn metric(columns: &[String], rows: &[Row], name: &str) -> Option<Vec<Option<f64>>> {
+    let (col, loss) = match name.strip_suffix(".loss") {
+        Some(c) => (format!("{c}.in_contact"), true),
+        None => (name.to_string(), false),
+    };
+    let j = columns.iter().position(|c| *c == col)?;
+    Some(
+        rows.iter()
+            .map(|r| {
+                r.cells
+                    .get(j)
+                    .and_then(|c| c.parse::<f64>().ok())
+                    .filter(|v| v.is_finite())
+                    .map(|v| if loss { 1.0 - v } else { v })
+            })
+            .collect(),
+    )
+}
+
+/// The default map metrics of a sweep: first contact's contact-loss fraction, last
+/// contact's peak to peak (leading loss and trailing pp for the pad), the growth rate.
+pub fn default_metrics(columns: &[String]) -> Vec<String> {
+    let contacts: Vec<&str> = columns
+        .iter()
+        .filter_map(|c| c.strip_suffix(".in_contact"))
+        .collect();
+    let mut m = Vec::new();
+    if let Some(c) = contacts.first() {
+        m.push(format!("{c}.loss"));
+    }
+    if let Some(c) = contacts.last() {
+        m.push(format!("{c}.pp"));
+    }
+    m.push("max_growth_rate".into());
+    m
+}
