@@ -575,7 +575,7 @@ fn write_maps(
     let axes = &out.manifest.grid.axes;
     let varying: Vec<usize> = (0..axes.len()).filter(|&k| axes[k].values.len() > 1).collect();
     if varying.len() != 2 {
-        if !metrics.is_empty() {
+        if metrics.len() > crate::analysis::sweep::default_metrics(&out.manifest.columns).len() {
             eprintln!("squeal: no heat maps: they need exactly two keys with several values ({} here)", varying.len());
         }
         return Ok(Vec::new());
@@ -659,7 +659,7 @@ fn cmd_sweep(
     };
     let src = std::fs::read_to_string(path)
         .map_err(|e| Failure::Input(format!("{}: cannot read: {e}", path.display())))?;
-    let base = Scene::parse(&src, path)?;
+    Scene::parse(&src, path)?;
     let spec = Spec {
         scene_src: src,
         scene_path: path.to_path_buf(),
@@ -685,7 +685,7 @@ fn cmd_sweep(
     write_sweep(&dir, &result)?;
     let failed = result.rows.iter().filter(|r| !r.cells.last().is_some_and(|c| c.is_empty())).count();
     let files = if shard == Shard::ALL {
-        write_maps(&dir.path, &result, &base.name, &map_metrics(&result, maps))?
+        write_maps(&dir.path, &result, &result.manifest.scene_name, &map_metrics(&result, maps))?
     } else {
         Vec::new()
     };
@@ -712,9 +712,7 @@ fn cmd_merge(shards: &[PathBuf], out: &Path, maps: &[String]) -> Result<(), Fail
         .collect::<Result<Vec<_>, _>>()
         .map_err(Failure::Input)?;
     let merged = sweep::merge(parts).map_err(Failure::Input)?;
-    let scene_name = Scene::load(Path::new(&merged.manifest.scene_file))
-        .map(|s| s.name)
-        .unwrap_or_else(|_| merged.manifest.scene_file.clone());
+    let scene_name = merged.manifest.scene_name.clone();
     let dir = OutDir::create(out)?;
     write_sweep(&dir, &merged)?;
     let files = write_maps(&dir.path, &merged, &scene_name, &map_metrics(&merged, maps))?;

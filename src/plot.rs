@@ -204,7 +204,8 @@ pub fn time_histories(
                     .draw_series(LineSeries::new(pts.iter().copied(), c.stroke_width(1)))
                     .map_err(e2s)?
                     .label(traces[*i].label)
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
+                    // A filled swatch, not a line: every <polyline> of a colour is a series.
+                    .legend(move |(x, y)| Rectangle::new([(x, y - 2), (x + 20, y + 2)], c.filled()));
             }
             if mine.len() > 1 {
                 chart
@@ -343,7 +344,7 @@ pub fn loci(
                     .draw_series(LineSeries::new(vec![(m, y.0), (m, y.1)], RED.stroke_width(1)))
                     .map_err(e2s)?
                     .label(format!("critical mu = {m:.4}"))
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED));
+                    .legend(move |(x, y)| Rectangle::new([(x, y - 1), (x + 20, y + 1)], RED.filled()));
             }
             chart
                 .configure_series_labels()

@@ -234,6 +234,7 @@ pub fn run_point(spec: &Spec, i: usize, width: usize) -> Row {
 /// manifest equals a single run's.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Manifest {
+    pub scene_name: String,
     pub scene_file: String,
     pub scene_fingerprint: String,
     pub backend: String,
@@ -259,9 +260,9 @@ pub struct Output {
 }
 
 /// Check the scene and keys at the grid's first point and build the header.
-pub fn prepare(spec: &Spec) -> Result<Vec<String>, crate::SceneError> {
+pub fn prepare(spec: &Spec) -> Result<(String, Vec<String>), crate::SceneError> {
     let base = Scene::parse_with(&spec.scene_src, &spec.scene_path, &spec.grid.overrides(0))?;
-    Ok(header(&base, &spec.grid))
+    Ok((base.name.clone(), header(&base, &spec.grid)))
 }
 
 /// Run `shard` of the sweep on a local pool of `jobs` threads; `progress` is called once
@@ -272,7 +273,7 @@ pub fn run(
     jobs: usize,
     progress: &(dyn Fn() + Sync),
 ) -> Result<Output, crate::SceneError> {
-    let columns = prepare(spec)?;
+    let (scene_name, columns) = prepare(spec)?;
     let width = columns.len() - 1;
     let idx = shard.indices(spec.grid.len());
     let pool = rayon::ThreadPoolBuilder::new()
@@ -290,6 +291,7 @@ pub fn run(
     });
     Ok(Output {
         manifest: Manifest {
+            scene_name,
             scene_file: spec.scene_path.display().to_string(),
             scene_fingerprint: fingerprint(&spec.scene_src),
             backend: spec.backend.to_string(),
