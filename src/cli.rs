@@ -85,6 +85,9 @@ enum Command {
         /// Extra heat-map metric (a sweep.csv column, or CONTACT.loss), repeatable.
         #[arg(long = "map")]
         maps: Vec<String>,
+        /// Step budget per point (ODE backend; 0: the scene's own solver.max_steps).
+        #[arg(long, default_value_t = crate::analysis::sweep::DEFAULT_MAX_STEPS)]
+        max_steps: u64,
     },
     /// Join sweep shards (directories written by `sweep --shard K/N`) into one sweep.
     Merge {
@@ -176,6 +179,7 @@ fn dispatch(cmd: Command) -> Result<(), Failure> {
             out,
             transient,
             maps,
+            max_steps,
         } => {
             let mut axes = Vec::new();
             for (key, v) in [("support.a1_deg", a1), ("support.a2_deg", a2), ("friction.mu", mu)] {
@@ -189,7 +193,7 @@ fn dispatch(cmd: Command) -> Result<(), Failure> {
                     .ok_or_else(|| Failure::Input(format!("--set `{kv}`: expected KEY=VALUES")))?;
                 axes.push((k.trim().to_string(), v.to_string()));
             }
-            cmd_sweep(&scene, axes, jobs, shard.as_deref(), backend, out, transient, &maps)
+            cmd_sweep(&scene, axes, jobs, shard.as_deref(), backend, out, transient, &maps, (max_steps > 0).then_some(max_steps))
         }
         Command::Merge { shards, out, maps } => cmd_merge(&shards, &out, &maps),
         Command::Table { backend, out } => cmd_table(backend, &out),
@@ -599,7 +603,7 @@ fn write_maps(
         let p = dir.join(format!("map-{safe}.svg"));
         crate::plot::heat_map(
             &p,
-            &format!("{scene_name} [{}]: {}", out.manifest.backend, label_of(m)),
+            &format!("{scene_name} [{}]: {} (grey: failed point)", out.manifest.backend, label_of(m)),
             (&label_of(&axes[kx].key), &axes[kx].values),
             (&label_of(&axes[ky].key), &axes[ky].values),
             &label_of(m),
@@ -640,6 +644,7 @@ fn cmd_sweep(
     out: Option<PathBuf>,
     transient: f64,
     maps: &[String],
+    max_steps: Option<u64>,
 ) -> Result<(), Failure> {
     use crate::analysis::sweep::{self, Axis, Grid, Shard, Spec};
     if axes.is_empty() {
@@ -666,6 +671,7 @@ fn cmd_sweep(
         grid,
         backend,
         transient,
+        max_steps,
     };
     let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let n = shard.indices(spec.grid.len()).len();

@@ -404,7 +404,7 @@ pub fn heat_map(
     metric: &str,
     values: &[Vec<Option<f64>>],
 ) -> Result<(), PlotError> {
-    render(path, (820, 680), |root| {
+    render(path, (860, 680), |root| {
         let root = root.titled(title, (FAMILY, 20)).map_err(e2s)?;
         let (main, bar) = root.split_horizontally(690);
         let (vmin, vmax) = {
@@ -451,15 +451,17 @@ pub fn heat_map(
         let mut cb = ChartBuilder::on(&bar)
             .margin_top(14)
             .margin_bottom(60)
-            .margin_right(6)
-            .y_label_area_size(70)
-            .caption(metric, (FAMILY, 13))
+            .margin_left(8)
+            .margin_right(4)
+            .right_y_label_area_size(105)
             .build_cartesian_2d(0.0..1.0, vmin..vmax)
             .map_err(e2s)?;
         cb.configure_mesh()
             .disable_mesh()
             .disable_x_axis()
+            .y_desc(metric)
             .label_style((FAMILY, 12))
+            .axis_desc_style((FAMILY, 13))
             .draw()
             .map_err(e2s)?;
         let steps = 100;

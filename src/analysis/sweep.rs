@@ -135,7 +135,15 @@ pub struct Spec {
     pub backend: Backend,
     /// Transient cut of the spectra, s (the statistics count every sample, as `run` does).
     pub transient: f64,
+    /// Step budget of each point's ODE run, replacing `solver.max_steps` when smaller (a
+    /// point that chatters, e.g. sticking at V - dX/dt = 0 under Coulomb friction, would
+    /// otherwise spend the scene's 5e7 steps, ~30 s, before failing).
+    pub max_steps: Option<u64>,
 }
+
+/// Default step budget per sweep point: 300x what a 0.01 s paper run needs (~3e3), 20x
+/// the 0.3 s case-1 run (5e4).
+pub const DEFAULT_MAX_STEPS: u64 = 1_000_000;
 
 /// One row of sweep.csv (all cells already formatted).
 #[derive(Clone, Debug, PartialEq)]
@@ -190,7 +198,10 @@ pub fn run_point(spec: &Spec, i: usize, width: usize) -> Row {
             cells.extend(std::iter::repeat_n(String::new(), n_metrics));
             errors.push(format!("scene: {e}"));
         }
-        Ok(scene) => {
+        Ok(mut scene) => {
+            if let Some(m) = spec.max_steps {
+                scene.solver.max_steps = scene.solver.max_steps.min(m);
+            }
             let mut stats = Statistics::new(&scene.model, 0.0);
             let mut buf =
                 ForceBuffer::new(&scene.model, scene.solver.output_dt, spec.transient, DEFAULT_CAP);
@@ -239,6 +250,7 @@ pub struct Manifest {
     pub scene_fingerprint: String,
     pub backend: String,
     pub transient_s: f64,
+    pub max_steps: Option<u64>,
     pub grid: Grid,
     pub points: usize,
     pub shard: Shard,
@@ -296,6 +308,7 @@ pub fn run(
             scene_fingerprint: fingerprint(&spec.scene_src),
             backend: spec.backend.to_string(),
             transient_s: spec.transient,
+            max_steps: spec.max_steps,
             points: spec.grid.len(),
             grid: spec.grid.clone(),
             shard,
@@ -359,6 +372,7 @@ pub fn merge(parts: Vec<Output>) -> Result<Output, String> {
             || m.columns != f.columns
             || m.backend != f.backend
             || m.transient_s != f.transient_s
+            || m.max_steps != f.max_steps
             || m.scene_file != f.scene_file
         {
             return Err(format!(
