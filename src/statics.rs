@@ -60,6 +60,16 @@ fn residual(
 /// contacts frozen (all engaged first); a contact in tension is then released, a released one
 /// that penetrates is engaged, and the solve repeats until the set is consistent.
 pub fn equilibrium(model: &Model, friction: Friction) -> Result<Equilibrium, EquilibriumError> {
+    equilibrium_from(model, friction, &model.reference_state())
+}
+
+/// As [`equilibrium`], with Newton started from the state `start` (e.g. the equilibrium at a
+/// nearby friction coefficient, for continuation).
+pub fn equilibrium_from(
+    model: &Model,
+    friction: Friction,
+    start: &[f64],
+) -> Result<Equilibrium, EquilibriumError> {
     let sys = System::with_friction(model, friction);
     let nc = model.contacts.len();
     let mut engaged = [true; MAX_CONTACTS];
@@ -122,7 +132,7 @@ fn newton(sys: &System, engaged: &[bool]) -> Result<Equilibrium, EquilibriumErro
             }
         })
         .collect();
-    let mut y = model.reference_state();
+    let mut y = start.to_vec();
     let p0 = model.pretension;
     let norm = |r: &DVector<f64>| r.amax() / p0;
     let mut r = residual(sys, &coords, &y, &lever, engaged);
