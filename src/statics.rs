@@ -78,7 +78,7 @@ pub fn equilibrium_from(
     let mut why = String::new();
     for _pass in 0..=2 * nc {
         seen.push(engaged);
-        let eq = newton(&sys, &engaged)?;
+        let eq = newton(&sys, &engaged, start)?;
         let mut l = [0.0; MAX_CONTACTS];
         sys.contact_lengths(&eq.state, &mut l);
         let mut consistent = true;
@@ -117,8 +117,8 @@ pub fn equilibrium_from(
     )))
 }
 
-/// Newton's method with the hard contacts frozen at `engaged`.
-fn newton(sys: &System, engaged: &[bool]) -> Result<Equilibrium, EquilibriumError> {
+/// Newton's method from `start` with the hard contacts frozen at `engaged`.
+fn newton(sys: &System, engaged: &[bool], start: &[f64]) -> Result<Equilibrium, EquilibriumError> {
     let model = sys.model();
     let coords = free_coords(model);
     let lever: Vec<f64> = coords
