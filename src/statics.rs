@@ -78,7 +78,7 @@ pub fn equilibrium_from(
     let mut why = String::new();
     for _pass in 0..=2 * nc {
         seen.push(engaged);
-        let eq = newton(&sys, &engaged, start)?;
+        let eq = newton(&sys, &engaged, start).map_err(|e| diagnose(model, friction, start, e))?;
         let mut l = [0.0; MAX_CONTACTS];
         sys.contact_lengths(&eq.state, &mut l);
         let mut consistent = true;
@@ -115,6 +115,35 @@ pub fn equilibrium_from(
         "no consistent set of engaged hard contacts ({}the equilibrium sits at a contact switch: use the smooth switch or start = \"reference\")",
         why
     )))
+}
+
+/// Explain a failed solve: if the model with every contact held as a linear spring (no
+/// switch) has an equilibrium in which some contact pulls, no equilibrium with contact loss
+/// exists (the smooth switch can pull at most about 0.14 k/sigma).
+fn diagnose(model: &Model, friction: Friction, start: &[f64], e: EquilibriumError) -> EquilibriumError {
+    let mut linear = model.clone();
+    for c in &mut linear.contacts {
+        c.spring.switch = crate::laws::Switch::Hard;
+    }
+    let sys = System::with_friction(&linear, friction);
+    let Ok(eq) = newton(&sys, &[true; MAX_CONTACTS], start) else { return e };
+    let mut l = [0.0; MAX_CONTACTS];
+    sys.contact_lengths(&eq.state, &mut l);
+    let pulls: Vec<String> = linear
+        .contacts
+        .iter()
+        .enumerate()
+        .filter(|(j, c)| c.spring.k * (c.spring.free_length - l[*j]) < 0.0)
+        .map(|(j, c)| format!("contact `{}` pulls with {:.3e} N", c.name, c.spring.k * (l[j] - c.spring.free_length)))
+        .collect();
+    if pulls.is_empty() {
+        return e;
+    }
+    EquilibriumError(format!(
+        "{}; held as plain springs, the contacts balance only if {}: a contact cannot pull, so the pad has no rest position on the disc here",
+        e.0,
+        pulls.join(" and ")
+    ))
 }
 
 /// Newton's method from `start` with the hard contacts frozen at `engaged`.
