@@ -668,7 +668,6 @@ fn label_of(key: &str) -> String {
 fn write_maps(
     dir: &Path,
     out: &crate::analysis::sweep::Output,
-    scene_name: &str,
     metrics: &[String],
 ) -> Result<Vec<PathBuf>, Failure> {
     use crate::analysis::sweep::metric;
@@ -699,7 +698,13 @@ fn write_maps(
         let p = dir.join(format!("map-{safe}.svg"));
         crate::plot::heat_map(
             &p,
-            &format!("{scene_name} [{}]: {} (grey: failed point)", out.manifest.backend, label_of(m)),
+            &format!(
+                "{} over {} x {} [{}; grey: failed]",
+                label_of(m),
+                axes[kx].key.rsplit('.').next().unwrap_or_default(),
+                axes[ky].key.rsplit('.').next().unwrap_or_default(),
+                out.manifest.backend
+            ),
             (&label_of(&axes[kx].key), &axes[kx].values),
             (&label_of(&axes[ky].key), &axes[ky].values),
             &label_of(m),
@@ -787,7 +792,7 @@ fn cmd_sweep(
     write_sweep(&dir, &result)?;
     let failed = result.rows.iter().filter(|r| !r.cells.last().is_some_and(|c| c.is_empty())).count();
     let files = if shard == Shard::ALL {
-        write_maps(&dir.path, &result, &result.manifest.scene_name, &map_metrics(&result, maps))?
+        write_maps(&dir.path, &result, &map_metrics(&result, maps))?
     } else {
         Vec::new()
     };
@@ -814,10 +819,9 @@ fn cmd_merge(shards: &[PathBuf], out: &Path, maps: &[String]) -> Result<(), Fail
         .collect::<Result<Vec<_>, _>>()
         .map_err(Failure::Input)?;
     let merged = sweep::merge(parts).map_err(Failure::Input)?;
-    let scene_name = merged.manifest.scene_name.clone();
     let dir = OutDir::create(out)?;
     write_sweep(&dir, &merged)?;
-    let files = write_maps(&dir.path, &merged, &scene_name, &map_metrics(&merged, maps))?;
+    let files = write_maps(&dir.path, &merged, &map_metrics(&merged, maps))?;
     println!("merged {} shards: {} grid points", shards.len(), merged.rows.len());
     for f in files {
         println!("map: {}", f.display());
