@@ -130,6 +130,9 @@ enum Command {
         /// Override the scene's engine.substeps.
         #[arg(long)]
         substeps: Option<usize>,
+        /// Also write DIR/compare.svg: both backends' contact forces overlaid.
+        #[arg(long)]
+        plot: bool,
     },
 }
 
@@ -225,7 +228,8 @@ fn dispatch(cmd: Command) -> Result<(), Failure> {
             springs,
             engine_dt,
             substeps,
-        } => cmd_compare(&scene, out, tolerance, springs, engine_dt, substeps),
+            plot,
+        } => cmd_compare(&scene, out, tolerance, springs, engine_dt, substeps, plot),
         Command::Check { scene } => {
             let s = Scene::load(&scene)?;
             print!("{}", s.describe());
@@ -440,6 +444,7 @@ fn cmd_compare(
     springs: Option<String>,
     engine_dt: Option<f64>,
     substeps: Option<usize>,
+    plot: bool,
 ) -> Result<(), Failure> {
     use crate::scene::SpringMode;
     let mut scene = Scene::load(path)?;
@@ -476,7 +481,7 @@ fn cmd_compare(
     // An output step that the engine cannot sample on is bad input (exit 2).
     crate::engine::steps_per_sample(scene.engine.dt, scene.solver.output_dt)
         .map_err(|e| Failure::Input(format!("{}: {e}", path.display())))?;
-    let cmp = crate::engine::compare::compare(&scene, tolerance).map_err(|e| match e {
+    let (cmp, ode, eng) = crate::engine::compare::compare_recorded(&scene, tolerance).map_err(|e| match e {
         crate::RunError::Output(m) => Failure::Io(m),
         e => Failure::Simulation(format!("{}: {e}", path.display())),
     })?;
@@ -490,6 +495,18 @@ fn cmd_compare(
     let p = dir.file("compare.json");
     write_atomic(&p, cmp.to_json().as_bytes()).map_err(io(&p))?;
     print!("{}", cmp.table());
+    if plot {
+        let panels: Vec<_> = (0..scene.model.contacts.len()).map(|j| contact_panel(&scene, j)).collect();
+        let traces: Vec<_> = (0..panels.len())
+            .flat_map(|j| {
+                [("ode", &ode), ("engine", &eng)].map(|(label, r)| crate::plot::Trace { label, t: &r.t, y: &r.forces[j], panel: j })
+            })
+            .collect();
+        let title = format!("{}: ode vs engine (dt {:e} s, springs {})", scene.name, scene.engine.dt, cmp.engine_springs);
+        let fp = dir.file("compare.svg");
+        crate::plot::time_histories(&fp, &title, &panels, &traces).map_err(|e| Failure::Io(e.to_string()))?;
+        println!("plot: {}", fp.display());
+    }
     println!("wrote {}", p.display());
     dir.keep();
     Ok(())

@@ -365,6 +365,13 @@ fn plots_are_svg_with_the_expected_series() {
     let o = assert_svg(&op);
     assert_eq!(series_count(&o), 3);
     assert!(o.contains("\nengine\n"), "legend");
+    // `compare --plot`: both backends overlaid in each contact's panel.
+    let c = tmp("plots-compare");
+    squeal(&["compare", "scenes/paper/case3.toml", "--plot", "--out", c.to_str().unwrap()]);
+    let cs = assert_svg(&c.join("compare.svg"));
+    assert_eq!(series_count(&cs), 4, "ode and engine in the leading and trailing panels");
+    assert!(cs.contains("ode vs engine"));
+    let _ = std::fs::remove_dir_all(c);
     let st = tmp("plots-loci");
     squeal(&["stability", "scenes/paper/case4.toml", "--mu", "0:0.5:0.05", "--out", st.to_str().unwrap()]);
     let l = assert_svg(&st.join("loci.svg"));

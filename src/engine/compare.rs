@@ -206,6 +206,11 @@ pub fn diffs(model: &Model, ode: &Recorder, engine: &Recorder, tol: f64) -> Resu
 
 /// Run `scene` on both backends and compare the normalised contact forces.
 pub fn compare(scene: &Scene, tol: f64) -> Result<Comparison, RunError> {
+    compare_recorded(scene, tol).map(|(c, _, _)| c)
+}
+
+/// As [`compare`], also returning the two recorded series (ODE, engine), e.g. for a plot.
+pub fn compare_recorded(scene: &Scene, tol: f64) -> Result<(Comparison, Recorder, Recorder), RunError> {
     let model = &scene.model;
     let mut ode = Recorder::new(model);
     let ode_stats = crate::simulate(scene, Backend::Ode, &mut ode)?;
@@ -218,7 +223,7 @@ pub fn compare(scene: &Scene, tol: f64) -> Result<Comparison, RunError> {
         .map(|c| c.agree_until)
         .fold(f64::INFINITY, f64::min);
     let agree = contacts.iter().all(|c| c.max_abs <= tol);
-    Ok(Comparison {
+    let cmp = Comparison {
         scene: scene.name.clone(),
         scene_file: scene.path.display().to_string(),
         t_end: scene.t_end,
@@ -235,5 +240,6 @@ pub fn compare(scene: &Scene, tol: f64) -> Result<Comparison, RunError> {
         max_abs,
         agree_until: if agree_until.is_finite() { agree_until } else { scene.t_end },
         agree,
-    })
+    };
+    Ok((cmp, ode, eng))
 }
