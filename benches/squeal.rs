@@ -36,7 +36,8 @@ fn rhs(c: &mut Criterion) {
     // The floor: only the transcendental work one pad RHS cannot avoid (one sin_cos, two
     // square roots and divisions for the support springs, two tanh for the smooth switches),
     // on the same magnitudes and with the RHS's data dependences, so nothing folds away.
-    let (th, d1, d2, g3, g4): (f64, f64, f64, f64, f64) = (6.7e-4, 0.05001, 0.04999, -1.0e-4, -0.9e-4);
+    let (th, d1, d2, g3, g4): (f64, f64, f64, f64, f64) =
+        (6.7e-4, 0.05001, 0.04999, -1.0e-4, -0.9e-4);
     g.bench_function("pad3_transcendental_floor", |b| {
         b.iter(|| {
             let (s, c) = black_box(th).sin_cos();
@@ -120,8 +121,12 @@ fn runs(c: &mut Criterion) {
     let mut g = c.benchmark_group("run_engine");
     g.sample_size(10);
     let case3 = paper("case3", &[]);
-    g.bench_function("engine_case3_dt1e-6", |b| b.iter(|| squeal::simulate(&case3, Backend::Engine, &mut Discard).unwrap()));
-    g.bench_function("engine_case1_0.3s_dt1e-6", |b| b.iter(|| squeal::simulate(&case1, Backend::Engine, &mut Discard).unwrap()));
+    g.bench_function("engine_case3_dt1e-6", |b| {
+        b.iter(|| squeal::simulate(&case3, Backend::Engine, &mut Discard).unwrap())
+    });
+    g.bench_function("engine_case1_0.3s_dt1e-6", |b| {
+        b.iter(|| squeal::simulate(&case1, Backend::Engine, &mut Discard).unwrap())
+    });
     g.finish();
 }
 
@@ -143,7 +148,10 @@ fn forces(s: &Scene, backend: Backend) -> Option<Vec<f64>> {
 
 fn max_diff(a: &[f64], b: &[f64]) -> f64 {
     assert_eq!(a.len(), b.len());
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
 }
 
 /// Cost at equal accuracy on case 3: for each target max error in N/P0 (against an ODE
@@ -156,17 +164,32 @@ fn accuracy(c: &mut Criterion) {
         v.extend_from_slice(ov);
         paper("case3", &v)
     };
-    let reference = forces(&base(&[("solver.rtol", 1e-12), ("solver.atol", 1e-15)]), Backend::Ode).unwrap();
+    let reference = forces(
+        &base(&[("solver.rtol", 1e-12), ("solver.atol", 1e-15)]),
+        Backend::Ode,
+    )
+    .unwrap();
     let ode: Vec<(f64, f64)> = (3..=11)
         .map(|e| {
             let rtol = 10f64.powi(-e);
-            (rtol, max_diff(&forces(&base(&[("solver.rtol", rtol), ("solver.atol", rtol * 1e-3)]), Backend::Ode).unwrap(), &reference))
+            (
+                rtol,
+                max_diff(
+                    &forces(
+                        &base(&[("solver.rtol", rtol), ("solver.atol", rtol * 1e-3)]),
+                        Backend::Ode,
+                    )
+                    .unwrap(),
+                    &reference,
+                ),
+            )
         })
         .collect();
     let engine: Vec<(f64, f64)> = (0..=7)
         .filter_map(|k| {
             let dt = OUT / f64::from(1u32 << k);
-            forces(&base(&[("engine.dt", dt)]), Backend::Engine).map(|f| (dt, max_diff(&f, &reference)))
+            forces(&base(&[("engine.dt", dt)]), Backend::Engine)
+                .map(|f| (dt, max_diff(&f, &reference)))
         })
         .collect();
     eprintln!("case 3 max |error| in N/P0 vs ODE rtol 1e-12: ode (rtol, err) {ode:?}");
@@ -177,15 +200,22 @@ fn accuracy(c: &mut Criterion) {
         if let Some(&(rtol, err)) = ode.iter().find(|(_, e)| *e <= target) {
             eprintln!("target {target:e}: ode rtol {rtol:e} gives {err:e}");
             let s = base(&[("solver.rtol", rtol), ("solver.atol", rtol * 1e-3)]);
-            g.bench_function(format!("ode_err{target:e}"), |b| b.iter(|| squeal::simulate(&s, Backend::Ode, &mut Discard).unwrap()));
+            g.bench_function(format!("ode_err{target:e}"), |b| {
+                b.iter(|| squeal::simulate(&s, Backend::Ode, &mut Discard).unwrap())
+            });
         }
         match engine.iter().find(|(_, e)| *e <= target) {
             Some(&(dt, err)) => {
                 eprintln!("target {target:e}: engine dt {dt:e} gives {err:e}");
                 let s = base(&[("engine.dt", dt)]);
-                g.bench_function(format!("engine_err{target:e}"), |b| b.iter(|| squeal::simulate(&s, Backend::Engine, &mut Discard).unwrap()));
+                g.bench_function(format!("engine_err{target:e}"), |b| {
+                    b.iter(|| squeal::simulate(&s, Backend::Engine, &mut Discard).unwrap())
+                });
             }
-            None => eprintln!("target {target:e}: no engine step down to {:e} s reaches it", OUT / 128.0),
+            None => eprintln!(
+                "target {target:e}: no engine step down to {:e} s reaches it",
+                OUT / 128.0
+            ),
         }
     }
     g.finish();

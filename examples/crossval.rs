@@ -29,7 +29,10 @@ fn main() {
                     agree = c.agree_until;
                 }
             }
-            let orders: Vec<String> = diffs.windows(2).map(|w| format!("{:.2}", (w[0] / w[1]).log2())).collect();
+            let orders: Vec<String> = diffs
+                .windows(2)
+                .map(|w| format!("{:.2}", (w[0] / w[1]).log2()))
+                .collect();
             println!(
                 "| {} | {:?} | {:.2e} | {:.2e} | {:.2e} | {} | {} |",
                 Path::new(path).file_stem().unwrap().to_string_lossy(),
@@ -38,7 +41,11 @@ fn main() {
                 diffs[1],
                 diffs[2],
                 orders.join(", "),
-                if agree >= base.t_end { format!("{} s (whole span)", base.t_end) } else { format!("{agree:.4} s") }
+                if agree >= base.t_end {
+                    format!("{} s (whole span)", base.t_end)
+                } else {
+                    format!("{agree:.4} s")
+                }
             );
         }
     }

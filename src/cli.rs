@@ -206,7 +206,11 @@ fn dispatch(cmd: Command) -> Result<(), Failure> {
             max_steps,
         } => {
             let mut axes = Vec::new();
-            for (key, v) in [("support.a1_deg", a1), ("support.a2_deg", a2), ("friction.mu", mu)] {
+            for (key, v) in [
+                ("support.a1_deg", a1),
+                ("support.a2_deg", a2),
+                ("friction.mu", mu),
+            ] {
                 if let Some(v) = v {
                     axes.push((key.to_string(), v));
                 }
@@ -217,7 +221,17 @@ fn dispatch(cmd: Command) -> Result<(), Failure> {
                     .ok_or_else(|| Failure::Input(format!("--set `{kv}`: expected KEY=VALUES")))?;
                 axes.push((k.trim().to_string(), v.to_string()));
             }
-            cmd_sweep(&scene, axes, jobs, shard.as_deref(), backend, out, transient, &maps, (max_steps > 0).then_some(max_steps))
+            cmd_sweep(
+                &scene,
+                axes,
+                jobs,
+                shard.as_deref(),
+                backend,
+                out,
+                transient,
+                &maps,
+                (max_steps > 0).then_some(max_steps),
+            )
         }
         Command::Merge { shards, out, maps } => cmd_merge(&shards, &out, &maps),
         Command::Table { backend, out } => cmd_table(backend, &out),
@@ -297,7 +311,8 @@ fn cmd_run(
     let mut stats = Statistics::new(&scene.model, 0.0);
     let mut buf = ForceBuffer::new(&scene.model, scene.solver.output_dt, transient, DEFAULT_CAP);
     let samples = crate::run::Sampler::new(scene.t_end, scene.solver.output_dt).count();
-    let mut hist = plot.then(|| crate::plot::History::new(&scene.model, samples, crate::plot::ENVELOPE_BUCKETS));
+    let mut hist = plot
+        .then(|| crate::plot::History::new(&scene.model, samples, crate::plot::ENVELOPE_BUCKETS));
     let csv_path = dir.file("timeseries.csv");
     let run = {
         let mut obs = (&mut stats, (&mut buf, OptObs(hist.as_mut())));
@@ -351,7 +366,10 @@ fn contact_panel(scene: &Scene, j: usize) -> crate::plot::Panel {
     let name = &scene.model.contacts[j].name;
     let letter = (b'a' + j as u8) as char;
     let (cap, sym) = match (scene.kind, name.as_str()) {
-        (crate::scene::ModelKind::Prior2, _) => ("contact force of the prior 2-DOF model".to_string(), "Fc".to_string()),
+        (crate::scene::ModelKind::Prior2, _) => (
+            "contact force of the prior 2-DOF model".to_string(),
+            "Fc".to_string(),
+        ),
         (_, "leading") => ("leading edge (C3)".to_string(), "N3".to_string()),
         (_, "trailing") => ("trailing edge (C4)".to_string(), "N4".to_string()),
         _ => (format!("contact {name}"), format!("N({name})")),
@@ -403,7 +421,12 @@ pub fn plot_spectrum(
         nyq = nyq.min(0.5 / s.dt);
         rows.push((format!("{name} force spectrum"), f, a, d));
     }
-    crate::plot::spectra(path, &format!("{title}: contact-force spectra (Hann, mean removed)"), &rows, fmax.min(nyq))
+    crate::plot::spectra(
+        path,
+        &format!("{title}: contact-force spectra (Hann, mean removed)"),
+        &rows,
+        fmax.min(nyq),
+    )
 }
 
 /// A short human-readable table of a run's summary.
@@ -466,7 +489,9 @@ fn cmd_compare(
     }
     if let Some(dt) = engine_dt {
         if !(dt > 0.0 && dt.is_finite()) {
-            return Err(Failure::Input(format!("--engine-dt must be positive (got {dt})")));
+            return Err(Failure::Input(format!(
+                "--engine-dt must be positive (got {dt})"
+            )));
         }
         scene.engine.dt = dt;
     }
@@ -481,10 +506,11 @@ fn cmd_compare(
     // An output step that the engine cannot sample on is bad input (exit 2).
     crate::engine::steps_per_sample(scene.engine.dt, scene.solver.output_dt)
         .map_err(|e| Failure::Input(format!("{}: {e}", path.display())))?;
-    let (cmp, ode, eng) = crate::engine::compare::compare_recorded(&scene, tolerance).map_err(|e| match e {
-        crate::RunError::Output(m) => Failure::Io(m),
-        e => Failure::Simulation(format!("{}: {e}", path.display())),
-    })?;
+    let (cmp, ode, eng) =
+        crate::engine::compare::compare_recorded(&scene, tolerance).map_err(|e| match e {
+            crate::RunError::Output(m) => Failure::Io(m),
+            e => Failure::Simulation(format!("{}: {e}", path.display())),
+        })?;
     let dir = out.unwrap_or_else(|| {
         Path::new("out").join(format!(
             "{}-compare",
@@ -496,15 +522,26 @@ fn cmd_compare(
     write_atomic(&p, cmp.to_json().as_bytes()).map_err(io(&p))?;
     print!("{}", cmp.table());
     if plot {
-        let panels: Vec<_> = (0..scene.model.contacts.len()).map(|j| contact_panel(&scene, j)).collect();
+        let panels: Vec<_> = (0..scene.model.contacts.len())
+            .map(|j| contact_panel(&scene, j))
+            .collect();
         let traces: Vec<_> = (0..panels.len())
             .flat_map(|j| {
-                [("ode", &ode), ("engine", &eng)].map(|(label, r)| crate::plot::Trace { label, t: &r.t, y: &r.forces[j], panel: j })
+                [("ode", &ode), ("engine", &eng)].map(|(label, r)| crate::plot::Trace {
+                    label,
+                    t: &r.t,
+                    y: &r.forces[j],
+                    panel: j,
+                })
             })
             .collect();
-        let title = format!("{}: ode vs engine (dt {:e} s, springs {})", scene.name, scene.engine.dt, cmp.engine_springs);
+        let title = format!(
+            "{}: ode vs engine (dt {:e} s, springs {})",
+            scene.name, scene.engine.dt, cmp.engine_springs
+        );
         let fp = dir.file("compare.svg");
-        crate::plot::time_histories(&fp, &title, &panels, &traces).map_err(|e| Failure::Io(e.to_string()))?;
+        crate::plot::time_histories(&fp, &title, &panels, &traces)
+            .map_err(|e| Failure::Io(e.to_string()))?;
         println!("plot: {}", fp.display());
     }
     println!("wrote {}", p.display());
@@ -560,9 +597,12 @@ fn cmd_stability(path: &Path, out: Option<PathBuf>, mu: Option<&str>) -> Result<
     }
     let mus = match mu {
         Some(r) => {
-            let v = crate::analysis::sweep::parse_values(r).map_err(|e| Failure::Input(format!("--mu {e}")))?;
+            let v = crate::analysis::sweep::parse_values(r)
+                .map_err(|e| Failure::Input(format!("--mu {e}")))?;
             if v.iter().any(|m| *m < 0.0) || v.windows(2).any(|w| w[1] <= w[0]) {
-                return Err(Failure::Input("--mu: values must be increasing and non-negative".into()));
+                return Err(Failure::Input(
+                    "--mu: values must be increasing and non-negative".into(),
+                ));
             }
             Some(v)
         }
@@ -622,7 +662,10 @@ fn cmd_stability(path: &Path, out: Option<PathBuf>, mu: Option<&str>) -> Result<
         let lp = dir.file("loci.svg");
         crate::plot::loci(
             &lp,
-            &format!("{}: eigenvalue loci against mu (linearised, ode model)", scene.name),
+            &format!(
+                "{}: eigenvalue loci against mu (linearised, ode model)",
+                scene.name
+            ),
             &pts,
             l.onset.as_ref().map(|o| o.critical_mu),
         )
@@ -639,10 +682,28 @@ fn cmd_stability(path: &Path, out: Option<PathBuf>, mu: Option<&str>) -> Result<
 }
 
 fn print_analysis(scene: &Scene, an: &crate::analysis::stability::Analysis) {
-    println!("{} at mu = {}: equilibrium residual {:.1e} P0, contact forces N/P0 {:?}", scene.name, an.mu, an.equilibrium_residual, an.contact_forces.iter().map(|f| (f * 1e4).round() / 1e4).collect::<Vec<_>>());
-    println!("{:>6} {:>14} {:>16} {:>14}", "mode", "frequency Hz", "growth 1/s", "damping ratio");
+    println!(
+        "{} at mu = {}: equilibrium residual {:.1e} P0, contact forces N/P0 {:?}",
+        scene.name,
+        an.mu,
+        an.equilibrium_residual,
+        an.contact_forces
+            .iter()
+            .map(|f| (f * 1e4).round() / 1e4)
+            .collect::<Vec<_>>()
+    );
+    println!(
+        "{:>6} {:>14} {:>16} {:>14}",
+        "mode", "frequency Hz", "growth 1/s", "damping ratio"
+    );
     for (i, m) in an.modes.iter().enumerate() {
-        println!("{:>6} {:>14.3} {:>16.6e} {:>14.3e}", i + 1, m.frequency_hz, m.growth_rate, m.damping_ratio);
+        println!(
+            "{:>6} {:>14.3} {:>16.6e} {:>14.3e}",
+            i + 1,
+            m.frequency_hz,
+            m.growth_rate,
+            m.damping_ratio
+        );
     }
     match an.mechanism {
         Some(mech) => println!(
@@ -650,7 +711,10 @@ fn print_analysis(scene: &Scene, an: &crate::analysis::stability::Analysis) {
             an.max_growth_rate,
             an.unstable_frequency_hz.unwrap_or(0.0)
         ),
-        None => println!("stable: largest real part {:.3e} 1/s (threshold {:.1e})", an.max_growth_rate, an.growth_threshold),
+        None => println!(
+            "stable: largest real part {:.3e} 1/s (threshold {:.1e})",
+            an.max_growth_rate, an.growth_threshold
+        ),
     }
     println!(
         "Jacobian relative error (Richardson) {:.1e}; eigenvalue change h vs 2h {:.1e} 1/s",
@@ -689,10 +753,15 @@ fn write_maps(
 ) -> Result<Vec<PathBuf>, Failure> {
     use crate::analysis::sweep::metric;
     let axes = &out.manifest.grid.axes;
-    let varying: Vec<usize> = (0..axes.len()).filter(|&k| axes[k].values.len() > 1).collect();
+    let varying: Vec<usize> = (0..axes.len())
+        .filter(|&k| axes[k].values.len() > 1)
+        .collect();
     if varying.len() != 2 {
         if metrics.len() > crate::analysis::sweep::default_metrics(&out.manifest.columns).len() {
-            eprintln!("squeal: no heat maps: they need exactly two keys with several values ({} here)", varying.len());
+            eprintln!(
+                "squeal: no heat maps: they need exactly two keys with several values ({} here)",
+                varying.len()
+            );
         }
         return Ok(Vec::new());
     }
@@ -703,14 +772,26 @@ fn write_maps(
     let mut files = Vec::new();
     for m in metrics {
         let Some(v) = metric(cols, &out.rows, m) else {
-            return Err(Failure::Input(format!("--map `{m}`: no such sweep.csv column")));
+            return Err(Failure::Input(format!(
+                "--map `{m}`: no such sweep.csv column"
+            )));
         };
         let grid: Vec<Vec<Option<f64>>> = (0..axes[kx].values.len())
-            .map(|ix| (0..axes[ky].values.len()).map(|iy| v[ix * sx + iy * sy]).collect())
+            .map(|ix| {
+                (0..axes[ky].values.len())
+                    .map(|iy| v[ix * sx + iy * sy])
+                    .collect()
+            })
             .collect();
         let safe: String = m
             .chars()
-            .map(|c| if c.is_ascii_alphanumeric() || c == '_' || c == '.' { c } else { '_' })
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || c == '_' || c == '.' {
+                    c
+                } else {
+                    '_'
+                }
+            })
             .collect();
         let p = dir.join(format!("map-{safe}.svg"));
         crate::plot::heat_map(
@@ -766,7 +847,9 @@ fn cmd_sweep(
 ) -> Result<(), Failure> {
     use crate::analysis::sweep::{self, Axis, Grid, Shard, Spec};
     if axes.is_empty() {
-        return Err(Failure::Input("nothing to sweep: give --a1, --a2, --mu or --set KEY=VALUES".into()));
+        return Err(Failure::Input(
+            "nothing to sweep: give --a1, --a2, --mu or --set KEY=VALUES".into(),
+        ));
     }
     let mut grid = Grid { axes: Vec::new() };
     for (key, v) in axes {
@@ -793,21 +876,33 @@ fn cmd_sweep(
     };
     let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let n = shard.indices(spec.grid.len()).len();
-    let bar = indicatif::ProgressBar::with_draw_target(Some(n as u64), indicatif::ProgressDrawTarget::stderr());
+    let bar = indicatif::ProgressBar::with_draw_target(
+        Some(n as u64),
+        indicatif::ProgressDrawTarget::stderr(),
+    );
     bar.set_style(
-        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} points, {elapsed} elapsed, eta {eta}")
-            .expect("valid template"),
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} points, {elapsed} elapsed, eta {eta}",
+        )
+        .expect("valid template"),
     );
     let t0 = std::time::Instant::now();
     let result = sweep::run(&spec, shard, jobs, &|| bar.inc(1))?;
     bar.finish_and_clear();
     let wall = t0.elapsed().as_secs_f64();
     let dir = out.unwrap_or_else(|| {
-        Path::new("out").join(format!("{}-sweep", path.file_stem().unwrap_or_default().to_string_lossy()))
+        Path::new("out").join(format!(
+            "{}-sweep",
+            path.file_stem().unwrap_or_default().to_string_lossy()
+        ))
     });
     let dir = OutDir::create(&dir)?;
     write_sweep(&dir, &result)?;
-    let failed = result.rows.iter().filter(|r| !r.cells.last().is_some_and(|c| c.is_empty())).count();
+    let failed = result
+        .rows
+        .iter()
+        .filter(|r| !r.cells.last().is_some_and(|c| c.is_empty()))
+        .count();
     let files = if shard == Shard::ALL {
         write_maps(&dir.path, &result, &map_metrics(&result, maps))?
     } else {
@@ -839,7 +934,11 @@ fn cmd_merge(shards: &[PathBuf], out: &Path, maps: &[String]) -> Result<(), Fail
     let dir = OutDir::create(out)?;
     write_sweep(&dir, &merged)?;
     let files = write_maps(&dir.path, &merged, &map_metrics(&merged, maps))?;
-    println!("merged {} shards: {} grid points", shards.len(), merged.rows.len());
+    println!(
+        "merged {} shards: {} grid points",
+        shards.len(),
+        merged.rows.len()
+    );
     for f in files {
         println!("map: {}", f.display());
     }

@@ -107,6 +107,9 @@ pub enum Friction {
         mu_kinetic: f64,
         v_stribeck: f64,
     },
+    /// Coulomb friction smoothed near zero slip, `mu tanh(v / v_reg)`: a pad that reaches
+    /// the disc speed then sticks (approximately) instead of chattering on sign(0).
+    Regularised { mu: f64, v_reg: f64 },
 }
 
 impl Friction {
@@ -127,6 +130,7 @@ impl Friction {
                 mu_kinetic,
                 v_stribeck,
             } => s * (mu_kinetic + (mu_static - mu_kinetic) * (-v_rel.abs() / v_stribeck).exp()),
+            Friction::Regularised { mu, v_reg } => mu * (v_rel / v_reg).tanh(),
         }
     }
 
@@ -140,6 +144,7 @@ impl Friction {
         match *self {
             Friction::Coulomb { mu } => mu,
             Friction::Stribeck { mu_kinetic, .. } => mu_kinetic,
+            Friction::Regularised { mu, .. } => mu,
         }
     }
 }

@@ -87,27 +87,34 @@ impl CsvWriter {
         writeln!(file.writer(), "{}", columns.join(","))?;
         let width = columns.len();
         let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<f64>>(CHUNKS_IN_FLIGHT);
-        let worker = std::thread::Builder::new().name("csv-writer".into()).spawn(move || {
-            let mut fmt = ryu::Buffer::new();
-            let mut line = Vec::with_capacity(32 * width);
-            for chunk in rx {
-                for row in chunk.chunks_exact(width) {
-                    // ryu: the shortest text that reads back to the same f64. Non-finite
-                    // values never reach here: a diverging run stops first.
-                    line.clear();
-                    for (i, &v) in row.iter().enumerate() {
-                        if i > 0 {
-                            line.push(b',');
+        let worker = std::thread::Builder::new()
+            .name("csv-writer".into())
+            .spawn(move || {
+                let mut fmt = ryu::Buffer::new();
+                let mut line = Vec::with_capacity(32 * width);
+                for chunk in rx {
+                    for row in chunk.chunks_exact(width) {
+                        // ryu: the shortest text that reads back to the same f64. Non-finite
+                        // values never reach here: a diverging run stops first.
+                        line.clear();
+                        for (i, &v) in row.iter().enumerate() {
+                            if i > 0 {
+                                line.push(b',');
+                            }
+                            line.extend_from_slice(fmt.format(v).as_bytes());
                         }
-                        line.extend_from_slice(fmt.format(v).as_bytes());
+                        line.push(b'\n');
+                        file.writer().write_all(&line)?;
                     }
-                    line.push(b'\n');
-                    file.writer().write_all(&line)?;
                 }
-            }
-            Ok(file)
-        })?;
-        Ok(CsvWriter { width, chunk: Vec::with_capacity(CHUNK_ROWS * width), tx: Some(tx), worker: Some(worker) })
+                Ok(file)
+            })?;
+        Ok(CsvWriter {
+            width,
+            chunk: Vec::with_capacity(CHUNK_ROWS * width),
+            tx: Some(tx),
+            worker: Some(worker),
+        })
     }
 
     fn send(&mut self) -> Result<(), String> {
@@ -130,7 +137,12 @@ impl CsvWriter {
             self.send().map_err(std::io::Error::other)?;
         }
         self.tx = None;
-        let file = self.worker.take().expect("committed once").join().map_err(|_| std::io::Error::other("CSV writer panicked"))??;
+        let file = self
+            .worker
+            .take()
+            .expect("committed once")
+            .join()
+            .map_err(|_| std::io::Error::other("CSV writer panicked"))??;
         file.commit()
     }
 }

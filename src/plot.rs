@@ -205,7 +205,9 @@ pub fn time_histories(
                     .map_err(e2s)?
                     .label(traces[*i].label)
                     // A filled swatch, not a line: every <polyline> of a colour is a series.
-                    .legend(move |(x, y)| Rectangle::new([(x, y - 2), (x + 20, y + 2)], c.filled()));
+                    .legend(move |(x, y)| {
+                        Rectangle::new([(x, y - 2), (x + 20, y + 2)], c.filled())
+                    });
             }
             if mine.len() > 1 {
                 chart
@@ -269,7 +271,11 @@ pub fn spectra(
                 .map_err(e2s)?;
             if let Some(d) = dom {
                 chart
-                    .draw_series(std::iter::once(Circle::new((*d, top / 1.1), 4, RED.filled())))
+                    .draw_series(std::iter::once(Circle::new(
+                        (*d, top / 1.1),
+                        4,
+                        RED.filled(),
+                    )))
                     .map_err(e2s)?;
             }
         }
@@ -341,10 +347,15 @@ pub fn loci(
             }
             if let Some(m) = critical_mu {
                 chart
-                    .draw_series(LineSeries::new(vec![(m, y.0), (m, y.1)], RED.stroke_width(1)))
+                    .draw_series(LineSeries::new(
+                        vec![(m, y.0), (m, y.1)],
+                        RED.stroke_width(1),
+                    ))
                     .map_err(e2s)?
                     .label(format!("critical mu = {m:.4}"))
-                    .legend(move |(x, y)| Rectangle::new([(x, y - 1), (x + 20, y + 1)], RED.filled()));
+                    .legend(move |(x, y)| {
+                        Rectangle::new([(x, y - 1), (x + 20, y + 1)], RED.filled())
+                    });
             }
             chart
                 .configure_series_labels()
@@ -368,7 +379,11 @@ pub fn viridis(u: f64) -> RGBColor {
         (94.0, 201.0, 98.0),
         (253.0, 231.0, 37.0),
     ];
-    let u = if u.is_finite() { u.clamp(0.0, 1.0) } else { 0.0 } * 4.0;
+    let u = if u.is_finite() {
+        u.clamp(0.0, 1.0)
+    } else {
+        0.0
+    } * 4.0;
     let i = (u.floor() as usize).min(3);
     let f = u - i as f64;
     let mix = |a: f64, b: f64| (a + f * (b - a)).round() as u8;
@@ -444,7 +459,10 @@ pub fn heat_map(
                     Some(v) => viridis((v - vmin) / (vmax - vmin)),
                     None => RGBColor(170, 170, 170),
                 };
-                cells.push(Rectangle::new([(ex[i], ey[j]), (ex[i + 1], ey[j + 1])], c.filled()));
+                cells.push(Rectangle::new(
+                    [(ex[i], ey[j]), (ex[i + 1], ey[j + 1])],
+                    c.filled(),
+                ));
             }
         }
         chart.draw_series(cells).map_err(e2s)?;
@@ -520,7 +538,13 @@ impl History {
         self.names
             .into_iter()
             .zip(self.pts)
-            .map(|(n, p)| (n, p.iter().map(|x| x.0).collect(), p.iter().map(|x| x.1).collect()))
+            .map(|(n, p)| {
+                (
+                    n,
+                    p.iter().map(|x| x.0).collect(),
+                    p.iter().map(|x| x.1).collect(),
+                )
+            })
             .collect()
     }
 }

@@ -195,6 +195,7 @@ enum LawKind {
     #[default]
     Coulomb,
     Stribeck,
+    Regularised,
 }
 
 #[derive(Deserialize, Clone, Copy, PartialEq, Default)]
@@ -214,6 +215,7 @@ struct FrictionSec {
     mu_static: Option<Num>,
     mu_kinetic: Option<Num>,
     v_stribeck: Option<Num>,
+    v_regularise: Option<Num>,
     #[serde(default)]
     slip: SlipKind,
 }
@@ -534,7 +536,10 @@ impl Scene {
         // Line numbers would point into the rewritten text: name the overrides instead.
         Scene::parse(&text, path).map_err(|mut e| {
             e.line = None;
-            let list: Vec<String> = overrides.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+            let list: Vec<String> = overrides
+                .iter()
+                .map(|(k, v)| format!("{k} = {v}"))
+                .collect();
             e.message = format!("{} (with {})", e.message, list.join(", "));
             e
         })
@@ -638,8 +643,12 @@ fn set_key(table: &mut toml::Table, key: &str, value: f64) -> Result<(), String>
     } else {
         // Integer keys (substeps, max_steps) stay integers when the value is whole.
         let v = match cur.get(last) {
-            _ if INTEGER_KEYS.contains(&key) && value.fract() == 0.0 && value.abs() < 9e15 => toml::Value::Integer(value as i64),
-            Some(toml::Value::Integer(_)) if value.fract() == 0.0 && value.abs() < 9e15 => toml::Value::Integer(value as i64),
+            _ if INTEGER_KEYS.contains(&key) && value.fract() == 0.0 && value.abs() < 9e15 => {
+                toml::Value::Integer(value as i64)
+            }
+            Some(toml::Value::Integer(_)) if value.fract() == 0.0 && value.abs() < 9e15 => {
+                toml::Value::Integer(value as i64)
+            }
             _ => toml::Value::Float(value),
         };
         cur.insert(last.to_string(), v);
@@ -651,7 +660,42 @@ fn build(ck: &Checker, f: File, path: &Path) -> Result<Scene, SceneError> {
     let kind = *f.model.get_ref();
     let t_end = ck.positive(&f.t_end, "t_end")?;
     let fr = &f.friction;
+    if fr.law != LawKind::Regularised {
+        if let Some(v) = &fr.v_regularise {
+            return Err(ck.err(
+                v.span(),
+                "friction.v_regularise",
+                "only applies to law = \"regularised\"".into(),
+            ));
+        }
+    }
     let friction = match fr.law {
+        LawKind::Regularised => {
+            for (v, k) in [
+                (&fr.mu_static, "friction.mu_static"),
+                (&fr.mu_kinetic, "friction.mu_kinetic"),
+                (&fr.v_stribeck, "friction.v_stribeck"),
+            ] {
+                if let Some(v) = v {
+                    return Err(ck.err(v.span(), k, "only applies to law = \"stribeck\"".into()));
+                }
+            }
+            let mu = match &fr.mu {
+                Some(v) => ck.non_negative(v, "friction.mu")?,
+                None => 0.0,
+            };
+            let v_reg = match &fr.v_regularise {
+                Some(v) => ck.positive(v, "friction.v_regularise")?,
+                None => {
+                    return Err(ck.err(
+                        f.model.span(),
+                        "friction.v_regularise",
+                        "required by law = \"regularised\"".into(),
+                    ))
+                }
+            };
+            Friction::Regularised { mu, v_reg }
+        }
         LawKind::Coulomb => {
             for (v, k) in [
                 (&fr.mu_static, "friction.mu_static"),

@@ -120,13 +120,20 @@ pub fn equilibrium_from(
 /// Explain a failed solve: if the model with every contact held as a linear spring (no
 /// switch) has an equilibrium in which some contact pulls, no equilibrium with contact loss
 /// exists (the smooth switch can pull at most about 0.14 k/sigma).
-fn diagnose(model: &Model, friction: Friction, start: &[f64], e: EquilibriumError) -> EquilibriumError {
+fn diagnose(
+    model: &Model,
+    friction: Friction,
+    start: &[f64],
+    e: EquilibriumError,
+) -> EquilibriumError {
     let mut linear = model.clone();
     for c in &mut linear.contacts {
         c.spring.switch = crate::laws::Switch::Hard;
     }
     let sys = System::with_friction(&linear, friction);
-    let Ok(eq) = newton(&sys, &[true; MAX_CONTACTS], start) else { return e };
+    let Ok(eq) = newton(&sys, &[true; MAX_CONTACTS], start) else {
+        return e;
+    };
     let mut l = [0.0; MAX_CONTACTS];
     sys.contact_lengths(&eq.state, &mut l);
     let pulls: Vec<String> = linear
@@ -134,7 +141,13 @@ fn diagnose(model: &Model, friction: Friction, start: &[f64], e: EquilibriumErro
         .iter()
         .enumerate()
         .filter(|(j, c)| c.spring.k * (c.spring.free_length - l[*j]) < 0.0)
-        .map(|(j, c)| format!("contact `{}` pulls with {:.3e} N", c.name, c.spring.k * (l[j] - c.spring.free_length)))
+        .map(|(j, c)| {
+            format!(
+                "contact `{}` pulls with {:.3e} N",
+                c.name,
+                c.spring.k * (l[j] - c.spring.free_length)
+            )
+        })
         .collect();
     if pulls.is_empty() {
         return e;

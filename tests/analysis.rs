@@ -24,7 +24,10 @@ fn hoffmann(d: f64) -> DMatrix<f64> {
 fn hoffmann_closed_form(d: f64) -> Vec<Complex<f64>> {
     let root = Complex::new(1.0 - d, 0.0).sqrt();
     let mut v = Vec::new();
-    for s2 in [Complex::new(-2.0, 0.0) + root, Complex::new(-2.0, 0.0) - root] {
+    for s2 in [
+        Complex::new(-2.0, 0.0) + root,
+        Complex::new(-2.0, 0.0) - root,
+    ] {
         let s = s2.sqrt();
         v.push(s);
         v.push(-s);
@@ -38,9 +41,15 @@ fn hoffmann_eigenvalues_match_the_closed_form() {
         let got = stability::eigenvalues(&hoffmann(d)).unwrap();
         let want = hoffmann_closed_form(d);
         for w in &want {
-            let err = got.iter().map(|g| (g - w).norm()).fold(f64::INFINITY, f64::min);
+            let err = got
+                .iter()
+                .map(|g| (g - w).norm())
+                .fold(f64::INFINITY, f64::min);
             eprintln!("D = {d}: closed form {w}, error {err:e}");
-            assert!(err < 1e-9, "D = {d}: eigenvalue {w} missed by {err:e} (got {got:?})");
+            assert!(
+                err < 1e-9,
+                "D = {d}: eigenvalue {w} missed by {err:e} (got {got:?})"
+            );
         }
     }
 }
@@ -55,7 +64,10 @@ fn hoffmann_general_schur_route() {
         let got = stability::eigenvalues_general(&hoffmann(d)).unwrap();
         let tol = if d == 1.0 { 2e-8 } else { 1e-9 };
         for w in &hoffmann_closed_form(d) {
-            let err = got.iter().map(|g| (g - w).norm()).fold(f64::INFINITY, f64::min);
+            let err = got
+                .iter()
+                .map(|g| (g - w).norm())
+                .fold(f64::INFINITY, f64::min);
             assert!(err < tol, "D = {d}: eigenvalue {w} missed by {err:e}");
         }
     }
@@ -97,7 +109,11 @@ fn scene_with(path: &str, over: &[(&str, f64)]) -> Scene {
 
 #[test]
 fn pad_at_mu_0_is_conservative_and_matches_a_perturbed_run() {
-    for case in ["scenes/paper/case2.toml", "scenes/paper/case3.toml", "scenes/paper/case4.toml"] {
+    for case in [
+        "scenes/paper/case2.toml",
+        "scenes/paper/case3.toml",
+        "scenes/paper/case4.toml",
+    ] {
         // Small perturbation about the frictionless equilibrium: 1 nm, 10 nrad. Small against
         // the smooth switch's width 1/sigma = 1 um, which matters in case 2, whose leading edge
         // rests exactly at its free length at mu = 0 (0.1 um gives a 2 % frequency shift
@@ -128,7 +144,10 @@ fn pad_at_mu_0_is_conservative_and_matches_a_perturbed_run() {
         // The general Schur route agrees that the spectrum is (numerically) imaginary.
         let lin = stability::linearise(&scene.model, scene.model.friction).unwrap();
         for e in stability::eigenvalues_general(&lin.matrix).unwrap() {
-            assert!(e.re.abs() <= an.growth_threshold, "{case}: general route {e}");
+            assert!(
+                e.re.abs() <= an.growth_threshold,
+                "{case}: general route {e}"
+            );
         }
         let mut pose = Pose(Vec::new());
         squeal::simulate(&scene, squeal::Backend::Ode, &mut pose).unwrap();
@@ -145,7 +164,11 @@ fn pad_at_mu_0_is_conservative_and_matches_a_perturbed_run() {
                 .map(|p| (p.frequency_hz - m.frequency_hz).abs())
                 .fold(f64::INFINITY, f64::min);
             eprintln!("{case}: eigenfrequency {:.3} Hz, nearest run peak off by {near:.3} Hz (resolution {df:.3} Hz)", m.frequency_hz);
-            assert!(near <= df, "{case}: mode {} Hz: no spectral peak within {df} Hz", m.frequency_hz);
+            assert!(
+                near <= df,
+                "{case}: mode {} Hz: no spectral peak within {df} Hz",
+                m.frequency_hz
+            );
         }
     }
 }
@@ -156,7 +179,11 @@ fn case_4_has_a_weak_mode_coupling_instability() {
     let an = stability::analyse(&scene.model, scene.model.friction).unwrap();
     assert!(an.unstable);
     assert_eq!(an.mechanism, Some(stability::Mechanism::ModeCoupling));
-    assert!(an.max_growth_rate > 5.0 && an.max_growth_rate < 15.0, "{}", an.max_growth_rate);
+    assert!(
+        an.max_growth_rate > 5.0 && an.max_growth_rate < 15.0,
+        "{}",
+        an.max_growth_rate
+    );
 }
 
 // ---------------------------------------------------------------------------------------
@@ -187,7 +214,14 @@ fn read(p: &Path) -> Vec<u8> {
 
 #[test]
 fn sweep_is_deterministic_across_jobs_and_shards() {
-    let grid = ["--a1", "90:180:45", "--a2", "120:150:30", "--mu", "0.3,0.39"];
+    let grid = [
+        "--a1",
+        "90:180:45",
+        "--a2",
+        "120:150:30",
+        "--mu",
+        "0.3,0.39",
+    ];
     let one = tmp("jobs1");
     let two = tmp("jobs2");
     let s = |d: &Path, extra: &[&str]| {
@@ -218,10 +252,18 @@ fn sweep_is_deterministic_across_jobs_and_shards() {
     a.extend(["--out", merged.to_str().unwrap()]);
     squeal(&a);
     assert_eq!(csv1, read(&merged.join("sweep.csv")));
-    assert_eq!(read(&one.join("sweep.json")), read(&merged.join("sweep.json")));
+    assert_eq!(
+        read(&one.join("sweep.json")),
+        read(&merged.join("sweep.json"))
+    );
     // A missing shard is refused.
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_squeal"))
-        .args(["merge", shard_dirs[0].to_str().unwrap(), "--out", tmp("bad").to_str().unwrap()])
+        .args([
+            "merge",
+            shard_dirs[0].to_str().unwrap(),
+            "--out",
+            tmp("bad").to_str().unwrap(),
+        ])
         .output()
         .unwrap();
     assert!(!o.status.success());
@@ -245,26 +287,63 @@ fn sweep_reproduces_the_paper_runs_exactly() {
     // One 7 x 7 sweep of the case-3 scene holds the angle pairs of cases 2, 3 and 4 (same
     // scene otherwise); case 1 differs in t_end, so it is a one-point sweep of its own scene.
     let sw = tmp("paper-sweep");
-    squeal(&["sweep", "scenes/paper/case3.toml", "--a1", "90:180:15", "--a2", "90:180:15", "--out", sw.to_str().unwrap()]);
+    squeal(&[
+        "sweep",
+        "scenes/paper/case3.toml",
+        "--a1",
+        "90:180:15",
+        "--a2",
+        "90:180:15",
+        "--out",
+        sw.to_str().unwrap(),
+    ]);
     let sw1 = tmp("paper-sweep1");
-    squeal(&["sweep", "scenes/paper/case1.toml", "--a1", "90", "--a2", "180", "--out", sw1.to_str().unwrap()]);
+    squeal(&[
+        "sweep",
+        "scenes/paper/case1.toml",
+        "--a1",
+        "90",
+        "--a2",
+        "180",
+        "--out",
+        sw1.to_str().unwrap(),
+    ]);
     let (h, rows) = csv_rows(&sw.join("sweep.csv"));
     let (h1, rows1) = csv_rows(&sw1.join("sweep.csv"));
     assert_eq!(h, h1);
     let col = |name: &str| h.iter().position(|c| c == name).unwrap();
-    for (case, a1, a2) in [(1, 90.0, 180.0), (2, 180.0, 90.0), (3, 135.0, 135.0), (4, 150.0, 150.0)] {
+    for (case, a1, a2) in [
+        (1, 90.0, 180.0),
+        (2, 180.0, 90.0),
+        (3, 135.0, 135.0),
+        (4, 150.0, 150.0),
+    ] {
         let run = tmp(&format!("paper-run{case}"));
-        squeal(&["run", &format!("scenes/paper/case{case}.toml"), "--no-csv", "--out", run.to_str().unwrap()]);
-        let sum: serde_json::Value = serde_json::from_slice(&read(&run.join("summary.json"))).unwrap();
+        squeal(&[
+            "run",
+            &format!("scenes/paper/case{case}.toml"),
+            "--no-csv",
+            "--out",
+            run.to_str().unwrap(),
+        ]);
+        let sum: serde_json::Value =
+            serde_json::from_slice(&read(&run.join("summary.json"))).unwrap();
         let pool = if case == 1 { &rows1 } else { &rows };
         let row = pool
             .iter()
-            .find(|r| r[col("support.a1_deg")].parse::<f64>().unwrap() == a1 && r[col("support.a2_deg")].parse::<f64>().unwrap() == a2)
+            .find(|r| {
+                r[col("support.a1_deg")].parse::<f64>().unwrap() == a1
+                    && r[col("support.a2_deg")].parse::<f64>().unwrap() == a2
+            })
             .unwrap_or_else(|| panic!("case {case}: no sweep row"));
         if case == 1 {
             // The run is fine; the linear analysis is not possible (no static equilibrium
             // with friction: the branch ends in a fold at mu = 0.0027, see docs/analysis.md).
-            assert!(row[col("error")].starts_with("stability: static equilibrium not found"), "{}", row[col("error")]);
+            assert!(
+                row[col("error")].starts_with("stability: static equilibrium not found"),
+                "{}",
+                row[col("error")]
+            );
             assert_eq!(row[col("max_growth_rate")], "");
         } else {
             assert_eq!(row[col("error")], "", "case {case}");
@@ -286,7 +365,11 @@ fn sweep_reproduces_the_paper_runs_exactly() {
         }
         let _ = std::fs::remove_dir_all(run);
     }
-    for m in ["map-leading.loss.svg", "map-trailing.pp.svg", "map-max_growth_rate.svg"] {
+    for m in [
+        "map-leading.loss.svg",
+        "map-trailing.pp.svg",
+        "map-max_growth_rate.svg",
+    ] {
         assert_svg(&sw.join(m));
     }
     let _ = std::fs::remove_dir_all(sw);
@@ -300,15 +383,28 @@ fn sweep_reproduces_the_paper_runs_exactly() {
 /// dependency tree, so a tag-balance check).
 fn assert_svg(p: &Path) -> String {
     let text = String::from_utf8(read(p)).unwrap();
-    assert!(text.trim_start().starts_with("<svg"), "{}: no <svg> root", p.display());
-    assert!(text.trim_end().ends_with("</svg>"), "{}: not closed", p.display());
+    assert!(
+        text.trim_start().starts_with("<svg"),
+        "{}: no <svg> root",
+        p.display()
+    );
+    assert!(
+        text.trim_end().ends_with("</svg>"),
+        "{}: not closed",
+        p.display()
+    );
     let mut stack: Vec<String> = Vec::new();
     let mut rest = text.as_str();
     while let Some(i) = rest.find('<') {
         let j = rest[i..].find('>').expect("unterminated tag") + i;
         let tag = &rest[i + 1..j];
         if let Some(name) = tag.strip_prefix('/') {
-            assert_eq!(stack.pop().as_deref(), Some(name.trim()), "{}: mismatched </{name}>", p.display());
+            assert_eq!(
+                stack.pop().as_deref(),
+                Some(name.trim()),
+                "{}: mismatched </{name}>",
+                p.display()
+            );
         } else if !tag.ends_with('/') && !tag.starts_with('?') && !tag.starts_with('!') {
             stack.push(tag.split_whitespace().next().unwrap().to_string());
         }
@@ -334,7 +430,14 @@ fn series_count(svg: &str) -> usize {
 #[test]
 fn plots_are_svg_with_the_expected_series() {
     let d = tmp("plots");
-    squeal(&["run", "scenes/paper/case3.toml", "--plot", "--no-csv", "--out", d.to_str().unwrap()]);
+    squeal(&[
+        "run",
+        "scenes/paper/case3.toml",
+        "--plot",
+        "--no-csv",
+        "--out",
+        d.to_str().unwrap(),
+    ]);
     let f = assert_svg(&d.join("forces.svg"));
     assert_eq!(series_count(&f), 2, "leading and trailing panels");
     assert!(f.contains("time (ms)") && f.contains("N3 / P0 (-)") && f.contains("Case 3"));
@@ -342,7 +445,14 @@ fn plots_are_svg_with_the_expected_series() {
     assert_eq!(series_count(&s), 2);
     assert!(s.contains("frequency (Hz)"));
     let p = tmp("plots-prior");
-    squeal(&["run", "scenes/paper/prior-case4.toml", "--plot", "--no-csv", "--out", p.to_str().unwrap()]);
+    squeal(&[
+        "run",
+        "scenes/paper/prior-case4.toml",
+        "--plot",
+        "--no-csv",
+        "--out",
+        p.to_str().unwrap(),
+    ]);
     let f = assert_svg(&p.join("forces.svg"));
     assert_eq!(series_count(&f), 1, "the prior model's Fc");
     assert!(f.contains("Fc / P0 (-)"));
@@ -351,13 +461,34 @@ fn plots_are_svg_with_the_expected_series() {
     let a: Vec<f64> = t.iter().map(|t| (6000.0 * t).sin()).collect();
     let b: Vec<f64> = t.iter().map(|t| (6000.0 * t).cos()).collect();
     let panels = [
-        squeal::plot::Panel { caption: "(a) leading".into(), y_label: "N3 / P0 (-)".into() },
-        squeal::plot::Panel { caption: "(b) trailing".into(), y_label: "N4 / P0 (-)".into() },
+        squeal::plot::Panel {
+            caption: "(a) leading".into(),
+            y_label: "N3 / P0 (-)".into(),
+        },
+        squeal::plot::Panel {
+            caption: "(b) trailing".into(),
+            y_label: "N4 / P0 (-)".into(),
+        },
     ];
     let traces = [
-        squeal::plot::Trace { label: "ode", t: &t, y: &a, panel: 0 },
-        squeal::plot::Trace { label: "engine", t: &t, y: &b, panel: 0 },
-        squeal::plot::Trace { label: "ode", t: &t, y: &b, panel: 1 },
+        squeal::plot::Trace {
+            label: "ode",
+            t: &t,
+            y: &a,
+            panel: 0,
+        },
+        squeal::plot::Trace {
+            label: "engine",
+            t: &t,
+            y: &b,
+            panel: 0,
+        },
+        squeal::plot::Trace {
+            label: "ode",
+            t: &t,
+            y: &b,
+            panel: 1,
+        },
     ];
     std::fs::create_dir_all(&d).unwrap();
     let op = d.join("overlay.svg");
@@ -367,13 +498,30 @@ fn plots_are_svg_with_the_expected_series() {
     assert!(o.contains("\nengine\n"), "legend");
     // `compare --plot`: both backends overlaid in each contact's panel.
     let c = tmp("plots-compare");
-    squeal(&["compare", "scenes/paper/case3.toml", "--plot", "--out", c.to_str().unwrap()]);
+    squeal(&[
+        "compare",
+        "scenes/paper/case3.toml",
+        "--plot",
+        "--out",
+        c.to_str().unwrap(),
+    ]);
     let cs = assert_svg(&c.join("compare.svg"));
-    assert_eq!(series_count(&cs), 4, "ode and engine in the leading and trailing panels");
+    assert_eq!(
+        series_count(&cs),
+        4,
+        "ode and engine in the leading and trailing panels"
+    );
     assert!(cs.contains("ode vs engine"));
     let _ = std::fs::remove_dir_all(c);
     let st = tmp("plots-loci");
-    squeal(&["stability", "scenes/paper/case4.toml", "--mu", "0:0.5:0.05", "--out", st.to_str().unwrap()]);
+    squeal(&[
+        "stability",
+        "scenes/paper/case4.toml",
+        "--mu",
+        "0:0.5:0.05",
+        "--out",
+        st.to_str().unwrap(),
+    ]);
     let l = assert_svg(&st.join("loci.svg"));
     assert!(l.contains("critical mu"));
     for x in [d, p, st] {

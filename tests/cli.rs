@@ -378,3 +378,25 @@ fn check_describes_the_scene() {
         "{s}"
     );
 }
+
+#[test]
+fn a_sticking_pad_is_reported_as_such() {
+    // At (105, 100) the pad is flung up to the disc speed and sticks: Coulomb's sign(Vrel)
+    // then chatters and the step budget runs out; the message says why.
+    let text = edited("a1_deg = ", "a1_deg = 105")
+        .replace("a2_deg = 135", "a2_deg = 100")
+        .replace("rtol = 1.0e-10", "rtol = 1.0e-10\nmax_steps = 200000");
+    let o = run_scene("stick", &text, &[]);
+    assert_eq!(o.code, 3, "{}", o.stderr);
+    assert!(
+        o.stderr.contains("slides at the disc speed"),
+        "{}",
+        o.stderr
+    );
+    let fixed = text.replace(
+        "law = \"coulomb\"",
+        "law = \"regularised\"\nv_regularise = 1.0e-2",
+    );
+    let o = run_scene("stick-regularised", &fixed, &["--no-csv"]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+}

@@ -606,10 +606,47 @@ fn two_pad_caliper_scene_runs_and_balances() {
 
 #[test]
 fn integer_keys_can_be_overridden() {
-    let s = paper("case3", &[("engine.substeps", 4.0), ("solver.max_steps", 1000.0)]);
+    let s = paper(
+        "case3",
+        &[("engine.substeps", 4.0), ("solver.max_steps", 1000.0)],
+    );
     assert_eq!(s.engine.substeps, 4);
     assert_eq!(s.solver.max_steps, 1000);
-    let src = std::fs::read_to_string(format!("{}/scenes/paper/case3.toml", env!("CARGO_MANIFEST_DIR"))).unwrap();
-    let e = Scene::parse_with(&src, Path::new("case3.toml"), &[("engine.substeps".into(), 2.5)]).unwrap_err();
+    let src = std::fs::read_to_string(format!(
+        "{}/scenes/paper/case3.toml",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap();
+    let e = Scene::parse_with(
+        &src,
+        Path::new("case3.toml"),
+        &[("engine.substeps".into(), 2.5)],
+    )
+    .unwrap_err();
     assert_eq!(e.key.as_deref(), Some("engine.substeps"), "{e}");
+}
+
+#[test]
+fn regularised_coulomb_equals_coulomb_while_sliding_fast() {
+    // Vrel stays above 2.5 m/s in case 3, where tanh(Vrel / 1e-4) is 1 to the last bit.
+    let src = std::fs::read_to_string(format!(
+        "{}/scenes/paper/case3.toml",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap();
+    let reg = src.replace(
+        "law = \"coulomb\"",
+        "law = \"regularised\"\nv_regularise = 1.0e-4",
+    );
+    let a = record(&Scene::parse(&reg, Path::new("reg.toml")).unwrap());
+    let b = record(&paper("case3", &[]));
+    assert_eq!(a.f, b.f);
+    assert_eq!(
+        Friction::Regularised {
+            mu: 0.4,
+            v_reg: 0.01
+        }
+        .mu(0.005),
+        0.4 * 0.5f64.tanh()
+    );
 }

@@ -223,7 +223,10 @@ fn joint_mode_damping_shrinks_with_dt_and_substeps() {
     for i in 0..2 {
         let r = lns[i] / lns[i + 1];
         println!("log-decrement ratio as dt halves: {r:.3}");
-        assert!((1.8..2.2).contains(&r), "damping not first order in dt: {r}");
+        assert!(
+            (1.8..2.2).contains(&r),
+            "damping not first order in dt: {r}"
+        );
     }
     let mut prev = 0.0;
     for n in [1, 2, 4, 8] {
@@ -243,7 +246,12 @@ fn contact_hook_gives_the_exact_spring_and_friction_force() {
     let set = settings(1e-6, SpringMode::Force, 1);
     let mut w = EngineWorld::new(m, &set).unwrap();
     let h = m.bodies[0].half_height;
-    for (theta, gap) in [(0.0, 4.93e-3), (0.0, 5.2e-3), (0.004, 4.9e-3), (-0.01, 4.95e-3)] {
+    for (theta, gap) in [
+        (0.0, 4.93e-3),
+        (0.0, 5.2e-3),
+        (0.004, 4.9e-3),
+        (-0.01, 4.95e-3),
+    ] {
         let yc = h + gap;
         let y = [0.0123, yc, theta, 0.0, 0.0, 0.0];
         w.set_state(&y);
@@ -311,7 +319,10 @@ fn no_rapier_contact_impulse_acts_between_pad_and_disc() {
         (s[4] - vy0, dt * ld[1] / b.mass),
         (s[5], dt * ld[2] / b.inertia),
     ] {
-        assert!((got - want).abs() <= 1e-12 * want.abs().max(1e-9), "{got} vs {want}");
+        assert!(
+            (got - want).abs() <= 1e-12 * want.abs().max(1e-9),
+            "{got} vs {want}"
+        );
     }
     // Control: with rapier's contacts left on, the same checks see rapier's contact act.
     // (Contact law switched off, so that only rapier's contact can stop the pad.)
@@ -380,7 +391,11 @@ fn the_step_loop_allocates_nothing_beyond_rapiers_own_two_per_step() {
     let full = allocations() - before;
     println!("allocations in {n} steps: bare rapier step {bare}, engine step {full}");
     assert_eq!(bare, n, "rapier's solver: one StageSync per step");
-    assert_eq!(full, 2 * n, "plus rapier's modified-body list; nothing of ours");
+    assert_eq!(
+        full,
+        2 * n,
+        "plus rapier's modified-body list; nothing of ours"
+    );
 }
 
 #[test]
@@ -400,7 +415,11 @@ fn divergence_is_reported_with_time_and_state() {
     // A step far beyond the stability limit of the contact springs (w dt >> 2).
     let sc = scene(
         "case3",
-        &[("engine.dt", 1e-3), ("solver.output_dt", 1e-3), ("t_end", 5.0)],
+        &[
+            ("engine.dt", 1e-3),
+            ("solver.output_dt", 1e-3),
+            ("t_end", 5.0),
+        ],
     );
     match squeal::engine::run(&sc, &mut squeal::run::Discard) {
         Err(squeal::RunError::Diverged { t, state, reason }) => {
@@ -431,7 +450,11 @@ fn engine_agrees_with_ode_on_the_prior_model() {
 fn case1_agrees_over_the_first_20_ms() {
     let c = compare(&scene("case1", &[("t_end", 0.03)]), 5e-3).unwrap();
     print!("{}", c.table());
-    assert!(c.agree_until >= 0.02, "agrees only up to {} s", c.agree_until);
+    assert!(
+        c.agree_until >= 0.02,
+        "agrees only up to {} s",
+        c.agree_until
+    );
 }
 
 #[test]
@@ -440,7 +463,10 @@ fn halving_the_engine_step_cuts_the_difference_by_3_or_more_on_case3() {
     let b = compare(&scene("case3", &[("engine.dt", 5e-7)]), 5e-3)
         .unwrap()
         .max_abs;
-    println!("case 3 max |d|: dt 1e-6 {a:e}, dt 5e-7 {b:e}, ratio {:.3}", a / b);
+    println!(
+        "case 3 max |d|: dt 1e-6 {a:e}, dt 5e-7 {b:e}, ratio {:.3}",
+        a / b
+    );
     assert!(a / b >= 3.0, "ratio {}", a / b);
 }
 
@@ -489,7 +515,10 @@ fn step_cost() {
             let st = squeal::engine::run(&sc, &mut squeal::run::Discard).unwrap();
             best = best.min(st.wall_s / st.steps as f64);
         }
-        println!("{name} {springs:?}: {:.3} us/step (best of 3, 200k steps)", best * 1e6);
+        println!(
+            "{name} {springs:?}: {:.3} us/step (best of 3, 200k steps)",
+            best * 1e6
+        );
     }
     // Split: the hook alone and a bare rapier step (forces left as set), case 3, force mode.
     let sc = scene("case3", &[]);
@@ -507,7 +536,11 @@ fn step_cost() {
         w.step_rapier_only();
     }
     let bare = t.elapsed().as_secs_f64() / n as f64;
-    println!("case3 force: hook evaluation {:.3} us, bare rapier step {:.3} us", hook * 1e6, bare * 1e6);
+    println!(
+        "case3 force: hook evaluation {:.3} us, bare rapier step {:.3} us",
+        hook * 1e6,
+        bare * 1e6
+    );
 }
 
 /// Three bodies, springs anchored to another body, contacts on both disc faces: the general

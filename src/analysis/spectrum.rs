@@ -179,7 +179,8 @@ pub fn amplitude_spectrum(x: &[f64], dt: f64) -> (Vec<f64>, Vec<f64>) {
     let mut planner = RealFftPlanner::<f64>::new();
     let fft = planner.plan_fft_forward(n);
     let mut out = fft.make_output_vec();
-    fft.process(&mut buf, &mut out).expect("lengths from the plan");
+    fft.process(&mut buf, &mut out)
+        .expect("lengths from the plan");
     // Hann coherent gain 1/2: amplitude of a tone = 2 |X_k| / (n/2).
     let scale = 4.0 / n as f64;
     let df = resolution(n, dt);
@@ -215,7 +216,11 @@ pub fn peaks(x: &[f64], dt: f64, count: usize) -> Vec<Peak> {
     }
     let df = resolution(x.len(), dt);
     let top = a.iter().skip(1).cloned().fold(0.0, f64::max);
-    let scale = x.iter().map(|v| v.abs()).fold(0.0, f64::max).max(f64::MIN_POSITIVE);
+    let scale = x
+        .iter()
+        .map(|v| v.abs())
+        .fold(0.0, f64::max)
+        .max(f64::MIN_POSITIVE);
     if top <= 1e-12 * scale {
         return Vec::new();
     }

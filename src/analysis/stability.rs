@@ -96,7 +96,13 @@ pub fn free_coords(model: &Model) -> Vec<(usize, usize)> {
     v
 }
 
-fn fd_jacobian(sys: &System, coords: &[(usize, usize)], y0: &[f64], engaged: &[bool], scale: f64) -> DMatrix<f64> {
+fn fd_jacobian(
+    sys: &System,
+    coords: &[(usize, usize)],
+    y0: &[f64],
+    engaged: &[bool],
+    scale: f64,
+) -> DMatrix<f64> {
     let n = coords.len();
     let mut a = DMatrix::zeros(2 * n, 2 * n);
     for i in 0..n {
@@ -356,7 +362,11 @@ pub fn modes(eigs: &[Complex<f64>]) -> Vec<Mode> {
         .map(|e| Mode {
             frequency_hz: e.im.max(0.0) / (2.0 * std::f64::consts::PI),
             growth_rate: e.re,
-            damping_ratio: if e.norm() > 0.0 { -e.re / e.norm() } else { 0.0 },
+            damping_ratio: if e.norm() > 0.0 {
+                -e.re / e.norm()
+            } else {
+                0.0
+            },
         })
         .collect();
     out.sort_by(|a, b| {
@@ -416,7 +426,10 @@ pub fn classify(eigs: &[Complex<f64>]) -> (f64, f64, bool, Option<Mechanism>, Op
     let top = eigs
         .iter()
         .copied()
-        .max_by(|a, b| a.re.total_cmp(&b.re).then(a.im.abs().total_cmp(&b.im.abs())))
+        .max_by(|a, b| {
+            a.re.total_cmp(&b.re)
+                .then(a.im.abs().total_cmp(&b.im.abs()))
+        })
         .unwrap_or_default();
     let unstable = top.re > thr;
     let mechanism = unstable.then(|| {
@@ -441,7 +454,11 @@ pub fn classify(eigs: &[Complex<f64>]) -> (f64, f64, bool, Option<Mechanism>, Op
 /// Largest distance from each eigenvalue of `a` to the nearest of `b`.
 fn spectrum_distance(a: &[Complex<f64>], b: &[Complex<f64>]) -> f64 {
     a.iter()
-        .map(|x| b.iter().map(|y| (x - y).norm()).fold(f64::INFINITY, f64::min))
+        .map(|x| {
+            b.iter()
+                .map(|y| (x - y).norm())
+                .fold(f64::INFINITY, f64::min)
+        })
         .fold(0.0, f64::max)
 }
 
@@ -468,7 +485,8 @@ pub fn analyse(model: &Model, friction: Friction) -> Result<Analysis, StabilityE
         mechanism,
         unstable_frequency_hz: f,
         jacobian_rel_error: lin.jacobian_rel_error,
-        eigenvalue_fd_change: spectrum_distance(&eigs, &eigs2).max(spectrum_distance(&eigs2, &eigs)),
+        eigenvalue_fd_change: spectrum_distance(&eigs, &eigs2)
+            .max(spectrum_distance(&eigs2, &eigs)),
         undamped: lin.undamped,
         equilibrium_by_continuation: lin.continued,
     })
@@ -566,7 +584,9 @@ pub fn loci(model: &Model, mus: &[f64]) -> Loci {
     let mut unstable_from_start = false;
     let first = runs.iter().position(|r| matches!(r, Ok(a) if a.unstable));
     if let Some(i) = first {
-        let prev = (0..i).rev().find(|&k| matches!(&runs[k], Ok(a) if !a.unstable));
+        let prev = (0..i)
+            .rev()
+            .find(|&k| matches!(&runs[k], Ok(a) if !a.unstable));
         match prev {
             None => unstable_from_start = true,
             Some(k) => {

@@ -46,7 +46,9 @@ pub fn parse_values(s: &str) -> Result<Vec<f64>, String> {
         }
         let (a, b, h) = (num(p[0])?, num(p[1])?, num(p[2])?);
         if h == 0.0 || (b - a) * h < 0.0 {
-            return Err(format!("`{s}`: STEP must be non-zero and lead from FROM to TO"));
+            return Err(format!(
+                "`{s}`: STEP must be non-zero and lead from FROM to TO"
+            ));
         }
         let n = ((b - a) / h + 1e-9).floor() as usize + 1;
         if n > 1_000_000 {
@@ -56,7 +58,9 @@ pub fn parse_values(s: &str) -> Result<Vec<f64>, String> {
         Ok((0..n)
             .map(|i| {
                 let v = a + i as f64 * h;
-                format!("{v:.11e}").parse().expect("a formatted float parses")
+                format!("{v:.11e}")
+                    .parse()
+                    .expect("a formatted float parses")
             })
             .collect())
     } else {
@@ -203,8 +207,12 @@ pub fn run_point(spec: &Spec, i: usize, width: usize) -> Row {
                 scene.solver.max_steps = scene.solver.max_steps.min(m);
             }
             let mut stats = Statistics::new(&scene.model, 0.0);
-            let mut buf =
-                ForceBuffer::new(&scene.model, scene.solver.output_dt, spec.transient, DEFAULT_CAP);
+            let mut buf = ForceBuffer::new(
+                &scene.model,
+                scene.solver.output_dt,
+                spec.transient,
+                DEFAULT_CAP,
+            );
             let run = crate::simulate(&scene, spec.backend, &mut (&mut stats, &mut buf));
             let mut m = Vec::with_capacity(n_metrics);
             match run {
@@ -343,7 +351,10 @@ pub fn read_dir(dir: &Path) -> Result<Output, String> {
         .map(String::from)
         .collect();
     if head != manifest.columns {
-        return Err(format!("{}: columns differ from its sweep.json", cp.display()));
+        return Err(format!(
+            "{}: columns differ from its sweep.json",
+            cp.display()
+        ));
     }
     let mut rows = Vec::new();
     for rec in rd.records() {

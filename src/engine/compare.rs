@@ -124,11 +124,22 @@ impl Comparison {
             let _ = writeln!(
                 o,
                 "{:<10} {:>10.3e} {:>10.3e} {:>10.4} {:>10.2e} {:>10.4} {:>10.2e} {:>11.5}s",
-                c.contact, c.max_abs, c.rms, c.mean_ode, c.mean_diff, c.pp_ode, c.pp_diff, c.agree_until
+                c.contact,
+                c.max_abs,
+                c.rms,
+                c.mean_ode,
+                c.mean_diff,
+                c.pp_ode,
+                c.pp_diff,
+                c.agree_until
             );
         }
         if self.agree {
-            let _ = writeln!(o, "the backends agree within {:e} over the whole span", self.tolerance);
+            let _ = writeln!(
+                o,
+                "the backends agree within {:e} over the whole span",
+                self.tolerance
+            );
         } else {
             let _ = writeln!(
                 o,
@@ -145,12 +156,19 @@ fn mean_pp(s: &[f64]) -> (f64, f64) {
     let mean = s.iter().sum::<f64>() / n;
     let (lo, hi) = s
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
     (mean, hi - lo)
 }
 
 /// Compare two recordings of `model` on the same grid.
-pub fn diffs(model: &Model, ode: &Recorder, engine: &Recorder, tol: f64) -> Result<Vec<ContactDiff>, RunError> {
+pub fn diffs(
+    model: &Model,
+    ode: &Recorder,
+    engine: &Recorder,
+    tol: f64,
+) -> Result<Vec<ContactDiff>, RunError> {
     if ode.t.len() != engine.t.len() {
         return Err(RunError::Setup(format!(
             "the backends produced {} and {} samples",
@@ -210,7 +228,10 @@ pub fn compare(scene: &Scene, tol: f64) -> Result<Comparison, RunError> {
 }
 
 /// As [`compare`], also returning the two recorded series (ODE, engine), e.g. for a plot.
-pub fn compare_recorded(scene: &Scene, tol: f64) -> Result<(Comparison, Recorder, Recorder), RunError> {
+pub fn compare_recorded(
+    scene: &Scene,
+    tol: f64,
+) -> Result<(Comparison, Recorder, Recorder), RunError> {
     let model = &scene.model;
     let mut ode = Recorder::new(model);
     let ode_stats = crate::simulate(scene, Backend::Ode, &mut ode)?;
@@ -238,7 +259,11 @@ pub fn compare_recorded(scene: &Scene, tol: f64) -> Result<(Comparison, Recorder
         engine: eng_stats,
         contacts,
         max_abs,
-        agree_until: if agree_until.is_finite() { agree_until } else { scene.t_end },
+        agree_until: if agree_until.is_finite() {
+            agree_until
+        } else {
+            scene.t_end
+        },
         agree,
     };
     Ok((cmp, ode, eng))

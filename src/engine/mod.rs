@@ -97,10 +97,10 @@ pub fn run_model(
     let mut sampler = Sampler::new(t_end, output_dt);
     let started = std::time::Instant::now();
     let emit = |w: &EngineWorld,
-                    t: f64,
-                    state: &mut [f64],
-                    forces: &mut [f64],
-                    obs: &mut dyn Observer|
+                t: f64,
+                state: &mut [f64],
+                forces: &mut [f64],
+                obs: &mut dyn Observer|
      -> Result<(), RunError> {
         w.state(state);
         w.normalised_contact_forces(forces);
@@ -387,7 +387,11 @@ impl EngineWorld {
             length: vec![0.0; model.contacts.len()],
             fresh: false,
             theta: model.bodies.iter().map(|b| b.reference[2]).collect(),
-            last_angle: model.bodies.iter().map(|b| Rotation::new(b.reference[2]).angle()).collect(),
+            last_angle: model
+                .bodies
+                .iter()
+                .map(|b| Rotation::new(b.reference[2]).angle())
+                .collect(),
             steps: 0,
             evals: 0,
             model: model.clone(),
@@ -445,7 +449,9 @@ impl EngineWorld {
         for s in &self.springs {
             let p = pose(s.body).transform_point(s.point);
             let a = match s.anchor_body {
-                None => bodies[self.ground].position().transform_point(s.anchor_point),
+                None => bodies[self.ground]
+                    .position()
+                    .transform_point(s.anchor_point),
                 Some(ab) => pose(ab).transform_point(s.anchor_point),
             };
             let f = crate::laws::spring_force(
@@ -648,7 +654,11 @@ impl EngineWorld {
     /// disc (wrong for the paper's model: for tests and measurements only).
     #[doc(hidden)]
     pub fn enable_rapier_contacts(&mut self) {
-        for &h in self.body_colliders.iter().chain(self.disc_colliders.iter().map(|(h, _)| h)) {
+        for &h in self
+            .body_colliders
+            .iter()
+            .chain(self.disc_colliders.iter().map(|(h, _)| h))
+        {
             let c = &mut self.world.colliders[h];
             c.set_collision_groups(InteractionGroups::all());
             c.set_solver_groups(InteractionGroups::all());

@@ -179,9 +179,13 @@ fn drive<const N: usize, S: Stepper<N>>(
                 | StepError::TooManySteps { t, .. }
                 | StepError::NonFinite { t } => *t,
             };
+            let mut reason = e.to_string();
+            if let Some(hint) = sticking_hint(model, st.y().as_slice()) {
+                reason = format!("{reason} ({hint})");
+            }
             RunError::Diverged {
                 t,
-                reason: e.to_string(),
+                reason,
                 state: describe_state(model, st.y().as_slice()),
             }
         })?;
@@ -219,6 +223,23 @@ fn drive<const N: usize, S: Stepper<N>>(
         }
     }
     Ok(st.stats())
+}
+
+/// Why a run may have stalled: a body sliding at the disc speed, where Coulomb's sign(Vrel)
+/// switches at every step (the paper's model has no stick phase).
+fn sticking_hint(model: &crate::model::Model, y: &[f64]) -> Option<String> {
+    let v = model.disc_speed;
+    let stuck = model
+        .contacts
+        .iter()
+        .find(|c| (v - y[BODY_DOF * c.body + 3]).abs() <= 1e-6 * v.abs().max(1e-3))?;
+    matches!(model.friction, crate::laws::Friction::Coulomb { .. }).then(|| {
+        format!(
+            "body `{}` slides at the disc speed: it sticks, and Coulomb friction's sign(Vrel) chatters; \
+             friction law = \"regularised\" with v_regularise models sticking",
+            model.bodies[stuck.body].name
+        )
+    })
 }
 
 /// A readable dump of a state, for divergence messages.
