@@ -670,7 +670,7 @@ fn build(ck: &Checker, f: File, path: &Path) -> Result<Scene, SceneError> {
         }
     }
     let friction = match fr.law {
-        LawKind::Regularised => {
+        LawKind::Coulomb | LawKind::Regularised => {
             for (v, k) in [
                 (&fr.mu_static, "friction.mu_static"),
                 (&fr.mu_kinetic, "friction.mu_kinetic"),
@@ -684,33 +684,21 @@ fn build(ck: &Checker, f: File, path: &Path) -> Result<Scene, SceneError> {
                 Some(v) => ck.non_negative(v, "friction.mu")?,
                 None => 0.0,
             };
-            let v_reg = match &fr.v_regularise {
-                Some(v) => ck.positive(v, "friction.v_regularise")?,
-                None => {
-                    return Err(ck.err(
-                        f.model.span(),
-                        "friction.v_regularise",
-                        "required by law = \"regularised\"".into(),
-                    ))
-                }
-            };
-            Friction::Regularised { mu, v_reg }
-        }
-        LawKind::Coulomb => {
-            for (v, k) in [
-                (&fr.mu_static, "friction.mu_static"),
-                (&fr.mu_kinetic, "friction.mu_kinetic"),
-                (&fr.v_stribeck, "friction.v_stribeck"),
-            ] {
-                if let Some(v) = v {
-                    return Err(ck.err(v.span(), k, "only applies to law = \"stribeck\"".into()));
-                }
+            if fr.law == LawKind::Coulomb {
+                Friction::Coulomb { mu }
+            } else {
+                let v_reg = match &fr.v_regularise {
+                    Some(v) => ck.positive(v, "friction.v_regularise")?,
+                    None => {
+                        return Err(ck.err(
+                            f.model.span(),
+                            "friction.v_regularise",
+                            "required by law = \"regularised\"".into(),
+                        ))
+                    }
+                };
+                Friction::Regularised { mu, v_reg }
             }
-            let mu = match &fr.mu {
-                Some(v) => ck.non_negative(v, "friction.mu")?,
-                None => 0.0,
-            };
-            Friction::Coulomb { mu }
         }
         LawKind::Stribeck => {
             if let Some(v) = &fr.mu {

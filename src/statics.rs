@@ -20,8 +20,9 @@ pub struct Equilibrium {
     pub iterations: usize,
 }
 
-/// Free coordinates: (body, component) with component 0 = x, 1 = y, 2 = theta.
-fn free_coords(model: &Model) -> Vec<(usize, usize)> {
+/// Free coordinates: (body, component) with component 0 = x, 1 = y, 2 = theta; locked
+/// rotations dropped.
+pub fn free_coords(model: &Model) -> Vec<(usize, usize)> {
     let mut v = Vec::new();
     for (b, body) in model.bodies.iter().enumerate() {
         v.push((b, 0));

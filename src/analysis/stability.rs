@@ -83,18 +83,7 @@ pub struct Linearisation {
     pub continued: bool,
 }
 
-/// Free coordinates of a model (locked rotations dropped).
-pub fn free_coords(model: &Model) -> Vec<(usize, usize)> {
-    let mut v = Vec::new();
-    for (b, body) in model.bodies.iter().enumerate() {
-        v.push((b, 0));
-        v.push((b, 1));
-        if !body.locked_rotation {
-            v.push((b, 2));
-        }
-    }
-    v
-}
+pub use crate::statics::free_coords;
 
 fn fd_jacobian(
     sys: &System,
