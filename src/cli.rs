@@ -69,8 +69,8 @@ enum Command {
         #[arg(long = "set", value_name = "KEY=VALUES")]
         set: Vec<String>,
         /// Worker threads [default: all cores].
-        #[arg(long)]
-        jobs: Option<usize>,
+        #[arg(long, value_parser = clap::value_parser!(u16).range(1..))]
+        jobs: Option<u16>,
         /// Run only slice K of N of the grid (1-based), for job arrays; join with `merge`.
         #[arg(long)]
         shard: Option<String>,
@@ -224,7 +224,7 @@ fn dispatch(cmd: Command) -> Result<(), Failure> {
             cmd_sweep(
                 &scene,
                 axes,
-                jobs,
+                jobs.map(usize::from),
                 shard.as_deref(),
                 backend,
                 out,
@@ -858,6 +858,18 @@ fn cmd_sweep(
         }
         let values = sweep::parse_values(&v).map_err(|e| Failure::Input(format!("{key}: {e}")))?;
         grid.axes.push(Axis { key, values });
+    }
+    if grid.checked_len().is_none() {
+        let sizes: Vec<String> = grid
+            .axes
+            .iter()
+            .map(|a| a.values.len().to_string())
+            .collect();
+        return Err(Failure::Input(format!(
+            "a grid of {} points is too large (at most {})",
+            sizes.join(" x "),
+            sweep::MAX_GRID_POINTS
+        )));
     }
     let shard = match shard {
         Some(s) => Shard::parse(s).map_err(|e| Failure::Input(format!("--shard {e}")))?,

@@ -45,7 +45,7 @@ impl Observer for Discard {
     }
 }
 
-/// Output times `k * dt`, k = 0..=K, K = floor(t_end / dt) (with a relative slack of 1e-9 so
+/// Output times `k * dt`, k = 0..=K, K = floor(t_end / dt) (with a relative slack of 1e-12 so
 /// that t_end = 0.01, dt = 1e-6 gives 10 001 samples), each computed without accumulation.
 #[derive(Clone, Debug)]
 pub struct Sampler {
@@ -59,7 +59,7 @@ impl Sampler {
         Sampler {
             dt,
             k: 0,
-            last: (t_end / dt * (1.0 + 1e-9)).floor() as u64,
+            last: (t_end / dt * (1.0 + 1e-12)).floor() as u64,
         }
     }
     /// The next output time, if any is left.

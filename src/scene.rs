@@ -353,6 +353,10 @@ pub const DEFAULT_OUTPUT_DT: f64 = 1e-6;
 /// Default relative and absolute tolerances of Dormand-Prince.
 pub const DEFAULT_RTOL: f64 = 1e-10;
 pub const DEFAULT_ATOL: f64 = 1e-13;
+/// Most output samples a scene may ask for (t_end / output_dt): 1e9 rows is ~140 GB of CSV.
+pub const MAX_SAMPLES: f64 = 1e9;
+/// Most fixed steps (engine, RK4) a scene may ask for (t_end / dt): hours of work.
+pub const MAX_FIXED_STEPS: f64 = 1e10;
 /// Default engine step, s.
 pub const DEFAULT_ENGINE_DT: f64 = 1e-6;
 
@@ -378,21 +382,29 @@ impl Checker<'_> {
     fn finite(&self, v: &Num, key: &str) -> Result<f64, SceneError> {
         let x = *v.get_ref();
         if !x.is_finite() {
-            return Err(self.err(v.span(), key, format!("must be a finite number (got {x})")));
+            return Err(self.err(
+                v.span(),
+                key,
+                format!("must be a finite number (got {})", num(x)),
+            ));
         }
         Ok(x)
     }
     fn positive(&self, v: &Num, key: &str) -> Result<f64, SceneError> {
         let x = self.finite(v, key)?;
         if x <= 0.0 {
-            return Err(self.err(v.span(), key, format!("must be positive (got {x})")));
+            return Err(self.err(v.span(), key, format!("must be positive (got {})", num(x))));
         }
         Ok(x)
     }
     fn non_negative(&self, v: &Num, key: &str) -> Result<f64, SceneError> {
         let x = self.finite(v, key)?;
         if x < 0.0 {
-            return Err(self.err(v.span(), key, format!("must not be negative (got {x})")));
+            return Err(self.err(
+                v.span(),
+                key,
+                format!("must not be negative (got {})", num(x)),
+            ));
         }
         Ok(x)
     }
@@ -401,10 +413,14 @@ impl Checker<'_> {
         for (i, x) in p.iter().enumerate() {
             let k = format!("{key}[{i}]");
             if !x.is_finite() {
-                return Err(self.err(v.span(), &k, format!("must be a finite number (got {x})")));
+                return Err(self.err(
+                    v.span(),
+                    &k,
+                    format!("must be a finite number (got {})", num(*x)),
+                ));
             }
             if *x <= 0.0 {
-                return Err(self.err(v.span(), &k, format!("must be positive (got {x})")));
+                return Err(self.err(v.span(), &k, format!("must be positive (got {})", num(*x))));
             }
         }
         Ok(p)
@@ -421,6 +437,16 @@ impl Checker<'_> {
             Some(v) if positive => self.positive(v, key),
             Some(v) => self.finite(v, key),
         }
+    }
+}
+
+/// A number for a message: plain when of ordinary size, scientific otherwise (no 300-digit
+/// decimals).
+fn num(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() || (1e-3..1e6).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
     }
 }
 
@@ -563,7 +589,7 @@ impl Scene {
                 s,
                 "  body {}: m = {} kg, I = {:.4e} kg m^2, 2w x 2h = {} x {} m{}, reference centre ({:.6}, {:.6}) m",
                 b.name,
-                b.mass,
+                num(b.mass),
                 b.inertia,
                 2.0 * b.half_width,
                 2.0 * b.half_height,
@@ -799,12 +825,35 @@ fn build(ck: &Checker, f: File, path: &Path) -> Result<Scene, SceneError> {
             }
         },
     };
+    let out_span = || sv.output_dt.as_ref().map_or(0..0, |v| v.span());
     if output_dt > t_end {
         return Err(ck.err(
-            sv.output_dt.as_ref().unwrap().span(),
+            out_span(),
             "solver.output_dt",
-            format!("output step {output_dt} s exceeds t_end = {t_end} s"),
+            format!("output step {output_dt:e} s exceeds t_end = {t_end:e} s"),
         ));
+    }
+    // Bounds on the work a scene may ask for, so a typo cannot start an endless run.
+    let samples = t_end / output_dt;
+    if samples > MAX_SAMPLES {
+        return Err(ck.err(out_span(), "solver.output_dt", format!("{output_dt:e} s over t_end = {t_end:e} s gives {samples:.3e} output samples; at most {MAX_SAMPLES:e}")));
+    }
+    for (dt, key, span) in [
+        (
+            engine.dt,
+            "engine.dt",
+            ev.dt.as_ref().map_or(0..0, |v| v.span()),
+        ),
+        (
+            solver.dt,
+            "solver.dt",
+            sv.dt.as_ref().map_or(0..0, |v| v.span()),
+        ),
+    ] {
+        let steps = t_end / dt;
+        if steps > MAX_FIXED_STEPS {
+            return Err(ck.err(span, key, format!("{dt:e} s over t_end = {t_end:e} s gives {steps:.3e} steps; at most {MAX_FIXED_STEPS:e}")));
+        }
     }
     let initial = Initial {
         start,
@@ -861,6 +910,7 @@ fn build(ck: &Checker, f: File, path: &Path) -> Result<Scene, SceneError> {
             general_model(ck, &f, &name, friction, slip, speed, initial)?
         }
     };
+    check_model(ck, &f, &model)?;
     Ok(Scene {
         path: path.to_path_buf(),
         name,
@@ -870,6 +920,49 @@ fn build(ck: &Checker, f: File, path: &Path) -> Result<Scene, SceneError> {
         solver,
         engine,
     })
+}
+
+/// Checks of the resolved model that the keys alone cannot catch: a support spring whose
+/// ends coincide in the reference configuration (its direction is undefined), and forces that
+/// overflow there (numbers out of range).
+fn check_model(ck: &Checker, f: &File, model: &Model) -> Result<(), SceneError> {
+    let paper = f.support.as_ref();
+    for (i, sp) in model.springs.iter().enumerate() {
+        let [x, y, th] = model.bodies[sp.body].reference;
+        let p = crate::model::world_point(x, y, th, sp.point);
+        let a = match &sp.anchor {
+            Anchor::Ground(a) => *a,
+            Anchor::Body { body, point } => {
+                let [x, y, th] = model.bodies[*body].reference;
+                crate::model::world_point(x, y, th, *point)
+            }
+        };
+        if !((p - a).norm() > 1e-9 * sp.free_length.max(1e-300)) {
+            let (key, span) = match paper {
+                Some(s) => (format!("support.free_length[{i}]"), s.free_length.span()),
+                None => (format!("springs[{i}].free_length"), f.model.span()),
+            };
+            return Err(ck.err(
+                span,
+                &key,
+                format!(
+                    "spring `{}` has (numerically) zero length in the reference configuration",
+                    sp.name
+                ),
+            ));
+        }
+    }
+    let sys = crate::ode::System::new(model);
+    let mut q = [0.0; 3 * crate::model::MAX_BODIES];
+    sys.loads(
+        &model.reference_state(),
+        &[true; crate::model::MAX_CONTACTS],
+        &mut q,
+    );
+    if !q.iter().all(|v| v.is_finite()) {
+        return Err(ck.err(f.model.span(), "model", "the forces in the reference configuration are not finite: a stiffness, length or pretension is out of range".into()));
+    }
+    Ok(())
 }
 
 /// Contact switch from `switch` and `sigma` keys under `prefix`.

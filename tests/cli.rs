@@ -400,3 +400,54 @@ fn a_sticking_pad_is_reported_as_such() {
     let o = run_scene("stick-regularised", &fixed, &["--no-csv"]);
     assert_eq!(o.code, 0, "{}", o.stderr);
 }
+
+#[test]
+fn runs_that_would_never_end_are_rejected_up_front() {
+    for (from, to, key) in [
+        ("t_end = ", "t_end = 1e308", "solver.output_dt"),
+        ("output_dt = ", "output_dt = 1e-12", "solver.output_dt"),
+        ("dt = 1.0e-6", "dt = 1e-308", "engine.dt"),
+    ] {
+        let text = edited(from, to);
+        assert_rejected("endless", &text, key, None, "at most");
+    }
+}
+
+#[test]
+fn sweep_grids_too_large_or_too_fine_are_bad_input() {
+    let scene = format!("{}/scenes/paper/case3.toml", env!("CARGO_MANIFEST_DIR"));
+    for args in [
+        ["--a1", "90:180:1e-300", "--a2", "135"],
+        ["--a1", "0:999999:1", "--a2", "0:999999:1"],
+    ] {
+        let o = Command::new(BIN)
+            .arg("sweep")
+            .arg(&scene)
+            .args(args)
+            .output()
+            .unwrap();
+        assert_eq!(
+            o.status.code(),
+            Some(2),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains("too"),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+}
+
+#[test]
+fn a_support_spring_of_zero_length_is_bad_input() {
+    let text = edited("free_length = [0.05", "free_length = [1e-308, 1e-308]");
+    assert_rejected(
+        "zero-length",
+        &text,
+        "support.free_length[0]",
+        Some(line_of(&text, "free_length = [1e-308")),
+        "zero length",
+    );
+}

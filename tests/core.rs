@@ -650,3 +650,20 @@ fn regularised_coulomb_equals_coulomb_while_sliding_fast() {
         0.4 * 0.5f64.tanh()
     );
 }
+
+/// Regression: a loose tolerance with the default atol used to fail at t = 0 (Hairer's
+/// first-step guess fell below the step floor because x and vx start at zero).
+#[test]
+fn loose_tolerances_start_and_finish() {
+    for rtol in [1e-2, 1e-3, 1e-5] {
+        let s = paper("case3", &[("solver.rtol", rtol)]);
+        let mut st = Statistics::new(&s.model, 0.0);
+        squeal::simulate(&s, Backend::Ode, &mut st).unwrap_or_else(|e| panic!("rtol {rtol}: {e}"));
+        let l = st.contact("leading").unwrap();
+        assert!(
+            (l.mean - 0.5447).abs() < 0.05,
+            "rtol {rtol}: leading mean {}",
+            l.mean
+        );
+    }
+}

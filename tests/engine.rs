@@ -551,3 +551,11 @@ fn engine_agrees_with_ode_on_the_two_pad_caliper() {
     let s = Scene::load(&p).unwrap();
     check_agreement(&compare(&s, 5e-3).unwrap());
 }
+
+/// Regression: the disc colliders are finite; a disc that travels further than their length
+/// (here 1e7 m/s for 10 ms = 1e5 m) must not slide out from under the pad.
+#[test]
+fn a_fast_disc_never_runs_off_its_colliders() {
+    let s = scene("case3", &[("disc.speed", 1.0e7)]);
+    check_agreement(&compare(&s, 5e-3).unwrap());
+}

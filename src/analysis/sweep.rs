@@ -50,10 +50,14 @@ pub fn parse_values(s: &str) -> Result<Vec<f64>, String> {
                 "`{s}`: STEP must be non-zero and lead from FROM to TO"
             ));
         }
-        let n = ((b - a) / h + 1e-9).floor() as usize + 1;
-        if n > 1_000_000 {
-            return Err(format!("`{s}`: {n} values is too many"));
+        // Count in f64 first: a tiny step would saturate the integer cast.
+        let nf = ((b - a) / h + 1e-9).floor() + 1.0;
+        if !(nf <= MAX_AXIS_VALUES as f64) {
+            return Err(format!(
+                "`{s}`: {nf:.3e} values is too many (at most {MAX_AXIS_VALUES})"
+            ));
         }
+        let n = nf as usize;
         // Rounded to 12 significant digits, so 0:0.5:0.01 gives 0.09, not 0.09000000000000001.
         Ok((0..n)
             .map(|i| {
@@ -68,6 +72,11 @@ pub fn parse_values(s: &str) -> Result<Vec<f64>, String> {
     }
 }
 
+/// Most values on one swept axis.
+pub const MAX_AXIS_VALUES: usize = 1_000_000;
+/// Most points in a grid (the product of the axes).
+pub const MAX_GRID_POINTS: usize = 10_000_000;
+
 /// The sweep grid.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Grid {
@@ -78,6 +87,13 @@ impl Grid {
     /// Number of grid points.
     pub fn len(&self) -> usize {
         self.axes.iter().map(|a| a.values.len()).product()
+    }
+    /// Number of grid points, or `None` past [`MAX_GRID_POINTS`] (checked before any work).
+    pub fn checked_len(&self) -> Option<usize> {
+        self.axes
+            .iter()
+            .try_fold(1usize, |n, a| n.checked_mul(a.values.len()))
+            .filter(|&n| n <= MAX_GRID_POINTS)
     }
     pub fn is_empty(&self) -> bool {
         self.len() == 0

@@ -57,7 +57,8 @@ use rapier2d_f64::parry::query::PointQuery;
 use rapier2d_f64::parry::shape::Cuboid;
 use rapier2d_f64::prelude::*;
 
-/// Half-length of the disc colliders along x, m: the pad stays over them while |V| t < this.
+/// Half-length of the disc colliders along x, m (the disc body is moved back by half of this
+/// whenever it has travelled that far, so the pads always stay over the colliders).
 pub const DISC_HALF_LENGTH: f64 = 1.0e4;
 /// Half-thickness of the disc colliders, m (a power of two, so that the face level is exact
 /// for a face at y = 0).
@@ -526,6 +527,16 @@ impl EngineWorld {
         self.world.step();
         self.steps += 1;
         self.fresh = false;
+        // The disc face is uniform along x: once the disc has travelled half a collider
+        // half-length, move it back by that much (velocity unchanged), so a long or fast run
+        // never slides off the end of its colliders.
+        let shift = 0.5 * DISC_HALF_LENGTH;
+        let x = self.world.bodies[self.disc].translation().x;
+        if x.abs() > shift {
+            let d = &mut self.world.bodies[self.disc];
+            let p = d.translation();
+            d.set_translation(Vector::new(p.x - shift * p.x.signum(), p.y), true);
+        }
         if !self.world.quarantine().is_empty() {
             return Err(self.diverged("rapier quarantined a body with non-finite state"));
         }

@@ -271,13 +271,15 @@ impl<const N: usize> Stepper<N> for Dopri5<N> {
             }
             self.k1_valid = true;
         }
+        let h_floor = self.opts.h_min.max(H_REL_FLOOR * t0.abs());
         let mut h = match self.h {
             Some(h) => h,
-            None => self.initial_step(f, dir),
+            // HINIT scales components that start at zero by atol alone, which can put its
+            // guess below the floor; only the controller's own shrinking is an underflow.
+            None => self.initial_step(f, dir).max(100.0 * h_floor),
         };
 
         let (rtol, atol) = (self.opts.rtol, self.opts.atol);
-        let h_floor = self.opts.h_min.max(H_REL_FLOOR * t0.abs());
         let mut rejected_last = false;
         let mut nonfinite_last = false;
 

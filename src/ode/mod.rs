@@ -94,18 +94,46 @@ fn gap_at<const N: usize, S: Stepper<N>>(sys: &System, st: &S, j: usize, t: f64)
     c.spring.gap(l[j])
 }
 
-/// Earliest time in (a, b] where contact `j`'s gap reaches the side opposite to `engaged`,
-/// by Illinois regula falsi on the dense output; returns the end of the bracket that lies on
-/// the new side, so the restarted state is consistent with the flipped contact state.
-fn locate<const N: usize, S: Stepper<N>>(sys: &System, st: &S, j: usize, engaged: bool) -> f64 {
+/// Points per step at which a hard contact's gap is checked on the dense output (the end
+/// point and this many minus one interior points), so that a lift-off and re-contact within
+/// one step is seen too.
+const EVENT_CHECKS: usize = 4;
+
+/// Earliest time in the last step where contact `j`'s gap reaches the side opposite to
+/// `engaged`, if it does: the first of `EVENT_CHECKS` evenly spaced points on the new side
+/// brackets the crossing, which Illinois regula falsi then refines on the dense output. Returns
+/// the end of the bracket that lies on the new side, so the restarted state is consistent with
+/// the flipped contact state.
+fn locate<const N: usize, S: Stepper<N>>(
+    sys: &System,
+    st: &S,
+    j: usize,
+    engaged: bool,
+) -> Option<f64> {
     // Normalise so that "after" the event g > 0.
     let sgn = if engaged { 1.0 } else { -1.0 };
     let g = |t: f64| sgn * gap_at(sys, st, j, t);
-    let (mut a, mut b) = (st.t_prev(), st.t());
-    let (mut ga, mut gb) = (g(a), g(b));
+    let (t0, t1) = (st.t_prev(), st.t());
+    let mut a = t0;
+    let mut ga = g(a);
     if ga > 0.0 {
-        return a;
+        return Some(a);
     }
+    let mut bracket = None;
+    for i in 1..=EVENT_CHECKS {
+        let b = if i == EVENT_CHECKS {
+            t1
+        } else {
+            t0 + (t1 - t0) * i as f64 / EVENT_CHECKS as f64
+        };
+        let gb = g(b);
+        if gb > 0.0 {
+            bracket = Some((b, gb));
+            break;
+        }
+        (a, ga) = (b, gb);
+    }
+    let (mut b, mut gb) = bracket?;
     let mut side = 0;
     for _ in 0..200 {
         if b - a <= 4.0 * f64::EPSILON * b.abs().max(1e-300) {
@@ -132,7 +160,7 @@ fn locate<const N: usize, S: Stepper<N>>(sys: &System, st: &S, j: usize, engaged
             side = -1;
         }
     }
-    b
+    Some(b)
 }
 
 fn drive<const N: usize, S: Stepper<N>>(
@@ -192,16 +220,12 @@ fn drive<const N: usize, S: Stepper<N>>(
         // A hard contact whose gap crossed to the other side: stop the step at the crossing.
         let mut event: Option<(f64, usize)> = None;
         if hard {
-            let y = *st.y();
-            let mut l = [0.0; MAX_CONTACTS];
-            sys.contact_lengths(y.as_slice(), &mut l);
             for (j, c) in model.contacts.iter().enumerate() {
-                if c.spring.switch == crate::laws::Switch::Hard
-                    && (c.spring.gap(l[j]) < 0.0) != engaged[j]
-                {
-                    let te = locate(sys, &st, j, engaged[j]);
-                    if event.is_none_or(|(t0, _)| te < t0) {
-                        event = Some((te, j));
+                if c.spring.switch == crate::laws::Switch::Hard {
+                    if let Some(te) = locate(sys, &st, j, engaged[j]) {
+                        if event.is_none_or(|(t0, _)| te < t0) {
+                            event = Some((te, j));
+                        }
                     }
                 }
             }
