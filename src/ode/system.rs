@@ -84,11 +84,22 @@ impl<'m> System<'m> {
         self.model
     }
 
+    /// Every body's frame at state `y` (one sin_cos per body, however many points it holds).
+    #[inline]
+    fn frames(&self, y: &[f64]) -> [Frame; MAX_BODIES] {
+        let mut fr = [Frame::default(); MAX_BODIES];
+        for (b, f) in fr.iter_mut().enumerate().take(self.model.bodies.len()) {
+            *f = Frame::at(y, b);
+        }
+        fr
+    }
+
     /// Spring length of each contact at state `y`.
     #[inline]
     pub fn contact_lengths(&self, y: &[f64], out: &mut [f64]) {
+        let fr = self.frames(y);
         for (j, ct) in self.model.contacts.iter().enumerate() {
-            let (p, _) = Frame::at(y, ct.body).point(ct.point);
+            let (p, _) = fr[ct.body].point(ct.point);
             out[j] = ct.face.length(p.y);
         }
     }
@@ -96,8 +107,9 @@ impl<'m> System<'m> {
     /// Normal force of each contact at state `y` (N), hard switches frozen at `engaged`.
     #[inline]
     pub fn contact_forces(&self, y: &[f64], engaged: &[bool], out: &mut [f64]) {
+        let fr = self.frames(y);
         for (j, ct) in self.model.contacts.iter().enumerate() {
-            let (p, _) = Frame::at(y, ct.body).point(ct.point);
+            let (p, _) = fr[ct.body].point(ct.point);
             out[j] = ct
                 .spring
                 .normal_force_frozen(ct.face.length(p.y), engaged[j]);
@@ -109,10 +121,7 @@ impl<'m> System<'m> {
     pub fn loads(&self, y: &[f64], engaged: &[bool], out: &mut [f64]) {
         let m = self.model;
         let nb = m.bodies.len();
-        let mut fr = [Frame::default(); MAX_BODIES];
-        for (b, f) in fr.iter_mut().enumerate().take(nb) {
-            *f = Frame::at(y, b);
-        }
+        let fr = self.frames(y);
         out[..3 * nb].fill(0.0);
         // Support springs (paper eq. 2), reaction on the anchoring body if any.
         for s in &m.springs {
