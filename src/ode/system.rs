@@ -121,7 +121,11 @@ impl<'m> System<'m> {
     pub fn loads(&self, y: &[f64], engaged: &[bool], out: &mut [f64]) {
         let m = self.model;
         let nb = m.bodies.len();
-        let fr = self.frames(y);
+        // Built in place (not through `frames`): 38.7 vs 43.8 ns per RHS in one bench run each.
+        let mut fr = [Frame::default(); MAX_BODIES];
+        for (b, f) in fr.iter_mut().enumerate().take(nb) {
+            *f = Frame::at(y, b);
+        }
         out[..3 * nb].fill(0.0);
         // Support springs (paper eq. 2), reaction on the anchoring body if any.
         for s in &m.springs {
