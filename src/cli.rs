@@ -287,6 +287,23 @@ impl Drop for OutDir {
     }
 }
 
+/// A failed run of the scene at `path`: output errors are I/O (exit 1), the rest simulation
+/// failures (exit 3).
+fn run_failure(path: &Path) -> impl Fn(crate::RunError) -> Failure + '_ {
+    move |e| match e {
+        crate::RunError::Output(m) => Failure::Io(m),
+        e => Failure::Simulation(format!("{}: {e}", path.display())),
+    }
+}
+
+/// An output step that the engine cannot sample on is bad input (exit 2), checked before
+/// any run starts.
+fn check_engine_sampling(scene: &Scene, path: &Path) -> Result<(), Failure> {
+    crate::engine::steps_per_sample(scene.engine.dt, scene.solver.output_dt)
+        .map(|_| ())
+        .map_err(|e| Failure::Input(format!("{}: {e}", path.display())))
+}
+
 fn io(path: &Path) -> impl Fn(std::io::Error) -> Failure + '_ {
     move |e| Failure::Io(format!("cannot write {}: {e}", path.display()))
 }
@@ -302,9 +319,7 @@ fn cmd_run(
     use crate::analysis::spectrum::{ForceBuffer, DEFAULT_CAP};
     let scene = Scene::load(path)?;
     if backend == Backend::Engine {
-        // An output step that the engine cannot sample on is bad input (exit 2).
-        crate::engine::steps_per_sample(scene.engine.dt, scene.solver.output_dt)
-            .map_err(|e| Failure::Input(format!("{}: {e}", path.display())))?;
+        check_engine_sampling(&scene, path)?;
     }
     let dir = out.unwrap_or_else(|| Path::new("out").join(path.file_stem().unwrap_or_default()));
     let dir = OutDir::create(&dir)?;
@@ -327,10 +342,7 @@ fn cmd_run(
             r
         }
     };
-    let run = run.map_err(|e| match e {
-        crate::RunError::Output(m) => Failure::Io(m),
-        e => Failure::Simulation(format!("{}: {e}", path.display())),
-    })?;
+    let run = run.map_err(run_failure(path))?;
     let mut summary = Summary::new(&scene, &stats, &run);
     summary.spectrum = buf.dominant().into_iter().collect();
     let sum_path = dir.file("summary.json");
@@ -503,14 +515,9 @@ fn cmd_compare(
         }
         scene.engine.substeps = n;
     }
-    // An output step that the engine cannot sample on is bad input (exit 2).
-    crate::engine::steps_per_sample(scene.engine.dt, scene.solver.output_dt)
-        .map_err(|e| Failure::Input(format!("{}: {e}", path.display())))?;
+    check_engine_sampling(&scene, path)?;
     let (cmp, ode, eng) =
-        crate::engine::compare::compare_recorded(&scene, tolerance).map_err(|e| match e {
-            crate::RunError::Output(m) => Failure::Io(m),
-            e => Failure::Simulation(format!("{}: {e}", path.display())),
-        })?;
+        crate::engine::compare::compare_recorded(&scene, tolerance).map_err(run_failure(path))?;
     let dir = out.unwrap_or_else(|| {
         Path::new("out").join(format!(
             "{}-compare",
