@@ -3,7 +3,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use squeal::engine::EngineWorld;
-use squeal::scene::SpringMode;
+use squeal::settings::SpringMode;
 use squeal::Scene;
 use std::path::Path;
 
@@ -19,7 +19,7 @@ fn step(c: &mut Criterion) {
             .join(format!("{name}.toml"));
         let mut sc = Scene::load(&p).unwrap();
         sc.engine.springs = mode;
-        let y0 = squeal::statics::initial_state(&sc.model).unwrap();
+        let y0 = squeal::mechanics::statics::initial_state(&sc.model).unwrap();
         let mut w = EngineWorld::new(&sc.model, &sc.engine).unwrap();
         w.start(&y0).unwrap();
         g.bench_function(format!("{name}/{mode:?}"), |b| {

@@ -3,7 +3,8 @@
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
 use nalgebra::SVector;
-use squeal::ode::{Dopri5, Options, Rk4, Stepper, System};
+use squeal::mechanics::System;
+use squeal::ode::{Dopri5, Options, Rk4, Stepper};
 use squeal::run::Discard;
 use squeal::{Backend, Scene};
 use std::hint::black_box;
@@ -21,7 +22,7 @@ fn rhs(c: &mut Criterion) {
     for name in ["case3", "prior-case3"] {
         let s = paper(name, &[]);
         let sys = System::new(&s.model);
-        let mut y = squeal::statics::initial_state(&s.model).unwrap();
+        let mut y = squeal::mechanics::statics::initial_state(&s.model).unwrap();
         y[4] = 0.01;
         y[5] = 0.3;
         let engaged = [true; 8];
@@ -55,8 +56,9 @@ fn rhs(c: &mut Criterion) {
 fn steps(c: &mut Criterion) {
     let s = paper("case3", &[]);
     let sys = System::new(&s.model);
-    let y0 =
-        SVector::<f64, 6>::from_column_slice(&squeal::statics::initial_state(&s.model).unwrap());
+    let y0 = SVector::<f64, 6>::from_column_slice(
+        &squeal::mechanics::statics::initial_state(&s.model).unwrap(),
+    );
     let engaged = [true; 8];
     let mut f = |_t: f64, y: &SVector<f64, 6>| {
         let mut dy = SVector::<f64, 6>::zeros();

@@ -6,7 +6,7 @@
 
 use squeal::analysis::table::PAPER_SCENES;
 use squeal::engine::compare::compare;
-use squeal::scene::SpringMode;
+use squeal::settings::SpringMode;
 use squeal::Scene;
 use std::path::Path;
 

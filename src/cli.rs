@@ -26,7 +26,7 @@ enum Command {
     Run {
         /// Scene file (TOML).
         scene: PathBuf,
-        #[arg(long, value_enum, default_value_t = Backend::Ode)]
+        #[arg(long, default_value_t = Backend::Ode)]
         backend: Backend,
         /// Output directory [default: out/<scene file stem>].
         #[arg(long)]
@@ -74,7 +74,7 @@ enum Command {
         /// Run only slice K of N of the grid (1-based), for job arrays; join with `merge`.
         #[arg(long)]
         shard: Option<String>,
-        #[arg(long, value_enum, default_value_t = Backend::Ode)]
+        #[arg(long, default_value_t = Backend::Ode)]
         backend: Backend,
         /// Output directory [default: out/<scene file stem>-sweep].
         #[arg(long)]
@@ -102,7 +102,7 @@ enum Command {
     },
     /// Reproduce the paper's Table 1 from the bundled paper scenes; writes DIR/table1.csv.
     Table {
-        #[arg(long, value_enum, default_value_t = Backend::Ode)]
+        #[arg(long, default_value_t = Backend::Ode)]
         backend: Backend,
         /// Output directory.
         #[arg(long, default_value = "out")]
@@ -481,7 +481,7 @@ fn cmd_compare(
     substeps: Option<usize>,
     plot: bool,
 ) -> Result<(), Failure> {
-    use crate::scene::SpringMode;
+    use crate::settings::SpringMode;
     let mut scene = Scene::load(path)?;
     if !(tolerance > 0.0 && tolerance.is_finite()) {
         return Err(Failure::Input(format!(

@@ -10,26 +10,17 @@ pub mod analysis;
 pub mod cli;
 pub mod engine;
 pub mod laws;
+pub mod mechanics;
 pub mod model;
 pub mod ode;
 pub mod output;
 pub mod plot;
 pub mod run;
 pub mod scene;
-pub mod statics;
+pub mod settings;
+pub mod simulation;
 
 pub use model::Model;
 pub use run::{Backend, Observer, RunError, RunStats};
 pub use scene::{Scene, SceneError};
-
-/// Run `scene` on `backend`, feeding every output sample to `obs`.
-pub fn simulate(
-    scene: &Scene,
-    backend: Backend,
-    obs: &mut dyn Observer,
-) -> Result<RunStats, RunError> {
-    match backend {
-        Backend::Ode => ode::run(scene, obs),
-        Backend::Engine => engine::run(scene, obs),
-    }
-}
+pub use simulation::simulate;

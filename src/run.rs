@@ -4,13 +4,24 @@
 use std::fmt;
 
 /// Which backend produced a run.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, clap::ValueEnum, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Backend {
     /// Direct ODE integration of the paper's equations.
     Ode,
     /// rapier2d-f64 rigid-body world with force hooks.
     Engine,
+}
+
+impl std::str::FromStr for Backend {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Backend, String> {
+        match s {
+            "ode" => Ok(Backend::Ode),
+            "engine" => Ok(Backend::Engine),
+            _ => Err(format!("unknown backend `{s}` (ode or engine)")),
+        }
+    }
 }
 
 impl fmt::Display for Backend {

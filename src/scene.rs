@@ -7,6 +7,7 @@
 use crate::laws::ContactSpring;
 use crate::laws::{Friction, Switch};
 use crate::model::{Anchor, Body, Contact, Face, Initial, Model, PaperParams, Slip, Spring, Start};
+use crate::settings::{EngineSettings, Method, SolverSettings, SpringMode};
 use nalgebra::Vector2;
 use serde::Deserialize;
 use std::fmt;
@@ -51,48 +52,6 @@ pub enum ModelKind {
     Prior2,
     /// Any set of bodies, springs and contacts (e.g. a two-pad caliper), given as lists.
     General,
-}
-
-/// Integration method of the ODE backend.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Method {
-    /// Adaptive Dormand-Prince 5(4) with dense output and events.
-    Dopri5,
-    /// Classical fixed-step Runge-Kutta 4 (for comparisons), step `solver.dt`.
-    Rk4,
-}
-
-/// Settings of the direct ODE backend and of the output sampling.
-#[derive(Clone, Debug, PartialEq)]
-pub struct SolverSettings {
-    pub method: Method,
-    pub rtol: f64,
-    pub atol: f64,
-    /// Fixed step of RK4, s.
-    pub dt: f64,
-    pub max_steps: u64,
-    /// Output (and statistics) sampling step, s.
-    pub output_dt: f64,
-}
-
-/// How the engine backend realises the support springs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum SpringMode {
-    /// Exact Hooke force applied by the force hook each step (agrees with the ODE).
-    Force,
-    /// rapier's SpringJoint (implicit, numerically damped).
-    Joint,
-}
-
-/// Settings of the rapier engine backend.
-#[derive(Clone, Debug, PartialEq)]
-pub struct EngineSettings {
-    pub dt: f64,
-    pub springs: SpringMode,
-    pub half_step_start: bool,
-    pub substeps: usize,
 }
 
 /// A validated scene: the model, its time span and the settings of both backends.
@@ -952,7 +911,7 @@ fn check_model(ck: &Checker, f: &File, model: &Model) -> Result<(), SceneError> 
             ));
         }
     }
-    let sys = crate::ode::System::new(model);
+    let sys = crate::mechanics::System::new(model);
     let mut q = [0.0; 3 * crate::model::MAX_BODIES];
     sys.loads(
         &model.reference_state(),

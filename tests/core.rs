@@ -4,9 +4,9 @@
 use nalgebra::Vector2;
 use squeal::analysis::{table, Statistics};
 use squeal::laws::{ContactSpring, Friction, Switch};
+use squeal::mechanics::System;
 use squeal::model::{Anchor, Body, Initial, Model, Slip, Spring, Start};
-use squeal::ode::System;
-use squeal::scene::Method;
+use squeal::settings::Method;
 use squeal::{Backend, Observer, Scene};
 use std::path::Path;
 
@@ -283,7 +283,7 @@ fn prior_model_matches_its_closed_form() {
 fn frictionless_equilibrium_balances_forces_and_moments() {
     for case in 1..=4 {
         let s = paper(&format!("case{case}"), &[]);
-        let eq = squeal::statics::equilibrium(&s.model, s.model.friction.off()).unwrap();
+        let eq = squeal::mechanics::statics::equilibrium(&s.model, s.model.friction.off()).unwrap();
         // Independent check of the residual with the assembly, mu = 0.
         let sys = System::with_friction(&s.model, Friction::Coulomb { mu: 0.0 });
         let mut q = [0.0; 9];
@@ -581,7 +581,8 @@ fn two_pad_caliper_scene_runs_and_balances() {
     let path = format!("{}/scenes/caliper/two-pad.toml", env!("CARGO_MANIFEST_DIR"));
     let s = Scene::load(Path::new(&path)).unwrap();
     assert_eq!(s.model.bodies.len(), 3);
-    let eq = squeal::statics::equilibrium(&s.model, Friction::Coulomb { mu: 0.0 }).unwrap();
+    let eq =
+        squeal::mechanics::statics::equilibrium(&s.model, Friction::Coulomb { mu: 0.0 }).unwrap();
     assert!(eq.residual < 1e-9);
     let mut st = Statistics::new(&s.model, 0.0);
     squeal::simulate(&s, Backend::Ode, &mut st).unwrap();

@@ -6,7 +6,7 @@ use squeal::engine::compare::{compare, Comparison, Recorder};
 use squeal::engine::{run_model, EngineWorld};
 use squeal::laws::{CompliantContact, ContactLaw, Friction};
 use squeal::model::{Anchor, Body, Initial, Model, Slip, Spring, Start};
-use squeal::scene::{EngineSettings, SpringMode};
+use squeal::settings::{EngineSettings, SpringMode};
 use squeal::{Observer, Scene};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -274,7 +274,7 @@ fn contact_hook_gives_the_exact_spring_and_friction_force() {
             assert!((got * 0.39 - f).abs() <= 1e-9 * f.abs().max(1.0));
         }
         // Resultant: the contacts plus the support springs, as the ODE's load sum gives.
-        let sys = squeal::ode::System::new(m);
+        let sys = squeal::mechanics::System::new(m);
         let mut q = [0.0; 9];
         let engaged = [true; 8];
         sys.loads(&y, &engaged, &mut q);
@@ -366,7 +366,7 @@ fn no_rapier_contact_impulse_acts_between_pad_and_disc() {
 #[test]
 fn the_step_loop_allocates_nothing_beyond_rapiers_own_two_per_step() {
     let sc = scene("case3", &[]);
-    let y0 = squeal::statics::initial_state(&sc.model).unwrap();
+    let y0 = squeal::mechanics::statics::initial_state(&sc.model).unwrap();
     let mut w = EngineWorld::new(&sc.model, &sc.engine).unwrap();
     w.start(&y0).unwrap();
     let mut state = [0.0; 6];
@@ -487,12 +487,12 @@ fn a_user_contact_law_plugs_in() {
         .map(|c| Box::new(Stiff(c.spring)) as Box<dyn ContactLaw>)
         .collect();
     let mut w = EngineWorld::with_laws(&sc.model, &sc.engine, laws).unwrap();
-    let y = squeal::statics::initial_state(&sc.model).unwrap();
+    let y = squeal::mechanics::statics::initial_state(&sc.model).unwrap();
     w.set_state(&y);
     w.evaluate().unwrap();
     let mut r = Recorder::new(&sc.model);
     r.sample(0.0, &y, w.contact_forces()).unwrap();
-    let sys = squeal::ode::System::new(&sc.model);
+    let sys = squeal::mechanics::System::new(&sc.model);
     let mut n = [0.0; 8];
     sys.contact_forces(&y, &[true; 8], &mut n);
     assert!((r.forces[0][0] - 2.0 * n[0]).abs() < 1e-9 * n[0]);
@@ -522,7 +522,7 @@ fn step_cost() {
     }
     // Split: the hook alone and a bare rapier step (forces left as set), case 3, force mode.
     let sc = scene("case3", &[]);
-    let y0 = squeal::statics::initial_state(&sc.model).unwrap();
+    let y0 = squeal::mechanics::statics::initial_state(&sc.model).unwrap();
     let mut w = EngineWorld::new(&sc.model, &sc.engine).unwrap();
     w.start(&y0).unwrap();
     let n = 200_000;

@@ -27,9 +27,9 @@
 //! unstable eigenvalue is real, **negative damping** otherwise (a falling mu(v) curve).
 
 use crate::laws::Friction;
+use crate::mechanics::statics;
+use crate::mechanics::System;
 use crate::model::{Model, BODY_DOF, MAX_CONTACTS};
-use crate::ode::System;
-use crate::statics;
 use nalgebra::{Complex, DMatrix, SMatrix, Schur};
 use serde::Serialize;
 
@@ -83,7 +83,7 @@ pub struct Linearisation {
     pub continued: bool,
 }
 
-pub use crate::statics::free_coords;
+pub use crate::mechanics::statics::free_coords;
 
 fn fd_jacobian(
     sys: &System,

@@ -52,7 +52,8 @@ pub mod compare;
 use crate::laws::{CompliantContact, ContactLaw};
 use crate::model::{Anchor, Model, Slip, BODY_DOF};
 use crate::run::{Backend, Observer, RunError, RunStats, Sampler};
-use crate::scene::{EngineSettings, Scene, SpringMode};
+use crate::scene::Scene;
+use crate::settings::{EngineSettings, SpringMode};
 use rapier2d_f64::parry::query::PointQuery;
 use rapier2d_f64::parry::shape::Cuboid;
 use rapier2d_f64::prelude::*;
@@ -88,7 +89,8 @@ pub fn run_model(
     obs: &mut dyn Observer,
 ) -> Result<RunStats, RunError> {
     let per_sample = steps_per_sample(settings.dt, output_dt)?;
-    let y0 = crate::statics::initial_state(model).map_err(|e| RunError::Setup(e.to_string()))?;
+    let y0 = crate::mechanics::statics::initial_state(model)
+        .map_err(|e| RunError::Setup(e.to_string()))?;
     let mut w = EngineWorld::new(model, settings)?;
     w.start(&y0)?;
     let nc = model.contacts.len();

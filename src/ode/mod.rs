@@ -4,20 +4,20 @@
 //! output and the integration restarts there, so no step straddles a jump in the forces.
 
 mod integrator;
-mod system;
 
+use crate::mechanics::System;
 pub use integrator::{Dopri5, Options, Rk4, Stats, StepError, Stepper};
-pub use system::System;
 
 use crate::model::{BODY_DOF, MAX_BODIES, MAX_CONTACTS};
 use crate::run::{Backend, Observer, RunError, RunStats, Sampler};
-use crate::scene::{Method, Scene};
+use crate::scene::Scene;
+use crate::settings::Method;
 use nalgebra::SVector;
 
 /// Run `scene` on the ODE backend, feeding every output sample to `obs`.
 pub fn run(scene: &Scene, obs: &mut dyn Observer) -> Result<RunStats, RunError> {
-    let y0 =
-        crate::statics::initial_state(&scene.model).map_err(|e| RunError::Setup(e.to_string()))?;
+    let y0 = crate::mechanics::statics::initial_state(&scene.model)
+        .map_err(|e| RunError::Setup(e.to_string()))?;
     match scene.model.bodies.len() {
         1 => run_n::<{ BODY_DOF }>(scene, &y0, obs),
         2 => run_n::<{ 2 * BODY_DOF }>(scene, &y0, obs),

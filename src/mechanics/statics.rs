@@ -2,8 +2,8 @@
 //! initial state a run starts from.
 
 use crate::laws::Friction;
+use crate::mechanics::System;
 use crate::model::{Model, Start, BODY_DOF, MAX_BODIES, MAX_CONTACTS};
-use crate::ode::System;
 use nalgebra::{DMatrix, DVector};
 
 /// An equilibrium that Newton's method could not reach.
