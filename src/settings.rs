@@ -9,6 +9,8 @@ use serde::Deserialize;
 pub enum Method {
     /// Adaptive Dormand-Prince 5(4) with dense output and events.
     Dopri5,
+    /// Adaptive Dormand-Prince 8(5,3) (Hairer's DOP853) with 7th-order dense output and events.
+    Dop853,
     /// Classical fixed-step Runge-Kutta 4 (for comparisons), step `solver.dt`.
     Rk4,
 }

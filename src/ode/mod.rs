@@ -3,9 +3,11 @@
 //! With the hard contact switch (eq. 5), contact changes are located as events on the dense
 //! output and the integration restarts there, so no step straddles a jump in the forces.
 
+mod dop853;
 mod integrator;
 
 use crate::mechanics::System;
+pub use dop853::Dop853;
 pub use integrator::{Dopri5, Options, Rk4, Stats, StepError, Stepper};
 
 use crate::model::{BODY_DOF, MAX_BODIES, MAX_CONTACTS};
@@ -60,6 +62,15 @@ fn run_n<const N: usize>(
         Method::Dopri5 => drive(
             &sys,
             Dopri5::new(0.0, y0, opts),
+            &mut engaged,
+            hard,
+            &mut sampler,
+            scene.t_end,
+            obs,
+        )?,
+        Method::Dop853 => drive(
+            &sys,
+            Dop853::new(0.0, y0, opts),
             &mut engaged,
             hard,
             &mut sampler,
