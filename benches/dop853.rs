@@ -1,0 +1,66 @@
+//! Criterion benchmarks of DOP853 against Dopri5 on case 3 (10 001 output samples, atol 1e-16)
+//! at rtol 1e-6, 1e-9 and 1e-12. Before timing, it prints each run's RHS evaluations, steps
+//! and its contact-force error against a DOP853 reference at rtol 1e-14.
+//! Run with `cargo bench --bench dop853 -- --warm-up-time 1 --measurement-time 2`.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use squeal::run::Discard;
+use squeal::{Backend, Observer, Scene};
+use std::path::Path;
+
+/// Case 3 with the given method and rtol, atol 1e-16.
+fn case3(method: &str, rtol: f64) -> Scene {
+    let path = format!("{}/scenes/paper/case3.toml", env!("CARGO_MANIFEST_DIR"));
+    let src = std::fs::read_to_string(&path).unwrap();
+    let src = src.replace("method = \"dopri5\"", &format!("method = \"{method}\""));
+    let ov = [
+        ("solver.rtol".to_string(), rtol),
+        ("solver.atol".to_string(), 1e-16),
+    ];
+    Scene::parse_with(&src, Path::new(&path), &ov).unwrap()
+}
+
+/// Keeps the normalised contact forces of every sample.
+#[derive(Default)]
+struct Forces(Vec<f64>);
+
+impl Observer for Forces {
+    fn sample(&mut self, _t: f64, _y: &[f64], f: &[f64]) -> Result<(), String> {
+        self.0.extend_from_slice(f);
+        Ok(())
+    }
+}
+
+fn forces(scene: &Scene) -> (Vec<f64>, squeal::RunStats) {
+    let mut obs = Forces::default();
+    let stats = squeal::simulate(scene, Backend::Ode, &mut obs).unwrap();
+    (obs.0, stats)
+}
+
+fn dop853_vs_dopri5(c: &mut Criterion) {
+    let (reference, _) = forces(&case3("dop853", 1e-14));
+    let mut g = c.benchmark_group("dop853_case3");
+    g.sample_size(20);
+    for rtol in [1e-6, 1e-9, 1e-12] {
+        for method in ["dopri5", "dop853"] {
+            let s = case3(method, rtol);
+            let (f, st) = forces(&s);
+            let err = f
+                .iter()
+                .zip(&reference)
+                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            eprintln!(
+                "{method} rtol {rtol:e}: {} RHS evaluations, {} steps, {} rejected, \
+                 max |F - F_ref| = {err:.2e} P0",
+                st.rhs_evals, st.steps, st.rejected
+            );
+            g.bench_function(format!("{method}_rtol{rtol:e}"), |b| {
+                b.iter(|| squeal::simulate(&s, Backend::Ode, &mut Discard).unwrap())
+            });
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, dop853_vs_dopri5);
+criterion_main!(benches);
