@@ -1,6 +1,7 @@
-//! Criterion benchmarks of DOP853 against Dopri5 on case 3 (10 001 output samples, atol 1e-16)
-//! at rtol 1e-6, 1e-9 and 1e-12. Before timing, it prints each run's RHS evaluations, steps
-//! and its contact-force error against a DOP853 reference at rtol 1e-14.
+//! Criterion benchmarks of DOP853 against Dopri5 on case 3 (10 001 output samples) at rtol
+//! 1e-6, 1e-9 and 1e-12, with atol 1e-16 (nearly pure relative control) and the scene's 1e-13.
+//! Before timing, it prints each run's RHS evaluations, steps and its contact-force error
+//! against a DOP853 reference at rtol 1e-14, atol 1e-16.
 //! Run with `cargo bench --bench dop853 -- --warm-up-time 1 --measurement-time 2`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -8,17 +9,21 @@ use squeal::run::Discard;
 use squeal::{Backend, Observer, Scene};
 use std::path::Path;
 
-/// Case 3 with the given method and rtol, atol 1e-16.
-fn case3(method: &str, rtol: f64) -> Scene {
+/// Case 3 with the given method and tolerances, sampled every `output_dt`.
+fn case3(method: &str, rtol: f64, atol: f64, output_dt: f64) -> Scene {
     let path = format!("{}/scenes/paper/case3.toml", env!("CARGO_MANIFEST_DIR"));
     let src = std::fs::read_to_string(&path).unwrap();
     let src = src.replace("method = \"dopri5\"", &format!("method = \"{method}\""));
     let ov = [
         ("solver.rtol".to_string(), rtol),
-        ("solver.atol".to_string(), 1e-16),
+        ("solver.atol".to_string(), atol),
+        ("solver.output_dt".to_string(), output_dt),
     ];
     Scene::parse_with(&src, Path::new(&path), &ov).unwrap()
 }
+
+/// The scene's output step: 10 001 samples over t_end = 0.01 s.
+const SAMPLED: f64 = 1e-6;
 
 /// Keeps the normalised contact forces of every sample.
 #[derive(Default)]
@@ -38,25 +43,34 @@ fn forces(scene: &Scene) -> (Vec<f64>, squeal::RunStats) {
 }
 
 fn dop853_vs_dopri5(c: &mut Criterion) {
-    let (reference, _) = forces(&case3("dop853", 1e-14));
+    let (reference, _) = forces(&case3("dop853", 1e-14, 1e-16, SAMPLED));
     let mut g = c.benchmark_group("dop853_case3");
     g.sample_size(20);
-    for rtol in [1e-6, 1e-9, 1e-12] {
+    for (atol, rtol) in [1e-16, 1e-13]
+        .into_iter()
+        .flat_map(|a| [1e-6, 1e-9, 1e-12].map(|r| (a, r)))
+    {
         for method in ["dopri5", "dop853"] {
-            let s = case3(method, rtol);
+            let s = case3(method, rtol, atol, SAMPLED);
             let (f, st) = forces(&s);
             let err = f
                 .iter()
                 .zip(&reference)
                 .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
             eprintln!(
-                "{method} rtol {rtol:e}: {} RHS evaluations, {} steps, {} rejected, \
+                "{method} rtol {rtol:e} atol {atol:e}: {} RHS evaluations, {} steps, {} rejected, \
                  max |F - F_ref| = {err:.2e} P0",
                 st.rhs_evals, st.steps, st.rejected
             );
-            g.bench_function(format!("{method}_rtol{rtol:e}"), |b| {
+            g.bench_function(format!("{method}_rtol{rtol:e}_atol{atol:e}"), |b| {
                 b.iter(|| squeal::simulate(&s, Backend::Ode, &mut Discard).unwrap())
             });
+            // The integration alone: two samples (t = 0 and t_end), no dense sampling.
+            let s = case3(method, rtol, atol, 0.01);
+            g.bench_function(
+                format!("{method}_rtol{rtol:e}_atol{atol:e}_unsampled"),
+                |b| b.iter(|| squeal::simulate(&s, Backend::Ode, &mut Discard).unwrap()),
+            );
         }
     }
     g.finish();
