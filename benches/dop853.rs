@@ -42,8 +42,51 @@ fn forces(scene: &Scene) -> (Vec<f64>, squeal::RunStats) {
     (obs.0, stats)
 }
 
+/// Max |F - F_ref| over all samples, N/P0.
+fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+}
+
+/// Prints, per target force accuracy, the RHS evaluations of each method at the loosest
+/// decade of rtol (atol = 1e-3 rtol, as the `accuracy_case3` benchmark) that reaches it.
+fn equal_accuracy(reference: &[f64]) {
+    let runs = |method: &str| -> Vec<(f64, f64, u64)> {
+        (3..=13)
+            .map(|e| {
+                let rtol = 10f64.powi(-e);
+                let (f, st) = forces(&case3(method, rtol, 1e-3 * rtol, SAMPLED));
+                (rtol, max_diff(&f, reference), st.rhs_evals)
+            })
+            .collect()
+    };
+    let (r5, r8) = (runs("dopri5"), runs("dop853"));
+    for (name, r) in [("dopri5", &r5), ("dop853", &r8)] {
+        for (rtol, err, evals) in r.iter() {
+            eprintln!("{name} rtol {rtol:e} atol {:.0e}: max |F - F_ref| = {err:.2e} P0, {evals} RHS evaluations", 1e-3 * rtol);
+        }
+    }
+    for target in [1e-2, 1e-3, 1e-4, 1e-6, 1e-8, 1e-10] {
+        let pick = |r: &[(f64, f64, u64)]| r.iter().find(|x| x.1 <= target).copied();
+        if let (Some(a), Some(b)) = (pick(&r5), pick(&r8)) {
+            eprintln!(
+                "accuracy {target:e} P0: dopri5 rtol {:e} {} evaluations, dop853 rtol {:e} {} \
+                 evaluations (ratio {:.2})",
+                a.0,
+                a.2,
+                b.0,
+                b.2,
+                a.2 as f64 / b.2 as f64
+            );
+        }
+    }
+}
+
 fn dop853_vs_dopri5(c: &mut Criterion) {
     let (reference, _) = forces(&case3("dop853", 1e-14, 1e-16, SAMPLED));
+    equal_accuracy(&reference);
     let mut g = c.benchmark_group("dop853_case3");
     g.sample_size(20);
     for (atol, rtol) in [1e-16, 1e-13]
@@ -53,10 +96,7 @@ fn dop853_vs_dopri5(c: &mut Criterion) {
         for method in ["dopri5", "dop853"] {
             let s = case3(method, rtol, atol, SAMPLED);
             let (f, st) = forces(&s);
-            let err = f
-                .iter()
-                .zip(&reference)
-                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            let err = max_diff(&f, &reference);
             eprintln!(
                 "{method} rtol {rtol:e} atol {atol:e}: {} RHS evaluations, {} steps, {} rejected, \
                  max |F - F_ref| = {err:.2e} P0",
