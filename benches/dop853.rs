@@ -65,7 +65,11 @@ fn equal_accuracy(reference: &[f64]) {
     let (r5, r8) = (runs("dopri5"), runs("dop853"));
     for (name, r) in [("dopri5", &r5), ("dop853", &r8)] {
         for (rtol, err, evals) in r.iter() {
-            eprintln!("{name} rtol {rtol:e} atol {:.0e}: max |F - F_ref| = {err:.2e} P0, {evals} RHS evaluations", 1e-3 * rtol);
+            let atol = 1e-3 * rtol;
+            eprintln!(
+                "{name} rtol {rtol:e} atol {atol:.0e}: max |F - F_ref| = {err:.2e} P0, \
+                 {evals} RHS evaluations"
+            );
         }
     }
     for target in [1e-2, 1e-3, 1e-4, 1e-6, 1e-8, 1e-10] {

@@ -2,6 +2,8 @@
 //! output, error against tolerance, cost against Dopri5) and against Dopri5 on case 3.
 
 use nalgebra::{SVector, Vector2};
+use squeal::laws::Switch;
+use squeal::model::Start;
 use squeal::ode::{Dop853, Dopri5, Options, StepError, Stepper};
 use squeal::settings::Method;
 use squeal::{Backend, Observer, Scene};
@@ -222,7 +224,12 @@ fn blow_up_and_step_budget_are_reported() {
 
 /// Case 3 of the paper with `method` and tolerances replaced.
 fn case3(method: &str, rtol: f64, atol: f64) -> Scene {
-    let path = format!("{}/scenes/paper/case3.toml", env!("CARGO_MANIFEST_DIR"));
+    paper("case3", method, rtol, atol)
+}
+
+/// A paper case with `method` and tolerances replaced.
+fn paper(case: &str, method: &str, rtol: f64, atol: f64) -> Scene {
+    let path = format!("{}/scenes/paper/{case}.toml", env!("CARGO_MANIFEST_DIR"));
     let src = std::fs::read_to_string(&path).unwrap();
     assert!(src.contains("method = \"dopri5\""));
     let src = src.replace("method = \"dopri5\"", &format!("method = \"{method}\""));
@@ -302,4 +309,39 @@ fn case3_contact_forces_agree_with_dopri5() {
         s8.rhs_evals,
         s5.rhs_evals
     );
+}
+
+/// With the hard switch (eq. 5) the driver locates contact changes as events on the dense
+/// output and restarts there: DOP853 and Dopri5 must find the same lift-offs and landings.
+#[test]
+fn case2_hard_contact_events_agree_with_dopri5() {
+    let run = |method: &str, rtol: f64| {
+        // Case 2 released from the reference state: the leading edge separates and lands again.
+        let mut s = paper("case2", method, rtol, 1e-16);
+        s.model.initial.start = Start::Reference;
+        for c in &mut s.model.contacts {
+            c.spring.switch = Switch::Hard;
+        }
+        forces(&s)
+    };
+    let (f8, s8) = run("dop853", 1e-11);
+    let (f5, s5) = run("dopri5", 1e-11);
+    let lost = f8.0.iter().filter(|(_, f)| f[0] <= 0.0).count();
+    let lost5 = f5.0.iter().filter(|(_, f)| f[0] <= 0.0).count();
+    let d = max_diff(&f8, &f5);
+    let (f8l, _) = run("dop853", 1e-7);
+    let d_loose = max_diff(&f8, &f8l);
+    eprintln!(
+        "case 2, hard switch: leading edge off for {lost} (DOP853) / {lost5} (Dopri5) samples; \
+         |F_dop853 - F_dopri5| <= {d:.3e} P0 at rtol 1e-11 (DOP853 1e-7 vs 1e-11: {d_loose:.3e}); \
+         evals {} / {}",
+        s8.rhs_evals, s5.rhs_evals
+    );
+    assert!(
+        lost > 100,
+        "premise: the leading edge loses contact ({lost} samples)"
+    );
+    assert_eq!(lost, lost5, "the same samples out of contact");
+    assert!(d < 1e-8, "DOP853 vs Dopri5 with events: {d:e}");
+    assert!(d < 1e-2 * d_loose, "{d:e} vs {d_loose:e}");
 }

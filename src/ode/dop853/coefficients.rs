@@ -242,11 +242,11 @@ mod tests {
                     continue;
                 }
                 let start = children.last().copied().unwrap_or(0);
-                for c in start..known {
-                    if sum + order[c] <= n - 1 {
+                for (c, &oc) in order.iter().enumerate().take(known).skip(start) {
+                    if sum + oc < n {
                         let mut next = children.clone();
                         next.push(c);
-                        stack.push((next, sum + order[c]));
+                        stack.push((next, sum + oc));
                     }
                 }
             }
