@@ -40,8 +40,9 @@ fn combine<const N: usize>(k: &[SVector<f64, N>; 16], row: &[(usize, f64)]) -> S
     acc
 }
 
-/// Dormand-Prince 8(5,3) with Hairer's step-size control and 7th-order dense output; the
-/// higher-order alternative to `Dopri5` for tight tolerances. Error norm: RMS of
+/// Dormand-Prince 8(5,3) with Hairer's step-size control and 7th-order dense output; on
+/// case 3 it needs fewer RHS evaluations than `Dopri5` from a force accuracy of about
+/// 1e-4 P0 down (benches/dop853.rs). Error norm: RMS of
 /// err_i / (atol + rtol max(|y0_i|, |y1_i|)), combined from the 5th- and 3rd-order estimates
 /// as in dop853.f.
 pub struct Dop853<const N: usize> {
@@ -194,7 +195,8 @@ impl<const N: usize> Stepper<N> for Dop853<N> {
             let incr = combine(&k, A[B_ROW]);
             let y1 = y0 + incr * hd;
 
-            // Error: the 5th-order estimate, damped where the 3rd-order one is smaller (dop853.f).
+            // Error as in dop853.f: |h| e5^2 / sqrt(N (e5^2 + 0.01 e3^2)), the 5th-order estimate
+            // scaled down where the 3rd-order one is larger, so that it behaves as O(h^8).
             let e5 = combine(&k, &E5);
             let e3 = incr - combine(&k, &BHH);
             let (mut s5, mut s3) = (0.0, 0.0);
