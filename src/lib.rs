@@ -14,11 +14,14 @@ pub mod mechanics;
 pub mod model;
 pub mod ode;
 pub mod output;
-pub mod plot;
+pub mod report;
 pub mod run;
 pub mod scene;
 pub mod settings;
 pub mod simulation;
+
+/// The SVG primitives, also at their former path `squeal::plot`.
+pub use report::plot;
 
 pub use model::Model;
 pub use run::{Backend, Observer, RunError, RunStats};

@@ -1,0 +1,29 @@
+//! `squeal merge SHARD... --out DIR`: join sweep shards into one sweep.
+
+use super::sweep::{write_maps, write_sweep};
+use super::{Failure, OutDir};
+use crate::analysis::sweep;
+use std::path::{Path, PathBuf};
+
+pub(super) fn merge(shards: &[PathBuf], out: &Path, maps: &[String]) -> Result<(), Failure> {
+    let parts = shards
+        .iter()
+        .map(|d| sweep::read_dir(d))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(Failure::Shards)?;
+    let merged = sweep::merge(parts).map_err(Failure::Shards)?;
+    let dir = OutDir::create(out)?;
+    write_sweep(&dir, &merged)?;
+    let files = write_maps(&dir, &merged, maps)?;
+    println!(
+        "merged {} shards: {} grid points",
+        shards.len(),
+        merged.rows.len()
+    );
+    for f in files {
+        println!("map: {}", f.display());
+    }
+    println!("wrote {}", dir.file("sweep.csv").display());
+    dir.keep();
+    Ok(())
+}

@@ -1,0 +1,424 @@
+//! The `squeal` command line: argument parsing (clap derive), dispatch to one module per
+//! command, and the mapping of failures to exit codes (0 success, 1 I/O, 2 bad input,
+//! 3 simulation failure). Each command checks its arguments, calls the library and hands
+//! the results to [`crate::report`] for presentation.
+
+mod check;
+mod compare;
+mod merge;
+mod run;
+mod stability;
+mod sweep;
+mod table;
+
+use crate::analysis::stability::StabilityError;
+use crate::analysis::table::TableError;
+use crate::report::maps::MapError;
+use crate::report::plot::PlotError;
+use crate::run::{Backend, RunError};
+use crate::scene::SceneError;
+use clap::{Parser, Subcommand};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "squeal",
+    version,
+    about = "Minimal-order brake-squeal models: Sen & Singh's 3-DOF pad and its prior 2-DOF model"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run one scene: writes DIR/timeseries.csv and DIR/summary.json and prints a summary.
+    Run {
+        /// Scene file (TOML).
+        scene: PathBuf,
+        #[arg(long, default_value_t = Backend::Ode)]
+        backend: Backend,
+        /// Output directory [default: out/<scene file stem>].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Skip the time-series CSV (summary only).
+        #[arg(long)]
+        no_csv: bool,
+        /// Also write DIR/forces.svg (time histories, paper figs. 2-5) and DIR/spectrum.svg.
+        #[arg(long)]
+        plot: bool,
+        /// Transient cut of the force spectra, s (samples before it are left out).
+        #[arg(long, default_value_t = 0.0)]
+        transient: f64,
+    },
+    /// Complex eigenvalue analysis about the static equilibrium with friction; writes
+    /// DIR/stability.json (and DIR/loci.svg with --mu).
+    Stability {
+        scene: PathBuf,
+        /// Output directory [default: out/<scene file stem>].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Eigenvalue loci over mu, FROM:TO:STEP (Coulomb friction of that coefficient).
+        #[arg(long)]
+        mu: Option<String>,
+    },
+    /// Run a scene over a grid of parameters; writes DIR/sweep.csv, DIR/sweep.json and
+    /// heat maps DIR/map-*.svg over the two varying keys.
+    Sweep {
+        scene: PathBuf,
+        /// support.a1_deg values: FROM:TO:STEP, A,B,C or one value.
+        #[arg(long)]
+        a1: Option<String>,
+        /// support.a2_deg values.
+        #[arg(long)]
+        a2: Option<String>,
+        /// friction.mu values.
+        #[arg(long)]
+        mu: Option<String>,
+        /// Any numeric scene key: KEY=FROM:TO:STEP (repeatable), e.g. contact.k[0]=1e7:2e7:5e6.
+        #[arg(long = "set", value_name = "KEY=VALUES")]
+        set: Vec<String>,
+        /// Worker threads [default: all cores].
+        #[arg(long, value_parser = clap::value_parser!(u16).range(1..))]
+        jobs: Option<u16>,
+        /// Run only slice K of N of the grid (1-based), for job arrays; join with `merge`.
+        #[arg(long)]
+        shard: Option<String>,
+        #[arg(long, default_value_t = Backend::Ode)]
+        backend: Backend,
+        /// Output directory [default: out/<scene file stem>-sweep].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Transient cut of the force spectra, s.
+        #[arg(long, default_value_t = 0.0)]
+        transient: f64,
+        /// Extra heat-map metric (a sweep.csv column, or CONTACT.loss), repeatable.
+        #[arg(long = "map")]
+        maps: Vec<String>,
+        /// Step budget per point (ODE backend; 0: the scene's own solver.max_steps).
+        #[arg(long, default_value_t = crate::analysis::sweep::DEFAULT_MAX_STEPS)]
+        max_steps: u64,
+    },
+    /// Join sweep shards (directories written by `sweep --shard K/N`) into one sweep.
+    Merge {
+        /// Shard output directories.
+        #[arg(required = true)]
+        shards: Vec<PathBuf>,
+        #[arg(long)]
+        out: PathBuf,
+        /// Extra heat-map metric, repeatable.
+        #[arg(long = "map")]
+        maps: Vec<String>,
+    },
+    /// Reproduce the paper's Table 1 from the bundled paper scenes; writes DIR/table1.csv.
+    Table {
+        #[arg(long, default_value_t = Backend::Ode)]
+        backend: Backend,
+        /// Output directory.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+    },
+    /// Validate a scene and print what it describes.
+    Check { scene: PathBuf },
+    /// Run one scene on both backends and compare the normalised contact forces; writes
+    /// DIR/compare.json.
+    Compare {
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// Output directory [default: out/<scene file stem>-compare].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Agreement tolerance on N/P0.
+        #[arg(long, default_value_t = crate::engine::compare::DEFAULT_TOLERANCE)]
+        tolerance: f64,
+        /// Override the scene's engine.springs ("force" or "joint").
+        #[arg(long)]
+        springs: Option<String>,
+        /// Override the scene's engine.dt, s.
+        #[arg(long)]
+        engine_dt: Option<f64>,
+        /// Override the scene's engine.substeps.
+        #[arg(long)]
+        substeps: Option<usize>,
+        /// Also write DIR/compare.svg: both backends' contact forces overlaid.
+        #[arg(long)]
+        plot: bool,
+    },
+}
+
+/// A failure of a command, with the data to say what went wrong; [`Failure::code`] maps it
+/// to the exit code.
+#[derive(Debug, thiserror::Error)]
+pub enum Failure {
+    /// The scene file is unreadable or invalid (exit 2).
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    /// A command-line value is invalid (exit 2).
+    #[error("{arg}: {message}")]
+    Argument { arg: String, message: String },
+    /// A sweep without any swept key (exit 2).
+    #[error("nothing to sweep: give --a1, --a2, --mu or --set KEY=VALUES")]
+    NothingToSweep,
+    /// A key given to the sweep twice (exit 2).
+    #[error("key `{0}` swept twice")]
+    SweptTwice(String),
+    /// A sweep grid past the library's limit (exit 2).
+    #[error("a grid of {} points is too large (at most {max})", join_sizes(.sizes))]
+    GridTooLarge { sizes: Vec<usize>, max: usize },
+    /// The scene asks the engine for an output step it cannot sample on (exit 2).
+    #[error("{}: {error}", .path.display())]
+    Sampling { path: PathBuf, error: RunError },
+    /// The simulation of the scene at `path` failed (exit 3).
+    #[error("{}: {error}", .path.display())]
+    Run { path: PathBuf, error: RunError },
+    /// No stability analysis at the scene's friction (exit 3).
+    #[error("{}: {error}", .path.display())]
+    Stability {
+        path: PathBuf,
+        error: StabilityError,
+    },
+    /// Table 1 could not be reproduced: a bundled scene is invalid (exit 2) or failed (3).
+    #[error(transparent)]
+    Table(#[from] TableError),
+    /// Sweep shards that cannot be read or joined (exit 2).
+    #[error("{0}")]
+    Shards(String),
+    /// A heat map of an unknown metric (exit 2) or one that could not be written (exit 1).
+    #[error(transparent)]
+    Map(#[from] MapError),
+    /// An output directory could not be created (exit 1).
+    #[error("cannot create {}: {source}", .path.display())]
+    CreateDir {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    /// An output file could not be written (exit 1).
+    #[error("cannot write {}: {source}", .path.display())]
+    Write {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    /// Writing a run's samples failed during the run (exit 1).
+    #[error("{0}")]
+    Output(String),
+    /// A plot could not be drawn or written (exit 1).
+    #[error(transparent)]
+    Plot(#[from] PlotError),
+}
+
+fn join_sizes(sizes: &[usize]) -> String {
+    sizes
+        .iter()
+        .map(|n| n.to_string())
+        .collect::<Vec<_>>()
+        .join(" x ")
+}
+
+impl Failure {
+    /// The exit code: 1 output, 2 bad input, 3 simulation failure.
+    pub fn code(&self) -> u8 {
+        match self {
+            Failure::CreateDir { .. }
+            | Failure::Write { .. }
+            | Failure::Output(_)
+            | Failure::Plot(_)
+            | Failure::Map(MapError::Plot(_)) => 1,
+            Failure::Scene(_)
+            | Failure::Argument { .. }
+            | Failure::NothingToSweep
+            | Failure::SweptTwice(_)
+            | Failure::GridTooLarge { .. }
+            | Failure::Sampling { .. }
+            | Failure::Shards(_)
+            | Failure::Table(TableError::Scene(_))
+            | Failure::Map(MapError::UnknownMetric(_)) => 2,
+            Failure::Run { .. } | Failure::Stability { .. } | Failure::Table(_) => 3,
+        }
+    }
+
+    /// An invalid value of the command-line argument `arg`.
+    fn argument(arg: impl Into<String>, message: impl Into<String>) -> Failure {
+        Failure::Argument {
+            arg: arg.into(),
+            message: message.into(),
+        }
+    }
+
+    /// A failed run of the scene at `path`: output errors are I/O (exit 1), the rest
+    /// simulation failures (exit 3).
+    fn run(path: &Path) -> impl Fn(RunError) -> Failure + '_ {
+        move |error| match error {
+            RunError::Output(m) => Failure::Output(m),
+            error => Failure::Run {
+                path: path.to_path_buf(),
+                error,
+            },
+        }
+    }
+
+    /// A file at `path` that could not be written.
+    fn write(path: &Path) -> impl Fn(std::io::Error) -> Failure + '_ {
+        move |source| Failure::Write {
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+}
+
+/// Entry point of the binary: every failure is printed once, on stderr.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match dispatch(cli.command) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(f) => {
+            eprintln!("squeal: error: {f}");
+            ExitCode::from(f.code())
+        }
+    }
+}
+
+fn dispatch(cmd: Command) -> Result<(), Failure> {
+    match cmd {
+        Command::Run {
+            scene,
+            backend,
+            out,
+            no_csv,
+            plot,
+            transient,
+        } => run::run(&scene, backend, out, no_csv, plot, transient),
+        Command::Stability { scene, out, mu } => stability::stability(&scene, out, mu.as_deref()),
+        Command::Sweep {
+            scene,
+            a1,
+            a2,
+            mu,
+            set,
+            jobs,
+            shard,
+            backend,
+            out,
+            transient,
+            maps,
+            max_steps,
+        } => {
+            let mut axes = Vec::new();
+            for (key, v) in [
+                ("support.a1_deg", a1),
+                ("support.a2_deg", a2),
+                ("friction.mu", mu),
+            ] {
+                if let Some(v) = v {
+                    axes.push((key.to_string(), v));
+                }
+            }
+            for kv in set {
+                let (k, v) = kv.split_once('=').ok_or_else(|| {
+                    Failure::argument(format!("--set `{kv}`"), "expected KEY=VALUES")
+                })?;
+                axes.push((k.trim().to_string(), v.to_string()));
+            }
+            sweep::sweep(sweep::Args {
+                path: &scene,
+                axes,
+                jobs: jobs.map(usize::from),
+                shard: shard.as_deref(),
+                backend,
+                out,
+                transient,
+                maps: &maps,
+                max_steps: (max_steps > 0).then_some(max_steps),
+            })
+        }
+        Command::Merge { shards, out, maps } => merge::merge(&shards, &out, &maps),
+        Command::Table { backend, out } => table::table(backend, &out),
+        Command::Compare {
+            scene,
+            out,
+            tolerance,
+            springs,
+            engine_dt,
+            substeps,
+            plot,
+        } => compare::compare(
+            &scene,
+            out,
+            tolerance,
+            compare::Overrides {
+                springs,
+                engine_dt,
+                substeps,
+            },
+            plot,
+        ),
+        Command::Check { scene } => check::check(&scene),
+    }
+}
+
+/// An output directory that is removed again on failure if this run created it (and it is
+/// still empty), so a failed run leaves nothing behind.
+pub struct OutDir {
+    pub path: PathBuf,
+    created: bool,
+    keep: bool,
+}
+
+impl OutDir {
+    pub fn create(path: &Path) -> Result<OutDir, Failure> {
+        let created = !path.exists();
+        std::fs::create_dir_all(path).map_err(|source| Failure::CreateDir {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Ok(OutDir {
+            path: path.to_path_buf(),
+            created,
+            keep: false,
+        })
+    }
+    pub fn file(&self, name: &str) -> PathBuf {
+        self.path.join(name)
+    }
+    pub fn keep(mut self) {
+        self.keep = true;
+    }
+}
+
+impl Drop for OutDir {
+    fn drop(&mut self) {
+        if self.created && !self.keep {
+            let _ = std::fs::remove_dir(&self.path);
+        }
+    }
+}
+
+/// The default output directory of a scene: `out/<file stem><suffix>`.
+fn default_out(scene: &Path, suffix: &str) -> PathBuf {
+    let mut name = scene.file_stem().unwrap_or_default().to_os_string();
+    name.push(suffix);
+    Path::new("out").join(name)
+}
+
+/// An output step that the engine cannot sample on is bad input (exit 2), checked before
+/// any run starts: the engine rejects it only once it runs, as a run failure, and
+/// scene validation does not know which backend will run.
+fn check_engine_sampling(scene: &crate::Scene, path: &Path) -> Result<(), Failure> {
+    crate::engine::steps_per_sample(scene.engine.dt, scene.solver.output_dt)
+        .map(|_| ())
+        .map_err(|error| Failure::Sampling {
+            path: path.to_path_buf(),
+            error,
+        })
+}
+
+/// The text of the scene file at `path`, failing as [`crate::Scene::load`] does.
+fn read_scene(path: &Path) -> Result<String, SceneError> {
+    std::fs::read_to_string(path).map_err(|e| SceneError {
+        file: path.to_path_buf(),
+        line: None,
+        key: None,
+        message: format!("cannot read: {e}"),
+    })
+}

@@ -1,0 +1,59 @@
+//! `squeal stability SCENE [--mu FROM:TO:STEP]`: complex eigenvalue analysis about the
+//! static equilibrium with friction, and the eigenvalue loci over mu.
+
+use super::{default_out, Failure, OutDir};
+use crate::analysis::stability;
+use crate::analysis::sweep::parse_values;
+use crate::output::write_atomic;
+use crate::report::stability::StabilityReport;
+use crate::report::{figures, text};
+use crate::scene::Scene;
+use std::path::{Path, PathBuf};
+
+pub(super) fn stability(
+    path: &Path,
+    out: Option<PathBuf>,
+    mu: Option<&str>,
+) -> Result<(), Failure> {
+    let scene = Scene::load(path)?;
+    let model = &scene.model;
+    let an = stability::analyse(model, model.friction);
+    if let (Err(error), None) = (&an, mu) {
+        return Err(Failure::Stability {
+            path: path.to_path_buf(),
+            error: error.clone(),
+        });
+    }
+    let mus = mu.map(mu_values).transpose()?;
+    let loci = mus.as_ref().map(|m| stability::loci(model, m));
+    let dir = OutDir::create(&out.unwrap_or_else(|| default_out(path, "")))?;
+    let jp = dir.file("stability.json");
+    let report = StabilityReport::new(&scene, &an, loci.as_ref());
+    write_atomic(&jp, report.to_json().as_bytes()).map_err(Failure::write(&jp))?;
+    match &an {
+        Ok(an) => print!("{}", text::stability(&scene.name, an)),
+        Err(e) => println!("{} at the scene's friction: no analysis: {e}", scene.name),
+    }
+    if let Some(l) = &loci {
+        print!("{}", text::loci(l));
+        let lp = dir.file("loci.svg");
+        figures::loci(&lp, &scene, l)?;
+        println!("plot: {}", lp.display());
+    }
+    println!("wrote {}", jp.display());
+    dir.keep();
+    Ok(())
+}
+
+/// The --mu values: increasing (the loci bisect the onset between neighbouring values)
+/// and non-negative.
+fn mu_values(range: &str) -> Result<Vec<f64>, Failure> {
+    let v = parse_values(range).map_err(|e| Failure::argument("--mu", e))?;
+    if v.iter().any(|m| *m < 0.0) || v.windows(2).any(|w| w[1] <= w[0]) {
+        return Err(Failure::argument(
+            "--mu",
+            "values must be increasing and non-negative",
+        ));
+    }
+    Ok(v)
+}

@@ -1,0 +1,101 @@
+//! Figures assembled from a run or an analysis: the force time histories (paper figs. 2-5),
+//! the force spectra, the two backends overlaid, and the eigenvalue loci. The drawing
+//! primitives are in [`crate::report::plot`].
+
+use crate::analysis::spectrum::{amplitude_spectrum, dominant, ForceBuffer};
+use crate::analysis::stability::Loci;
+use crate::engine::compare::Recorder;
+use crate::report::history::History;
+use crate::report::labels::{contact_panel, contact_panels};
+use crate::report::number::num;
+use crate::report::plot::{self, PlotError, Trace};
+use crate::scene::Scene;
+use std::path::Path;
+
+/// The lowest upper frequency of a spectrum plot, Hz (raised to 3x the dominant peak).
+const SPECTRUM_MIN_F_MAX: f64 = 3000.0;
+
+/// The run's force time histories, one stacked panel per contact (paper figs. 2-5).
+pub fn forces(path: &Path, title: &str, scene: &Scene, hist: History) -> Result<(), PlotError> {
+    let series = hist.series();
+    let panels: Vec<_> = (0..series.len()).map(|j| contact_panel(scene, j)).collect();
+    let traces: Vec<_> = series
+        .iter()
+        .enumerate()
+        .map(|(j, (n, t, y))| Trace {
+            label: n,
+            t,
+            y,
+            panel: j,
+        })
+        .collect();
+    plot::time_histories(path, title, &panels, &traces)
+}
+
+/// Amplitude spectra of the buffered contact forces, up to 3x the highest dominant
+/// frequency (at least 3 kHz, at most Nyquist).
+pub fn spectrum(path: &Path, title: &str, buf: &ForceBuffer) -> Result<(), PlotError> {
+    let mut rows = Vec::new();
+    let mut fmax: f64 = SPECTRUM_MIN_F_MAX;
+    let mut nyq = f64::INFINITY;
+    for (name, s) in buf.series() {
+        let (f, a) = amplitude_spectrum(&s.values, s.dt);
+        let d = dominant(&s.values, s.dt).map(|p| p.frequency_hz);
+        if let Some(d) = d {
+            fmax = fmax.max(3.0 * d);
+        }
+        nyq = nyq.min(0.5 / s.dt);
+        rows.push((format!("{name} force spectrum"), f, a, d));
+    }
+    plot::spectra(
+        path,
+        &format!("{title}: contact-force spectra (Hann, mean removed)"),
+        &rows,
+        fmax.min(nyq),
+    )
+}
+
+/// Both backends' contact forces overlaid, one panel per contact (`compare --plot`).
+pub fn overlay(
+    path: &Path,
+    scene: &Scene,
+    springs: &str,
+    ode: &Recorder,
+    engine: &Recorder,
+) -> Result<(), PlotError> {
+    let panels = contact_panels(scene);
+    let traces: Vec<_> = (0..panels.len())
+        .flat_map(|j| {
+            [("ode", ode), ("engine", engine)].map(|(label, r)| Trace {
+                label,
+                t: &r.t,
+                y: &r.forces[j],
+                panel: j,
+            })
+        })
+        .collect();
+    let title = format!(
+        "{}: ode vs engine (dt {} s, springs {springs})",
+        scene.name,
+        num(scene.engine.dt, 6)
+    );
+    plot::time_histories(path, &title, &panels, &traces)
+}
+
+/// Eigenvalue loci against mu of the points that have an equilibrium, with the critical mu.
+pub fn loci(path: &Path, scene: &Scene, l: &Loci) -> Result<(), PlotError> {
+    let pts: Vec<_> = l
+        .points
+        .iter()
+        .filter_map(|p| p.modes.clone().map(|m| (p.mu, m)))
+        .collect();
+    plot::loci(
+        path,
+        &format!(
+            "{}: eigenvalue loci against mu (linearised, ode model)",
+            scene.name
+        ),
+        &pts,
+        l.onset.as_ref().map(|o| o.critical_mu),
+    )
+}

@@ -1,0 +1,109 @@
+//! Names for people: panel captions in the paper's notation, axis labels of swept keys and
+//! metrics, and display names of library enums that have no `Display` of their own.
+
+use crate::analysis::stability::Mechanism;
+use crate::report::plot::Panel;
+use crate::scene::{ModelKind, Scene};
+
+/// Panel caption and y-axis label of contact `j` in the paper's notation ((a) leading edge
+/// (C3), N3 / P0; the prior model's single contact force Fc).
+pub fn contact_panel(scene: &Scene, j: usize) -> Panel {
+    let name = &scene.model.contacts[j].name;
+    let letter = panel_letter(j);
+    let (cap, sym) = match (scene.kind, name.as_str()) {
+        (ModelKind::Prior2, _) => (
+            "contact force of the prior 2-DOF model".to_string(),
+            "Fc".to_string(),
+        ),
+        (_, "leading") => ("leading edge (C3)".to_string(), "N3".to_string()),
+        (_, "trailing") => ("trailing edge (C4)".to_string(), "N4".to_string()),
+        _ => (format!("contact {name}"), format!("N({name})")),
+    };
+    Panel {
+        caption: format!("({letter}) {cap}"),
+        y_label: format!("{sym} / P0 (-)"),
+    }
+}
+
+/// Every contact's panel, in model order.
+pub fn contact_panels(scene: &Scene) -> Vec<Panel> {
+    (0..scene.model.contacts.len())
+        .map(|j| contact_panel(scene, j))
+        .collect()
+}
+
+/// `a`, `b`, ... for panels 0, 1, ...; past `z` the panel number (a model may have more
+/// than 26 contacts).
+fn panel_letter(j: usize) -> String {
+    match u8::try_from(j) {
+        Ok(k) if k < 26 => char::from(b'a' + k).to_string(),
+        _ => (j + 1).to_string(),
+    }
+}
+
+/// Axis label of a swept key or a sweep metric, with its unit.
+pub fn label_of(key: &str) -> String {
+    match key {
+        "support.a1_deg" => "a1 (deg)".into(),
+        "support.a2_deg" => "a2 (deg)".into(),
+        "friction.mu" => "mu (-)".into(),
+        "max_growth_rate" => "largest linear growth rate (1/s)".into(),
+        k => {
+            if let Some(c) = k.strip_suffix(".loss") {
+                format!("{c} contact-loss fraction (-)")
+            } else if let Some(c) = k.strip_suffix(".pp") {
+                format!("{c} N/P0 peak to peak (-)")
+            } else if let Some(c) = k.strip_suffix(".mean") {
+                format!("{c} N/P0 mean (-)")
+            } else if let Some(c) = k.strip_suffix(".dominant_hz") {
+                format!("{c} dominant frequency (Hz)")
+            } else {
+                k.to_string()
+            }
+        }
+    }
+}
+
+/// The last segment of a dotted key (`support.a1_deg` -> `a1_deg`).
+pub fn short_key(key: &str) -> &str {
+    key.rsplit('.').next().unwrap_or_default()
+}
+
+/// A metric name as a file-name fragment: letters, digits, `_` and `.` kept, the rest `_`.
+pub fn file_safe(name: &str) -> String {
+    name.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '_' || c == '.' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+/// Display name of an instability mechanism (written here: `Mechanism` has no `Display`).
+pub fn mechanism(m: Mechanism) -> &'static str {
+    match m {
+        Mechanism::ModeCoupling => "mode coupling",
+        Mechanism::Divergence => "divergence",
+        Mechanism::NegativeDamping => "negative damping",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn labels_carry_units_and_file_names_are_safe() {
+        assert_eq!(label_of("friction.mu"), "mu (-)");
+        assert_eq!(label_of("trailing.pp"), "trailing N/P0 peak to peak (-)");
+        assert_eq!(label_of("contact.k[0]"), "contact.k[0]");
+        assert_eq!(file_safe("contact.k[0]"), "contact.k_0_");
+        assert_eq!(short_key("support.a1_deg"), "a1_deg");
+        assert_eq!(panel_letter(1), "b");
+        assert_eq!(panel_letter(26), "27");
+        assert_eq!(mechanism(Mechanism::ModeCoupling), "mode coupling");
+    }
+}

@@ -1,0 +1,19 @@
+//! Presentation: everything squeal shows a person, built from the library's results and
+//! independent of the command line (report <- cli, never the other way).
+//!
+//! - [`number`]: readable numbers for text and captions;
+//! - [`labels`]: panel captions, axis labels, display names;
+//! - [`text`]: terminal tables and findings;
+//! - [`stability`]: the stability.json report;
+//! - [`plot`]: SVG drawing primitives; [`figures`]: plots assembled from runs and analyses;
+//! - [`history`]: the bounded force envelope kept during a run for plotting;
+//! - [`maps`]: heat maps of sweep metrics.
+
+pub mod figures;
+pub mod history;
+pub mod labels;
+pub mod maps;
+pub mod number;
+pub mod plot;
+pub mod stability;
+pub mod text;
