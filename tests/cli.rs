@@ -451,3 +451,54 @@ fn a_support_spring_of_zero_length_is_bad_input() {
         "zero length",
     );
 }
+
+/// `squeal stability` prints display names and readable numbers, never Rust Debug output.
+#[test]
+fn stability_text_has_no_debug_output() {
+    let d = scratch("stability-text");
+    let scene = format!("{}/scenes/paper/case4.toml", env!("CARGO_MANIFEST_DIR"));
+    let o = Command::new(BIN)
+        .args(["stability", &scene, "--mu", "0:0.3:0.05", "--out"])
+        .arg(d.join("out"))
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let s = String::from_utf8_lossy(&o.stdout);
+    assert!(s.contains("(mode coupling)"), "{s}");
+    assert!(s.contains(", mode coupling at "), "{s}");
+    for bad in ["Some(", "ModeCoupling", "e0 ", "e0\n", "-0.000", "-0 "] {
+        assert!(!s.contains(bad), "stdout shows {bad:?}:\n{s}");
+    }
+}
+
+/// Engine settings given to `compare` are checked by the scene's own validation: exit 2,
+/// the key named, nothing run or written.
+#[test]
+fn compare_overrides_are_validated_as_scene_keys() {
+    let scene = format!("{}/scenes/paper/case3.toml", env!("CARGO_MANIFEST_DIR"));
+    for (args, key) in [
+        (["--substeps", "65"], "engine.substeps"),
+        (["--engine-dt", "0"], "engine.dt"),
+        (["--springs", "rubber"], "--springs"),
+    ] {
+        let d = scratch("compare-overrides");
+        let out = d.join("out");
+        let o = Command::new(BIN)
+            .args(["compare", &scene])
+            .args(args)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(key), "{args:?}: {err}");
+        assert_eq!(err.lines().count(), 1, "printed once: {err}");
+        assert!(!out.exists(), "{args:?} wrote {out:?}");
+    }
+}

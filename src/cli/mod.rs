@@ -422,3 +422,80 @@ fn read_scene(path: &Path) -> Result<String, SceneError> {
         message: format!("cannot read: {e}"),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn failures_map_to_the_documented_exit_codes() {
+        let io = || std::io::Error::other("disk full");
+        let p = PathBuf::from("scene.toml");
+        let setup = || RunError::Setup("no equilibrium".into());
+        let scene_error = || SceneError {
+            file: p.clone(),
+            line: Some((3, 1)),
+            key: Some("pad.mass".into()),
+            message: "must be positive".into(),
+        };
+        for (f, code) in [
+            (
+                Failure::Write {
+                    path: p.clone(),
+                    source: io(),
+                },
+                1,
+            ),
+            (Failure::Output("cannot write".into()), 1),
+            (Failure::Scene(scene_error()), 2),
+            (Failure::argument("--mu", "bad"), 2),
+            (Failure::NothingToSweep, 2),
+            (
+                Failure::Sampling {
+                    path: p.clone(),
+                    error: setup(),
+                },
+                2,
+            ),
+            (Failure::Table(TableError::Scene(scene_error())), 2),
+            (Failure::Map(MapError::UnknownMetric("x".into())), 2),
+            (
+                Failure::Run {
+                    path: p.clone(),
+                    error: setup(),
+                },
+                3,
+            ),
+            (
+                Failure::Table(TableError::Run {
+                    scene: "case 1".into(),
+                    error: setup(),
+                }),
+                3,
+            ),
+        ] {
+            assert_eq!(f.code(), code, "{f}");
+        }
+    }
+
+    #[test]
+    fn messages_carry_their_data() {
+        let f = Failure::GridTooLarge {
+            sizes: vec![1000, 100000],
+            max: 10,
+        };
+        assert_eq!(
+            f.to_string(),
+            "a grid of 1000 x 100000 points is too large (at most 10)"
+        );
+        let f = Failure::Run {
+            path: "a/b.toml".into(),
+            error: RunError::Setup("no equilibrium".into()),
+        };
+        assert_eq!(f.to_string(), "a/b.toml: no equilibrium");
+        assert_eq!(
+            default_out(Path::new("scenes/paper/case3.toml"), "-sweep"),
+            Path::new("out/case3-sweep")
+        );
+    }
+}

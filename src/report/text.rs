@@ -146,7 +146,7 @@ pub fn loci(l: &Loci) -> String {
         let _ = writeln!(
             o,
             "loci: the friction equilibrium is lost between mu = {a} and {b}; lowest mode there {} Hz (growth {} 1/s)",
-            fixed(e.lowest_frequency_hz, 2),
+            num(e.lowest_frequency_hz, 5),
             num(e.growth_rate_there, 4)
         );
     }
