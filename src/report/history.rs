@@ -4,6 +4,9 @@
 use crate::model::Model;
 use crate::run::Observer;
 
+/// The (time, value) of the lowest and the highest sample of the current bucket.
+type Extremes = ((f64, f64), (f64, f64));
+
 /// An observer keeping a bounded min/max envelope of every contact force for plotting:
 /// at most `2 * buckets` points per contact whatever the run length.
 #[derive(Clone, Debug)]
@@ -11,7 +14,7 @@ pub struct History {
     names: Vec<String>,
     bucket: u64,
     k: u64,
-    cur: Vec<Option<((f64, f64), (f64, f64))>>,
+    cur: Vec<Option<Extremes>>,
     pts: Vec<Vec<(f64, f64)>>,
 }
 

@@ -222,12 +222,15 @@ pub fn time_histories(
     })
 }
 
+/// One spectrum panel: caption, frequencies (Hz), amplitudes, dominant frequency (Hz).
+pub type SpectrumPanel = (String, Vec<f64>, Vec<f64>, Option<f64>);
+
 /// Amplitude spectra, one panel each: (caption, frequencies Hz, amplitudes, dominant Hz).
 /// The x axis spans 0 to `f_max` Hz.
 pub fn spectra(
     path: &Path,
     title: &str,
-    series: &[(String, Vec<f64>, Vec<f64>, Option<f64>)],
+    series: &[SpectrumPanel],
     f_max: f64,
 ) -> Result<(), PlotError> {
     let h = 60 + 260 * series.len() as u32;
