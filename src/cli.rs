@@ -2,7 +2,7 @@
 //! of failures to exit codes (0 success, 1 I/O, 2 bad input, 3 simulation failure).
 
 use crate::analysis::{table, Statistics};
-use crate::output::{write_atomic, CsvWriter, Summary};
+use crate::output::{write_atomic, CsvWriter, RunDir as OutDir, Summary};
 use crate::run::Backend;
 use crate::scene::Scene;
 use clap::{Parser, Subcommand};
@@ -162,6 +162,12 @@ impl Failure {
     }
 }
 
+impl From<crate::output::OutputError> for Failure {
+    fn from(e: crate::output::OutputError) -> Self {
+        Failure::Io(e.to_string())
+    }
+}
+
 impl From<crate::SceneError> for Failure {
     fn from(e: crate::SceneError) -> Self {
         Failure::Input(e.to_string())
@@ -252,41 +258,6 @@ fn dispatch(cmd: Command) -> Result<(), Failure> {
     }
 }
 
-/// An output directory that is removed again on failure if this run created it (and it is
-/// still empty), so a failed run leaves nothing behind.
-pub struct OutDir {
-    pub path: PathBuf,
-    created: bool,
-    keep: bool,
-}
-
-impl OutDir {
-    pub fn create(path: &Path) -> Result<OutDir, Failure> {
-        let created = !path.exists();
-        std::fs::create_dir_all(path)
-            .map_err(|e| Failure::Io(format!("cannot create {}: {e}", path.display())))?;
-        Ok(OutDir {
-            path: path.to_path_buf(),
-            created,
-            keep: false,
-        })
-    }
-    pub fn file(&self, name: &str) -> PathBuf {
-        self.path.join(name)
-    }
-    pub fn keep(mut self) {
-        self.keep = true;
-    }
-}
-
-impl Drop for OutDir {
-    fn drop(&mut self) {
-        if self.created && !self.keep {
-            let _ = std::fs::remove_dir(&self.path);
-        }
-    }
-}
-
 /// A failed run of the scene at `path`: output errors are I/O (exit 1), the rest simulation
 /// failures (exit 3).
 fn run_failure(path: &Path) -> impl Fn(crate::RunError) -> Failure + '_ {
@@ -334,10 +305,11 @@ fn cmd_run(
         if no_csv {
             crate::simulate(&scene, backend, &mut obs)
         } else {
-            let mut csv = CsvWriter::create(&csv_path, &scene.model).map_err(io(&csv_path))?;
+            let shown = dir.dest("timeseries.csv");
+            let mut csv = CsvWriter::create(&csv_path, &shown, &scene.model).map_err(io(&shown))?;
             let r = crate::simulate(&scene, backend, &mut (&mut csv, &mut obs));
             if r.is_ok() {
-                csv.commit().map_err(io(&csv_path))?;
+                csv.commit().map_err(io(&shown))?;
             }
             r
         }
@@ -346,18 +318,24 @@ fn cmd_run(
     let mut summary = Summary::new(&scene, &stats, &run);
     summary.spectrum = buf.dominant().into_iter().collect();
     let sum_path = dir.file("summary.json");
-    write_atomic(&sum_path, summary.to_json().as_bytes()).map_err(io(&sum_path))?;
-    print!("{}", summary_table(&summary));
+    write_atomic(&sum_path, summary.to_json().as_bytes()).map_err(io(&dir.dest("summary.json")))?;
+    let plots = hist.is_some();
     if let Some(h) = hist {
         let title = format!("{} [{}]", scene.name, run.backend);
         let fp = dir.file("forces.svg");
         plot_forces(&fp, &title, &scene, h).map_err(|e| Failure::Io(e.to_string()))?;
         let sp = dir.file("spectrum.svg");
         plot_spectrum(&sp, &title, &buf).map_err(|e| Failure::Io(e.to_string()))?;
+    }
+    // All files in place before anything is printed (a closed stdout ends the process).
+    let (fp, sp) = (dir.dest("forces.svg"), dir.dest("spectrum.svg"));
+    let shown = dir.path().to_path_buf();
+    dir.commit()?;
+    print!("{}", summary_table(&summary));
+    if plots {
         println!("plots: {}, {}", fp.display(), sp.display());
     }
-    println!("wrote {}", dir.path.display());
-    dir.keep();
+    println!("wrote {}", shown.display());
     Ok(())
 }
 
@@ -516,8 +494,6 @@ fn cmd_compare(
         scene.engine.substeps = n;
     }
     check_engine_sampling(&scene, path)?;
-    let (cmp, ode, eng) =
-        crate::engine::compare::compare_recorded(&scene, tolerance).map_err(run_failure(path))?;
     let dir = out.unwrap_or_else(|| {
         Path::new("out").join(format!(
             "{}-compare",
@@ -525,9 +501,10 @@ fn cmd_compare(
         ))
     });
     let dir = OutDir::create(&dir)?;
+    let (cmp, ode, eng) =
+        crate::engine::compare::compare_recorded(&scene, tolerance).map_err(run_failure(path))?;
     let p = dir.file("compare.json");
-    write_atomic(&p, cmp.to_json().as_bytes()).map_err(io(&p))?;
-    print!("{}", cmp.table());
+    write_atomic(&p, cmp.to_json().as_bytes()).map_err(io(&dir.dest("compare.json")))?;
     if plot {
         let panels: Vec<_> = (0..scene.model.contacts.len())
             .map(|j| contact_panel(&scene, j))
@@ -549,29 +526,34 @@ fn cmd_compare(
         let fp = dir.file("compare.svg");
         crate::plot::time_histories(&fp, &title, &panels, &traces)
             .map_err(|e| Failure::Io(e.to_string()))?;
+    }
+    let (p, fp) = (dir.dest("compare.json"), dir.dest("compare.svg"));
+    dir.commit()?;
+    print!("{}", cmp.table());
+    if plot {
         println!("plot: {}", fp.display());
     }
     println!("wrote {}", p.display());
-    dir.keep();
     Ok(())
 }
 
 fn cmd_table(backend: Backend, out: &Path) -> Result<(), Failure> {
     let t0 = std::time::Instant::now();
+    let dir = OutDir::create(out)?;
     let rows = table::reproduce(backend).map_err(|e| match e {
         table::TableError::Scene(s) => Failure::Input(s.to_string()),
         e => Failure::Simulation(e.to_string()),
     })?;
-    let dir = OutDir::create(out)?;
     let p = dir.file("table1.csv");
-    write_atomic(&p, table::csv(&rows).as_bytes()).map_err(io(&p))?;
+    write_atomic(&p, table::csv(&rows).as_bytes()).map_err(io(&dir.dest("table1.csv")))?;
+    let p = dir.dest("table1.csv");
+    dir.commit()?;
     println!(
         "Table 1 reproduced on the {backend} backend ({:.2} s wall):\n",
         t0.elapsed().as_secs_f64()
     );
     print!("{}", table::markdown(&rows));
     println!("wrote {}", p.display());
-    dir.keep();
     Ok(())
 }
 
@@ -597,6 +579,8 @@ struct StabilityReport<'a> {
 fn cmd_stability(path: &Path, out: Option<PathBuf>, mu: Option<&str>) -> Result<(), Failure> {
     use crate::analysis::stability;
     let scene = Scene::load(path)?;
+    let dir = out.unwrap_or_else(|| Path::new("out").join(path.file_stem().unwrap_or_default()));
+    let dir = OutDir::create(&dir)?;
     let model = &scene.model;
     let an = stability::analyse(model, model.friction);
     if let (Err(e), None) = (&an, mu) {
@@ -616,8 +600,6 @@ fn cmd_stability(path: &Path, out: Option<PathBuf>, mu: Option<&str>) -> Result<
         None => None,
     };
     let loci = mus.as_ref().map(|m| stability::loci(model, m));
-    let dir = out.unwrap_or_else(|| Path::new("out").join(path.file_stem().unwrap_or_default()));
-    let dir = OutDir::create(&dir)?;
     let report = StabilityReport {
         scene: &scene.name,
         scene_file: scene.path.display().to_string(),
@@ -635,7 +617,7 @@ fn cmd_stability(path: &Path, out: Option<PathBuf>, mu: Option<&str>) -> Result<
     let jp = dir.file("stability.json");
     let mut text = serde_json::to_string_pretty(&report).expect("report serialises");
     text.push('\n');
-    write_atomic(&jp, text.as_bytes()).map_err(io(&jp))?;
+    write_atomic(&jp, text.as_bytes()).map_err(io(&dir.dest("stability.json")))?;
     match &an {
         Ok(an) => print_analysis(&scene, an),
         Err(e) => println!("{} at the scene's friction: no analysis: {e}", scene.name),
@@ -681,10 +663,11 @@ fn cmd_stability(path: &Path, out: Option<PathBuf>, mu: Option<&str>) -> Result<
         if bad > 0 {
             println!("loci: {bad} mu values without an equilibrium (see stability.json)");
         }
-        println!("plot: {}", lp.display());
+        println!("plot: {}", dir.shown(&lp).display());
     }
+    let jp = dir.dest("stability.json");
+    dir.commit()?;
     println!("wrote {}", jp.display());
-    dir.keep();
     Ok(())
 }
 
@@ -824,9 +807,9 @@ fn write_maps(
 fn write_sweep(dir: &OutDir, out: &crate::analysis::sweep::Output) -> Result<(), Failure> {
     let cp = dir.file("sweep.csv");
     let text = crate::analysis::sweep::csv_text(&out.manifest.columns, &out.rows);
-    write_atomic(&cp, text.as_bytes()).map_err(io(&cp))?;
+    write_atomic(&cp, text.as_bytes()).map_err(io(&dir.dest("sweep.csv")))?;
     let mp = dir.file("sweep.json");
-    write_atomic(&mp, out.manifest.to_json().as_bytes()).map_err(io(&mp))?;
+    write_atomic(&mp, out.manifest.to_json().as_bytes()).map_err(io(&dir.dest("sweep.json")))?;
     Ok(())
 }
 
@@ -905,10 +888,6 @@ fn cmd_sweep(
         )
         .expect("valid template"),
     );
-    let t0 = std::time::Instant::now();
-    let result = sweep::run(&spec, shard, jobs, &|| bar.inc(1))?;
-    bar.finish_and_clear();
-    let wall = t0.elapsed().as_secs_f64();
     let dir = out.unwrap_or_else(|| {
         Path::new("out").join(format!(
             "{}-sweep",
@@ -916,6 +895,10 @@ fn cmd_sweep(
         ))
     });
     let dir = OutDir::create(&dir)?;
+    let t0 = std::time::Instant::now();
+    let result = sweep::run(&spec, shard, jobs, &|| bar.inc(1))?;
+    bar.finish_and_clear();
+    let wall = t0.elapsed().as_secs_f64();
     write_sweep(&dir, &result)?;
     let failed = result
         .rows
@@ -923,10 +906,13 @@ fn cmd_sweep(
         .filter(|r| !r.cells.last().is_some_and(|c| c.is_empty()))
         .count();
     let files = if shard == Shard::ALL {
-        write_maps(&dir.path, &result, &map_metrics(&result, maps))?
+        write_maps(dir.staging(), &result, &map_metrics(&result, maps))?
     } else {
         Vec::new()
     };
+    let files: Vec<PathBuf> = files.iter().map(|f| dir.shown(f)).collect();
+    let cp = dir.dest("sweep.csv");
+    dir.commit()?;
     println!(
         "swept {} of {} grid points (shard {}/{}) on {jobs} thread(s) in {wall:.2} s; {failed} failed",
         result.rows.len(),
@@ -937,8 +923,7 @@ fn cmd_sweep(
     for f in files {
         println!("map: {}", f.display());
     }
-    println!("wrote {}", dir.file("sweep.csv").display());
-    dir.keep();
+    println!("wrote {}", cp.display());
     Ok(())
 }
 
@@ -952,7 +937,10 @@ fn cmd_merge(shards: &[PathBuf], out: &Path, maps: &[String]) -> Result<(), Fail
     let merged = sweep::merge(parts).map_err(Failure::Input)?;
     let dir = OutDir::create(out)?;
     write_sweep(&dir, &merged)?;
-    let files = write_maps(&dir.path, &merged, &map_metrics(&merged, maps))?;
+    let files = write_maps(dir.staging(), &merged, &map_metrics(&merged, maps))?;
+    let files: Vec<PathBuf> = files.iter().map(|f| dir.shown(f)).collect();
+    let cp = dir.dest("sweep.csv");
+    dir.commit()?;
     println!(
         "merged {} shards: {} grid points",
         shards.len(),
@@ -961,7 +949,6 @@ fn cmd_merge(shards: &[PathBuf], out: &Path, maps: &[String]) -> Result<(), Fail
     for f in files {
         println!("map: {}", f.display());
     }
-    println!("wrote {}", dir.file("sweep.csv").display());
-    dir.keep();
+    println!("wrote {}", cp.display());
     Ok(())
 }

@@ -17,6 +17,11 @@ use serde::Serialize;
 /// Default most samples kept per contact by [`ForceBuffer`].
 pub const DEFAULT_CAP: usize = 1 << 16;
 
+/// A contact force oscillates when its largest spectral peak reaches this amplitude, in
+/// units of the preload P0 (forces are N/P0): a millionth of P0, far above the round-off of
+/// a static run (about 5e-12) and far below any oscillation the models resolve.
+pub const OSCILLATION_THRESHOLD: f64 = 1e-6;
+
 /// A uniformly sampled series.
 #[derive(Clone, Debug, Default)]
 pub struct Series {
@@ -81,18 +86,24 @@ impl ForceBuffer {
         self.stride
     }
 
-    /// Dominant frequency of each contact's force, by name in model order.
+    /// Dominant frequency of each contact's force, by name in model order; a force whose
+    /// largest peak is below [`OSCILLATION_THRESHOLD`] is "not oscillating" and has none.
     pub fn dominant(&self) -> Vec<(String, SpectrumSummary)> {
         self.series()
             .into_iter()
             .map(|(n, s)| {
                 let p = dominant(&s.values, s.dt);
+                let amplitude = p.map_or(0.0, |p| p.amplitude);
+                let oscillating = amplitude >= OSCILLATION_THRESHOLD;
                 (
                     n,
                     SpectrumSummary {
-                        dominant_hz: p.map(|p| p.frequency_hz),
-                        amplitude: p.map(|p| p.amplitude),
-                        resolution_hz: resolution(s.values.len(), s.dt),
+                        oscillating,
+                        dominant_hz: p.filter(|_| oscillating).map(|p| p.frequency_hz),
+                        amplitude,
+                        oscillation_threshold: OSCILLATION_THRESHOLD,
+                        resolution_hz: (!s.values.is_empty())
+                            .then(|| resolution(s.values.len(), s.dt)),
                         samples: s.values.len(),
                         sample_dt: s.dt,
                         from_s: self.t_from,
@@ -135,16 +146,24 @@ impl Observer for ForceBuffer {
     }
 }
 
-/// What summary.json reports of one contact force's spectrum.
+/// What summary.json reports of one contact force's spectrum. No field is ever null: a
+/// field without a value is left out.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct SpectrumSummary {
+    /// Whether the force oscillates: its largest peak reaches `oscillation_threshold`.
+    pub oscillating: bool,
     /// Frequency of the largest spectral peak (Gaussian interpolation between bins), Hz;
-    /// null when the force does not vary.
+    /// present only when `oscillating`.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub dominant_hz: Option<f64>,
-    /// Its amplitude (N/P0, Hann-corrected single-sided estimate).
-    pub amplitude: Option<f64>,
-    /// Bin spacing 1 / (samples x sample_dt), Hz.
-    pub resolution_hz: f64,
+    /// Amplitude of the largest peak (N/P0, Hann-corrected single-sided estimate); 0 for a
+    /// constant force.
+    pub amplitude: f64,
+    /// [`OSCILLATION_THRESHOLD`], N/P0.
+    pub oscillation_threshold: f64,
+    /// Bin spacing 1 / (samples x sample_dt), Hz; left out when there are no samples.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub resolution_hz: Option<f64>,
     pub samples: usize,
     pub sample_dt: f64,
     /// Transient cut: samples before this time are left out, s.

@@ -1,6 +1,10 @@
 //! Output files: the streamed time-series CSV, the JSON summary, and the rule that a failed
-//! run leaves no half-written file behind (everything is written to a temporary name in the
-//! output directory and renamed into place only when complete).
+//! run leaves nothing behind: each file is written under a unique temporary name and renamed
+//! when complete, and a run's files are staged in a locked [`RunDir`] and moved into place
+//! together.
+
+mod run_dir;
+pub use run_dir::{OutputError, RunDir, LOCK_FILE, STAGING_PREFIX};
 
 use crate::analysis::{ContactStats, StateFractions, Statistics, IN_CONTACT_THRESHOLD};
 use crate::model::Model;
@@ -10,6 +14,10 @@ use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Temporary files made by this process so far (part of their unique name).
+static PENDING: AtomicU64 = AtomicU64::new(0);
 
 /// A file being written under a temporary name; `commit` renames it into place, dropping it
 /// uncommitted deletes it.
@@ -20,13 +28,14 @@ pub struct Pending {
 }
 
 impl Pending {
-    /// Start writing `dest` (as `.<name>.partial` beside it).
+    /// Start writing `dest` (as `.<name>.<pid>-<n>.partial` beside it: unique to this write).
     pub fn create(dest: &Path) -> std::io::Result<Pending> {
         let name = dest
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
-        let tmp = dest.with_file_name(format!(".{name}.partial"));
+        let n = PENDING.fetch_add(1, Ordering::Relaxed);
+        let tmp = dest.with_file_name(format!(".{name}.{}-{n}.partial", std::process::id()));
         let f = File::create(&tmp)?;
         Ok(Pending {
             tmp,
@@ -73,6 +82,8 @@ const CHUNKS_IN_FLIGHT: usize = 4;
 /// machine with a spare core the output costs the simulation almost nothing, and memory stays
 /// bounded whatever the simulated time.
 pub struct CsvWriter {
+    /// The path named in error messages.
+    shown: PathBuf,
     width: usize,
     chunk: Vec<f64>,
     tx: Option<std::sync::mpsc::SyncSender<Vec<f64>>>,
@@ -80,8 +91,9 @@ pub struct CsvWriter {
 }
 
 impl CsvWriter {
-    /// Start a time series for `model` at `dest`, writing the header row.
-    pub fn create(dest: &Path, model: &Model) -> std::io::Result<CsvWriter> {
+    /// Start a time series for `model` at `dest`, writing the header row; errors name
+    /// `shown` (the file's final path when `dest` is staged).
+    pub fn create(dest: &Path, shown: &Path, model: &Model) -> std::io::Result<CsvWriter> {
         let mut file = Pending::create(dest)?;
         let columns = model.columns();
         writeln!(file.writer(), "{}", columns.join(","))?;
@@ -110,6 +122,7 @@ impl CsvWriter {
                 Ok(file)
             })?;
         Ok(CsvWriter {
+            shown: shown.to_path_buf(),
             width,
             chunk: Vec::with_capacity(CHUNK_ROWS * width),
             tx: Some(tx),
@@ -124,8 +137,11 @@ impl CsvWriter {
             // The writer stopped: report its error.
             self.tx = None;
             return Err(match self.worker.take().map(|w| w.join()) {
-                Some(Ok(Err(e))) => e.to_string(),
-                _ => "the CSV writer stopped".into(),
+                Some(Ok(Err(e))) => format!("cannot write {}: {e}", self.shown.display()),
+                _ => format!(
+                    "cannot write {}: the CSV writer stopped",
+                    self.shown.display()
+                ),
             });
         }
         Ok(())
