@@ -1,0 +1,438 @@
+//! Reliability regressions of issue 10 with the real binary and real files: concurrent runs
+//! into one output directory, a full disk (a real tmpfs), a directory in the way, a killed
+//! run, a closed stdout pipe, and summary.json's spectrum of a force that does not oscillate.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+const BIN: &str = env!("CARGO_BIN_EXE_squeal");
+
+fn repo(p: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
+}
+
+/// A fresh scratch directory under the target dir, removed on drop.
+struct Scratch(PathBuf);
+
+impl Scratch {
+    fn new(name: &str) -> Scratch {
+        let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
+            .join(format!("reliability-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        Scratch(d)
+    }
+    fn join(&self, p: &str) -> PathBuf {
+        self.0.join(p)
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// A copy of a bundled scene with `key = value` lines replaced, written to `dest`.
+fn scene_with(src: &str, edits: &[(&str, &str)], dest: &Path) -> PathBuf {
+    let mut text = std::fs::read_to_string(repo(src)).unwrap();
+    for (key, value) in edits {
+        let line = text
+            .lines()
+            .find(|l| l.split('=').next().is_some_and(|k| k.trim() == *key))
+            .unwrap_or_else(|| panic!("{src} has no `{key} =` line"))
+            .to_string();
+        text = text.replacen(&line, &format!("{key} = {value}"), 1);
+    }
+    std::fs::write(dest, text).unwrap();
+    dest.to_path_buf()
+}
+
+fn run(args: &[&str]) -> Output {
+    Command::new(BIN).args(args).output().unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Sorted names in `dir` (hidden ones included).
+fn listing(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+/// The run's files agree: the CSV has one row per sample of summary.json, which names `scene`.
+fn assert_consistent(dir: &Path, scene: &Path) {
+    let s = summary(dir);
+    let rows = std::fs::read_to_string(dir.join("timeseries.csv"))
+        .unwrap()
+        .lines()
+        .count()
+        - 1;
+    assert_eq!(
+        rows as u64,
+        s["samples"].as_u64().unwrap(),
+        "csv rows vs samples"
+    );
+    assert_eq!(
+        s["scene_file"].as_str().unwrap(),
+        scene.display().to_string()
+    );
+}
+
+fn wait_for(path: &Path, limit: Duration) -> bool {
+    let t0 = Instant::now();
+    while !path.exists() {
+        if t0.elapsed() > limit {
+            return false;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    true
+}
+
+/// Issue 10 item 1: a second run into a busy --out fails at once (exit 1, naming the
+/// directory) and touches nothing; the first run's files are its own and complete.
+#[test]
+fn second_run_into_a_busy_out_dir_fails_and_the_first_is_intact() {
+    let s = Scratch::new("busy");
+    let a = scene_with(
+        "scenes/paper/case1.toml",
+        &[("mu", "0.30"), ("t_end", "1.0")],
+        &s.join("a.toml"),
+    );
+    let b = scene_with(
+        "scenes/paper/case1.toml",
+        &[("mu", "0.20")],
+        &s.join("b.toml"),
+    );
+    let d = s.join("D");
+    let first = Command::new(BIN)
+        .args(["run", a.to_str().unwrap(), "--out", d.to_str().unwrap()])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    assert!(wait_for(&d.join(".squeal.lock"), Duration::from_secs(30)));
+    let before = listing(&d);
+    let t0 = Instant::now();
+    let second = run(&["run", b.to_str().unwrap(), "--out", d.to_str().unwrap()]);
+    let took = t0.elapsed();
+    let after = listing(&d);
+    let first = first.wait_with_output().unwrap();
+    assert!(first.status.success(), "first run: {}", stderr(&first));
+    assert_eq!(second.status.code(), Some(1), "{}", stderr(&second));
+    let msg = stderr(&second);
+    assert!(
+        msg.contains(d.to_str().unwrap()) && msg.contains("in use"),
+        "{msg}"
+    );
+    assert!(took < Duration::from_secs(2), "the busy run took {took:?}");
+    assert_eq!(before, after, "the busy run touched the directory");
+    assert_eq!(listing(&d), ["summary.json", "timeseries.csv"]);
+    assert_consistent(&d, &a);
+}
+
+/// Issue 10 item 1 as reported: two runs started together into one --out. Each either
+/// succeeds or fails with exit 1 as busy, and the directory holds exactly the files of one
+/// successful run.
+#[test]
+fn two_runs_started_together_leave_one_consistent_run() {
+    let s = Scratch::new("together");
+    let a = scene_with(
+        "scenes/paper/case1.toml",
+        &[("mu", "0.30")],
+        &s.join("a.toml"),
+    );
+    let b = scene_with(
+        "scenes/paper/case1.toml",
+        &[("mu", "0.20")],
+        &s.join("b.toml"),
+    );
+    let d = s.join("D");
+    let spawn = |scene: &Path| {
+        Command::new(BIN)
+            .args(["run", scene.to_str().unwrap(), "--out", d.to_str().unwrap()])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let (pa, pb) = (spawn(&a), spawn(&b));
+    let (oa, ob) = (
+        pa.wait_with_output().unwrap(),
+        pb.wait_with_output().unwrap(),
+    );
+    let mut winners = Vec::new();
+    for (o, scene) in [(&oa, &a), (&ob, &b)] {
+        match o.status.code() {
+            Some(0) => winners.push(scene),
+            Some(1) => assert!(stderr(o).contains("in use"), "{}", stderr(o)),
+            c => panic!("exit {c:?}: {}", stderr(o)),
+        }
+    }
+    assert!(!winners.is_empty(), "no run succeeded");
+    assert_eq!(listing(&d), ["summary.json", "timeseries.csv"]);
+    // With both successful (one after the other), the last to commit owns the directory.
+    let owner = summary(&d)["scene_file"].as_str().unwrap().to_string();
+    let owner = winners
+        .iter()
+        .find(|w| w.display().to_string() == owner)
+        .expect("summary.json names a successful run");
+    assert_consistent(&d, owner);
+}
+
+/// Unmounts on drop, so a failed assertion does not leave the mount behind.
+struct Mount(PathBuf);
+
+impl Drop for Mount {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg(&self.0).status();
+    }
+}
+
+/// Issue 10 item 2: on a nearly full disk (a real 2 MiB tmpfs with a filler file) the run
+/// exits 1 naming the file and the error, and leaves nothing behind.
+#[test]
+fn full_disk_leaves_nothing_and_names_the_path() {
+    let s = Scratch::new("enospc");
+    let t = s.join("T");
+    std::fs::create_dir(&t).unwrap();
+    let m = Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=2m", "tmpfs", t.to_str().unwrap()])
+        .output();
+    let ok = m.as_ref().is_ok_and(|o| o.status.success());
+    if !ok {
+        println!(
+            "SKIPPED: cannot mount a tmpfs here ({})",
+            m.map(|o| stderr(&o)).unwrap_or_else(|e| e.to_string())
+        );
+        return;
+    }
+    let _mount = Mount(t.clone());
+    // Case 3's timeseries.csv is about 1.9 MB: leave it 1 MiB.
+    std::fs::write(t.join("filler"), vec![0u8; 1 << 20]).unwrap();
+    let d = t.join("D");
+    let o = run(&[
+        "run",
+        repo("scenes/paper/case3.toml").to_str().unwrap(),
+        "--out",
+        d.to_str().unwrap(),
+    ]);
+    let msg = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{msg}");
+    assert!(
+        msg.contains(d.join("timeseries.csv").to_str().unwrap()),
+        "message names no path: {msg}"
+    );
+    assert!(msg.contains("No space left"), "{msg}");
+    assert!(!msg.contains("panicked"), "{msg}");
+    assert_eq!(listing(&t), ["filler"], "left behind on the full disk");
+
+    // Into an existing directory holding an earlier run: that run's files stay as they were.
+    std::fs::create_dir(&d).unwrap();
+    std::fs::write(d.join("summary.json"), "earlier\n").unwrap();
+    let o = run(&[
+        "run",
+        repo("scenes/paper/case3.toml").to_str().unwrap(),
+        "--out",
+        d.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert_eq!(listing(&d), ["summary.json"]);
+    assert_eq!(
+        std::fs::read_to_string(d.join("summary.json")).unwrap(),
+        "earlier\n"
+    );
+}
+
+/// Issue 10 item 2: `mkdir -p D/summary.json` in the way: exit 1 naming it, and neither
+/// timeseries.csv nor a partial file is left (nor an earlier run's file replaced).
+#[test]
+fn directory_in_the_way_leaves_nothing() {
+    let s = Scratch::new("in-the-way");
+    let d = s.join("D");
+    std::fs::create_dir_all(d.join("summary.json")).unwrap();
+    let case3 = repo("scenes/paper/case3.toml");
+    let o = run(&["run", case3.to_str().unwrap(), "--out", d.to_str().unwrap()]);
+    let msg = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{msg}");
+    assert!(
+        msg.contains(d.join("summary.json").to_str().unwrap()),
+        "{msg}"
+    );
+    assert_eq!(listing(&d), ["summary.json"]);
+    assert!(listing(&d.join("summary.json")).is_empty());
+
+    // An earlier run's timeseries.csv is kept as it was.
+    std::fs::write(d.join("timeseries.csv"), "earlier\n").unwrap();
+    let o = run(&["run", case3.to_str().unwrap(), "--out", d.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert_eq!(listing(&d), ["summary.json", "timeseries.csv"]);
+    assert_eq!(
+        std::fs::read_to_string(d.join("timeseries.csv")).unwrap(),
+        "earlier\n"
+    );
+}
+
+/// An --out below a regular file cannot be created: exit 1 naming it.
+#[test]
+fn out_dir_below_a_file_is_an_io_error() {
+    let s = Scratch::new("not-a-dir");
+    std::fs::write(s.join("f"), "x").unwrap();
+    let d = s.join("f/D");
+    let o = run(&[
+        "run",
+        repo("scenes/paper/case3.toml").to_str().unwrap(),
+        "--out",
+        d.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains(d.to_str().unwrap()), "{}", stderr(&o));
+    assert_eq!(listing(&s.0), ["f"]);
+}
+
+/// A run killed by a signal (SIGKILL: no clean-up code runs) publishes none of its files;
+/// the next run into the directory removes the stale staging directory and lock.
+#[test]
+fn killed_run_leaves_no_output_and_the_next_run_cleans_up() {
+    let s = Scratch::new("killed");
+    let a = scene_with(
+        "scenes/paper/case1.toml",
+        &[("t_end", "3.0")],
+        &s.join("a.toml"),
+    );
+    let d = s.join("D");
+    let mut child = Command::new(BIN)
+        .args(["run", a.to_str().unwrap(), "--out", d.to_str().unwrap()])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    assert!(wait_for(&d.join(".squeal.lock"), Duration::from_secs(30)));
+    std::thread::sleep(Duration::from_millis(200));
+    child.kill().unwrap();
+    assert!(!child.wait().unwrap().success());
+    let left = listing(&d);
+    assert!(
+        left.iter()
+            .all(|n| n == ".squeal.lock" || n.starts_with(".squeal-staging-")),
+        "a killed run published {left:?}"
+    );
+    let case3 = repo("scenes/paper/case3.toml");
+    let o = run(&["run", case3.to_str().unwrap(), "--out", d.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(listing(&d), ["summary.json", "timeseries.csv"]);
+    assert_consistent(&d, &case3);
+}
+
+/// Issue 10 item 14: `squeal run case3 | head -1` ends quietly (no panic, no exit 101), and
+/// the run's files are complete.
+#[test]
+fn closed_stdout_pipe_ends_quietly() {
+    use std::io::{BufRead, BufReader};
+    use std::os::unix::process::ExitStatusExt;
+    let s = Scratch::new("pipe");
+    let d = s.join("D");
+    let case3 = repo("scenes/paper/case3.toml");
+    let mut child = Command::new(BIN)
+        .args(["run", case3.to_str().unwrap(), "--out", d.to_str().unwrap()])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut first)
+        .unwrap();
+    // The reader is dropped here: the pipe is closed, like `head -1` exiting.
+    let o = child.wait_with_output().unwrap();
+    assert!(first.starts_with("Case 3"), "{first}");
+    let msg = stderr(&o);
+    assert!(msg.is_empty(), "stderr: {msg}");
+    assert!(
+        o.status.success() || o.status.signal() == Some(libc::SIGPIPE),
+        "{:?}",
+        o.status
+    );
+    assert_consistent(&d, &case3);
+}
+
+/// Issue 10 item 11: a static run (case 3 without friction stays at its equilibrium) has no
+/// null in summary.json and says its forces do not oscillate, with no dominant frequency.
+#[test]
+fn static_run_reports_no_oscillation_and_no_null() {
+    let s = Scratch::new("static");
+    let scene = scene_with(
+        "scenes/paper/case3.toml",
+        &[("mu", "0.0")],
+        &s.join("s.toml"),
+    );
+    let d = s.join("D");
+    let o = run(&["run", scene.to_str().unwrap(), "--out", d.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(d.join("summary.json")).unwrap();
+    assert!(!text.contains("null"), "{text}");
+    let sum = summary(&d);
+    for c in ["leading", "trailing"] {
+        let sp = &sum["spectrum"][c];
+        assert_eq!(sp["oscillating"], false, "{c}: {sp}");
+        assert!(sp.get("dominant_hz").is_none(), "{c}: {sp}");
+        let a = sp["amplitude"].as_f64().unwrap();
+        assert!(
+            a < sp["oscillation_threshold"].as_f64().unwrap(),
+            "{c}: {a}"
+        );
+    }
+    // Case 3 itself squeals: its forces oscillate, with a dominant frequency.
+    let d3 = s.join("D3");
+    let case3 = repo("scenes/paper/case3.toml");
+    let o = run(&[
+        "run",
+        case3.to_str().unwrap(),
+        "--out",
+        d3.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(d3.join("summary.json")).unwrap();
+    assert!(!text.contains("null"), "{text}");
+    let sp = &summary(&d3)["spectrum"]["leading"];
+    assert_eq!(sp["oscillating"], true, "{sp}");
+    assert!(sp["dominant_hz"].as_f64().unwrap() > 0.0, "{sp}");
+}
+
+/// The threshold on synthetic forces: a 1e-3 P0 tone at 1 kHz oscillates and is found
+/// within a bin; a 1e-9 P0 ripple on a constant force does not.
+#[test]
+fn oscillation_threshold_on_synthetic_forces() {
+    use squeal::analysis::spectrum::{ForceBuffer, OSCILLATION_THRESHOLD};
+    use squeal::Observer;
+    let scene = squeal::Scene::load(&repo("scenes/paper/case3.toml")).unwrap();
+    let dt = 1e-6;
+    for (amp, expect) in [(1e-3, true), (1e-9, false), (0.0, false)] {
+        let mut buf = ForceBuffer::new(&scene.model, dt, 0.0, 1 << 16);
+        for i in 0..20_000 {
+            let t = i as f64 * dt;
+            let f = 0.5 + amp * (2.0 * std::f64::consts::PI * 1000.0 * t).sin();
+            buf.sample(t, &[0.0; 6], &[f, f]).unwrap();
+        }
+        for (name, sp) in buf.dominant() {
+            assert_eq!(sp.oscillating, expect, "{name} amplitude {amp}: {sp:?}");
+            assert_eq!(sp.oscillation_threshold, OSCILLATION_THRESHOLD);
+            match sp.dominant_hz {
+                Some(f) => assert!((f - 1000.0).abs() < sp.resolution_hz.unwrap(), "{f}"),
+                None => assert!(!expect),
+            }
+        }
+    }
+}
