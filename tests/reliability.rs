@@ -436,3 +436,47 @@ fn oscillation_threshold_on_synthetic_forces() {
         }
     }
 }
+
+/// An unwritable output directory (a read-only tmpfs: root ignores permission bits, not a
+/// read-only mount): exit 1 naming the path, nothing written.
+#[test]
+fn read_only_out_dir_is_an_io_error_naming_the_path() {
+    let s = Scratch::new("read-only");
+    let t = s.join("T");
+    std::fs::create_dir(&t).unwrap();
+    let m = Command::new("mount")
+        .args([
+            "-t",
+            "tmpfs",
+            "-o",
+            "ro,size=1m",
+            "tmpfs",
+            t.to_str().unwrap(),
+        ])
+        .output();
+    if !m.as_ref().is_ok_and(|o| o.status.success()) {
+        println!(
+            "SKIPPED: cannot mount a tmpfs here ({})",
+            m.map(|o| stderr(&o)).unwrap_or_else(|e| e.to_string())
+        );
+        return;
+    }
+    let _mount = Mount(t.clone());
+    let case3 = repo("scenes/paper/case3.toml");
+    for (out, named) in [
+        (t.join("D"), t.join("D")),
+        (t.clone(), t.join(".squeal.lock")),
+    ] {
+        let o = run(&[
+            "run",
+            case3.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let msg = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{msg}");
+        assert!(msg.contains(named.to_str().unwrap()), "{msg}");
+        assert!(msg.contains("Read-only"), "{msg}");
+        assert!(listing(&t).is_empty());
+    }
+}
