@@ -298,6 +298,21 @@ fn mutated_scenes_never_panic_and_every_rejection_names_a_place() {
     );
 }
 
+/// The place check itself: it accepts the parser's located messages and rejects others.
+#[test]
+fn place_check_tells_located_from_unlocated_messages() {
+    let p = Path::new("s.toml");
+    assert!(names_a_place("s.toml:12:5: expected a number", p));
+    assert!(names_a_place("s.toml: key `pad.mass`: must be positive", p));
+    assert!(names_a_place("s.toml: invalid UTF-8 at byte 17", p));
+    assert!(!names_a_place("s.toml: duplicate key", p));
+    assert!(!names_a_place(
+        "s.toml: cannot read: stream did not contain valid UTF-8",
+        p
+    ));
+    assert!(!names_a_place("s.toml:12: no column", p));
+}
+
 /// Replays every input that once failed: none may panic, and every rejection names a place.
 #[test]
 fn corpus_replays() {
