@@ -261,7 +261,7 @@ fn mutated_scenes_never_panic_and_every_rejection_names_a_place() {
     let seed = std::env::var("SQUEAL_FUZZ_SEED")
         .ok()
         .and_then(|s| s.parse().ok())
-        .unwrap_or(0x5e_a1_2026);
+        .unwrap_or(0x5ea1_2026);
     let config = Config {
         cases: cases(),
         failure_persistence: None,
