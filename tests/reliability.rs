@@ -480,3 +480,45 @@ fn read_only_out_dir_is_an_io_error_naming_the_path() {
         assert!(listing(&t).is_empty());
     }
 }
+
+/// `RunDir` as a library type: a commit replaces older files; a second lock on a held
+/// directory is refused; a move that fails in the middle of the commit is taken back and
+/// the older files are restored.
+#[test]
+fn run_dir_commits_all_or_nothing() {
+    use squeal::output::{OutputError, RunDir};
+    let s = Scratch::new("run-dir");
+    let d = s.join("D");
+    std::fs::create_dir(&d).unwrap();
+    std::fs::write(d.join("a.csv"), "old a").unwrap();
+    std::fs::write(d.join("b.svg"), "old b").unwrap();
+
+    let dir = RunDir::create(&d).unwrap();
+    assert!(matches!(RunDir::create(&d), Err(OutputError::Busy { .. })));
+    std::fs::write(dir.file("a.csv"), "new a").unwrap();
+    // A staged directory cannot replace the file b.svg: the rename fails after a.csv moved.
+    std::fs::create_dir(dir.file("b.svg")).unwrap();
+    let e = dir.commit().unwrap_err();
+    assert!(
+        e.to_string().contains(d.join("b.svg").to_str().unwrap()),
+        "{e}"
+    );
+    assert_eq!(listing(&d), ["a.csv", "b.svg"]);
+    assert_eq!(std::fs::read_to_string(d.join("a.csv")).unwrap(), "old a");
+    assert_eq!(std::fs::read_to_string(d.join("b.svg")).unwrap(), "old b");
+
+    let dir = RunDir::create(&d).unwrap();
+    std::fs::write(dir.file("a.csv"), "new a").unwrap();
+    std::fs::write(dir.file("c.json"), "new c").unwrap();
+    assert_eq!(dir.shown(&dir.file("c.json")), d.join("c.json"));
+    dir.commit().unwrap();
+    assert_eq!(listing(&d), ["a.csv", "b.svg", "c.json"]);
+    assert_eq!(std::fs::read_to_string(d.join("a.csv")).unwrap(), "new a");
+
+    // Dropped without a commit: nothing of it stays, and a directory it made is removed.
+    let fresh = s.join("E");
+    let dir = RunDir::create(&fresh).unwrap();
+    std::fs::write(dir.file("a.csv"), "x").unwrap();
+    drop(dir);
+    assert!(!fresh.exists());
+}

@@ -207,8 +207,9 @@ pub struct Summary {
     pub states: Option<StateFractions>,
     /// Contact states of every pad, by body name.
     pub body_states: BTreeMap<String, StateFractions>,
-    /// Spectrum of each contact force (dominant frequency), by contact name; filled by
-    /// the caller that buffered the forces (`analysis::spectrum::ForceBuffer`).
+    /// Spectrum of each contact force (whether it oscillates, and at what dominant
+    /// frequency), by contact name; filled by the caller that buffered the forces
+    /// (`analysis::spectrum::ForceBuffer`).
     #[serde(skip_serializing_if = "BTreeMap::is_empty")]
     pub spectrum: BTreeMap<String, crate::analysis::spectrum::SpectrumSummary>,
 }
