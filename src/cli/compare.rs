@@ -57,17 +57,25 @@ pub(super) fn compare(
         scene.engine.substeps = s.engine.substeps;
     }
     check_engine_sampling(&scene, path)?;
-    let (cmp, ode, eng) = compare_recorded(&scene, tolerance).map_err(Failure::run(path))?;
     let dir = OutDir::create(&out.unwrap_or_else(|| default_out(path, "-compare")))?;
-    let p = dir.file("compare.json");
-    write_atomic(&p, cmp.to_json().as_bytes()).map_err(Failure::write(&p))?;
+    let (cmp, ode, eng) = compare_recorded(&scene, tolerance).map_err(Failure::run(path))?;
+    write_atomic(&dir.file("compare.json"), cmp.to_json().as_bytes())
+        .map_err(Failure::write(&dir.dest("compare.json")))?;
+    if plot {
+        figures::overlay(
+            &dir.file("compare.svg"),
+            &scene,
+            &cmp.engine_springs,
+            &ode,
+            &eng,
+        )?;
+    }
+    let (p, fp) = (dir.dest("compare.json"), dir.dest("compare.svg"));
+    dir.commit()?;
     print!("{}", text::comparison(&cmp));
     if plot {
-        let fp = dir.file("compare.svg");
-        figures::overlay(&fp, &scene, &cmp.engine_springs, &ode, &eng)?;
         println!("plot: {}", fp.display());
     }
     println!("wrote {}", p.display());
-    dir.keep();
     Ok(())
 }

@@ -15,6 +15,8 @@ pub(super) fn merge(shards: &[PathBuf], out: &Path, maps: &[String]) -> Result<(
     let dir = OutDir::create(out)?;
     write_sweep(&dir, &merged)?;
     let files = write_maps(&dir, &merged, maps)?;
+    let cp = dir.dest("sweep.csv");
+    dir.commit()?;
     println!(
         "merged {} shards: {} grid points",
         shards.len(),
@@ -23,7 +25,6 @@ pub(super) fn merge(shards: &[PathBuf], out: &Path, maps: &[String]) -> Result<(
     for f in files {
         println!("map: {}", f.display());
     }
-    println!("wrote {}", dir.file("sweep.csv").display());
-    dir.keep();
+    println!("wrote {}", cp.display());
     Ok(())
 }

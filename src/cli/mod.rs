@@ -188,6 +188,9 @@ pub enum Failure {
     /// A heat map of an unknown metric (exit 2) or one that could not be written (exit 1).
     #[error(transparent)]
     Map(#[from] MapError),
+    /// An output directory could not be locked, staged or committed (exit 1).
+    #[error(transparent)]
+    OutputDir(#[from] crate::output::OutputError),
     /// An output directory could not be created (exit 1).
     #[error("cannot create {}: {source}", .path.display())]
     CreateDir {
@@ -221,6 +224,7 @@ impl Failure {
     pub fn code(&self) -> u8 {
         match self {
             Failure::CreateDir { .. }
+            | Failure::OutputDir(_)
             | Failure::Write { .. }
             | Failure::Output(_)
             | Failure::Plot(_)
@@ -357,42 +361,7 @@ fn dispatch(cmd: Command) -> Result<(), Failure> {
     }
 }
 
-/// An output directory that is removed again on failure if this run created it (and it is
-/// still empty), so a failed run leaves nothing behind.
-pub struct OutDir {
-    pub path: PathBuf,
-    created: bool,
-    keep: bool,
-}
-
-impl OutDir {
-    pub fn create(path: &Path) -> Result<OutDir, Failure> {
-        let created = !path.exists();
-        std::fs::create_dir_all(path).map_err(|source| Failure::CreateDir {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        Ok(OutDir {
-            path: path.to_path_buf(),
-            created,
-            keep: false,
-        })
-    }
-    pub fn file(&self, name: &str) -> PathBuf {
-        self.path.join(name)
-    }
-    pub fn keep(mut self) {
-        self.keep = true;
-    }
-}
-
-impl Drop for OutDir {
-    fn drop(&mut self) {
-        if self.created && !self.keep {
-            let _ = std::fs::remove_dir(&self.path);
-        }
-    }
-}
+pub(crate) use crate::output::RunDir as OutDir;
 
 /// The default output directory of a scene: `out/<file stem><suffix>`.
 fn default_out(scene: &Path, suffix: &str) -> PathBuf {

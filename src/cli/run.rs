@@ -34,11 +34,12 @@ pub(super) fn run(
         if no_csv {
             crate::simulate(&scene, backend, &mut obs)
         } else {
-            let mut csv =
-                CsvWriter::create(&csv_path, &scene.model).map_err(Failure::write(&csv_path))?;
+            let shown = dir.dest("timeseries.csv");
+            let mut csv = CsvWriter::create(&csv_path, &shown, &scene.model)
+                .map_err(Failure::write(&shown))?;
             let r = crate::simulate(&scene, backend, &mut (&mut csv, &mut obs));
             if r.is_ok() {
-                csv.commit().map_err(Failure::write(&csv_path))?;
+                csv.commit().map_err(Failure::write(&shown))?;
             }
             r
         }
@@ -47,18 +48,23 @@ pub(super) fn run(
     let mut summary = Summary::new(&scene, &stats, &run);
     summary.spectrum = buf.dominant().into_iter().collect();
     let sum_path = dir.file("summary.json");
-    write_atomic(&sum_path, summary.to_json().as_bytes()).map_err(Failure::write(&sum_path))?;
-    print!("{}", text::summary_table(&summary));
+    write_atomic(&sum_path, summary.to_json().as_bytes())
+        .map_err(Failure::write(&dir.dest("summary.json")))?;
+    let plots = hist.is_some();
     if let Some(h) = hist {
         let title = format!("{} [{}]", scene.name, run.backend);
-        let fp = dir.file("forces.svg");
-        figures::forces(&fp, &title, &scene, h)?;
-        let sp = dir.file("spectrum.svg");
-        figures::spectrum(&sp, &title, &buf)?;
+        figures::forces(&dir.file("forces.svg"), &title, &scene, h)?;
+        figures::spectrum(&dir.file("spectrum.svg"), &title, &buf)?;
+    }
+    // All files in place before anything is printed (a closed stdout ends the process).
+    let (fp, sp) = (dir.dest("forces.svg"), dir.dest("spectrum.svg"));
+    let shown = dir.path().to_path_buf();
+    dir.commit()?;
+    print!("{}", text::summary_table(&summary));
+    if plots {
         println!("plots: {}, {}", fp.display(), sp.display());
     }
-    println!("wrote {}", dir.path.display());
-    dir.keep();
+    println!("wrote {}", shown.display());
     Ok(())
 }
 

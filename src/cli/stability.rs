@@ -16,6 +16,7 @@ pub(super) fn stability(
     mu: Option<&str>,
 ) -> Result<(), Failure> {
     let scene = Scene::load(path)?;
+    let dir = OutDir::create(&out.unwrap_or_else(|| default_out(path, "")))?;
     let model = &scene.model;
     let an = stability::analyse(model, model.friction);
     if let (Err(error), None) = (&an, mu) {
@@ -26,22 +27,25 @@ pub(super) fn stability(
     }
     let mus = mu.map(mu_values).transpose()?;
     let loci = mus.as_ref().map(|m| stability::loci(model, m));
-    let dir = OutDir::create(&out.unwrap_or_else(|| default_out(path, "")))?;
-    let jp = dir.file("stability.json");
+    let jp = dir.dest("stability.json");
     let report = StabilityReport::new(&scene, &an, loci.as_ref());
-    write_atomic(&jp, report.to_json().as_bytes()).map_err(Failure::write(&jp))?;
+    write_atomic(&dir.file("stability.json"), report.to_json().as_bytes())
+        .map_err(Failure::write(&jp))?;
+    if let Some(l) = &loci {
+        figures::loci(&dir.file("loci.svg"), &scene, l)?;
+    }
+    let lp = dir.dest("loci.svg");
+    // All files in place before anything is printed (a closed stdout ends the process).
+    dir.commit()?;
     match &an {
         Ok(an) => print!("{}", text::stability(&scene.name, an)),
         Err(e) => println!("{} at the scene's friction: no analysis: {e}", scene.name),
     }
     if let Some(l) = &loci {
         print!("{}", text::loci(l));
-        let lp = dir.file("loci.svg");
-        figures::loci(&lp, &scene, l)?;
         println!("plot: {}", lp.display());
     }
     println!("wrote {}", jp.display());
-    dir.keep();
     Ok(())
 }
 

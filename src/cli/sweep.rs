@@ -54,11 +54,11 @@ pub(super) fn sweep(a: Args) -> Result<(), Failure> {
         )
         .expect("valid template"),
     );
+    let dir = OutDir::create(&a.out.unwrap_or_else(|| default_out(a.path, "-sweep")))?;
     let t0 = std::time::Instant::now();
     let result = sweep::run(&spec, shard, jobs, &|| bar.inc(1))?;
     bar.finish_and_clear();
     let wall = t0.elapsed().as_secs_f64();
-    let dir = OutDir::create(&a.out.unwrap_or_else(|| default_out(a.path, "-sweep")))?;
     write_sweep(&dir, &result)?;
     let failed = result
         .rows
@@ -70,6 +70,8 @@ pub(super) fn sweep(a: Args) -> Result<(), Failure> {
     } else {
         Vec::new()
     };
+    let cp = dir.dest("sweep.csv");
+    dir.commit()?;
     println!(
         "swept {} of {} grid points (shard {}/{}) on {jobs} thread(s) in {wall:.2} s; {failed} failed",
         result.rows.len(),
@@ -80,8 +82,7 @@ pub(super) fn sweep(a: Args) -> Result<(), Failure> {
     for f in files {
         println!("map: {}", f.display());
     }
-    println!("wrote {}", dir.file("sweep.csv").display());
-    dir.keep();
+    println!("wrote {}", cp.display());
     Ok(())
 }
 
@@ -110,11 +111,11 @@ fn grid(axes: Vec<(String, String)>) -> Result<Grid, Failure> {
 
 /// sweep.csv and sweep.json into `dir`.
 pub(super) fn write_sweep(dir: &OutDir, out: &Output) -> Result<(), Failure> {
-    let cp = dir.file("sweep.csv");
     let text = sweep::csv_text(&out.manifest.columns, &out.rows);
-    write_atomic(&cp, text.as_bytes()).map_err(Failure::write(&cp))?;
-    let mp = dir.file("sweep.json");
-    write_atomic(&mp, out.manifest.to_json().as_bytes()).map_err(Failure::write(&mp))?;
+    write_atomic(&dir.file("sweep.csv"), text.as_bytes())
+        .map_err(Failure::write(&dir.dest("sweep.csv")))?;
+    write_atomic(&dir.file("sweep.json"), out.manifest.to_json().as_bytes())
+        .map_err(Failure::write(&dir.dest("sweep.json")))?;
     Ok(())
 }
 
@@ -126,8 +127,8 @@ pub(super) fn write_maps(
     extra: &[String],
 ) -> Result<Vec<PathBuf>, Failure> {
     let metrics = maps::map_metrics(out, extra);
-    match maps::write_maps(&dir.path, out, &metrics)? {
-        Maps::Written(files) => Ok(files),
+    match maps::write_maps(dir.staging(), out, &metrics)? {
+        Maps::Written(files) => Ok(files.iter().map(|f| dir.shown(f)).collect()),
         Maps::NotTwoKeys(varying) => {
             if metrics.len() > sweep::default_metrics(&out.manifest.columns).len() {
                 eprintln!(
