@@ -878,9 +878,16 @@ fn cmd_sweep(
             sweep::MAX_GRID_POINTS
         )));
     }
-    let shard = match shard {
-        Some(s) => Shard::parse(s).map_err(|e| Failure::Input(format!("--shard {e}")))?,
-        None => Shard::ALL,
+    // An explicit --shard wins; else a Slurm array task's own (written to OUT/shard-K-of-N).
+    let (shard, array_task) = match shard {
+        Some(s) => (
+            Shard::parse(s).map_err(|e| Failure::Input(format!("--shard {e}")))?,
+            false,
+        ),
+        None => match Shard::from_env().map_err(Failure::Input)? {
+            Some(s) => (s, true),
+            None => (Shard::ALL, false),
+        },
     };
     let src = std::fs::read_to_string(path)
         .map_err(|e| Failure::Input(format!("{}: cannot read: {e}", path.display())))?;
@@ -915,6 +922,11 @@ fn cmd_sweep(
             path.file_stem().unwrap_or_default().to_string_lossy()
         ))
     });
+    if array_task {
+        let d = sweep::write_shard(&dir, &result).map_err(io(&dir))?;
+        println!("swept shard {}/{} into {}", shard.k, shard.n, d.display());
+        return Ok(());
+    }
     let dir = OutDir::create(&dir)?;
     write_sweep(&dir, &result)?;
     let failed = result

@@ -17,6 +17,9 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
+mod shard;
+pub use shard::{replace_dir, Shard, SLURM_VARS};
+
 /// One swept key and its values.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Axis {
@@ -115,33 +118,6 @@ impl Grid {
             .map(|a| a.key.clone())
             .zip(self.point(i))
             .collect()
-    }
-}
-
-/// A slice `k` of `n` (1-based) of the grid.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Shard {
-    pub k: usize,
-    pub n: usize,
-}
-
-impl Shard {
-    pub const ALL: Shard = Shard { k: 1, n: 1 };
-    /// Parse `K/N`, 1 <= K <= N.
-    pub fn parse(s: &str) -> Result<Shard, String> {
-        let (a, b) = s
-            .split_once('/')
-            .ok_or_else(|| format!("`{s}`: expected K/N"))?;
-        let k: usize = a.trim().parse().map_err(|_| format!("`{s}`: bad K"))?;
-        let n: usize = b.trim().parse().map_err(|_| format!("`{s}`: bad N"))?;
-        if n == 0 || k == 0 || k > n {
-            return Err(format!("`{s}`: need 1 <= K <= N"));
-        }
-        Ok(Shard { k, n })
-    }
-    /// The grid indices of this shard, increasing.
-    pub fn indices(&self, total: usize) -> Vec<usize> {
-        (self.k - 1..total).step_by(self.n).collect()
     }
 }
 
@@ -269,8 +245,11 @@ pub fn run_point(spec: &Spec, i: usize, width: usize) -> Row {
 /// manifest equals a single run's.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Manifest {
+    /// The squeal version that wrote it (shards of different versions are not merged).
+    pub squeal_version: String,
     pub scene_name: String,
     pub scene_file: String,
+    /// The scene's hash, [`fingerprint`] of its text.
     pub scene_fingerprint: String,
     pub backend: String,
     pub transient_s: f64,
@@ -288,6 +267,9 @@ impl Manifest {
         s
     }
 }
+
+/// This build's version, recorded in every manifest.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 
 /// A finished sweep (or shard of one).
 pub struct Output {
@@ -327,6 +309,7 @@ pub fn run(
     });
     Ok(Output {
         manifest: Manifest {
+            squeal_version: VERSION.to_string(),
             scene_name,
             scene_file: spec.scene_path.display().to_string(),
             scene_fingerprint: fingerprint(&spec.scene_src),
@@ -350,6 +333,22 @@ pub fn csv_text(columns: &[String], rows: &[Row]) -> String {
         w.write_record(&r.cells).expect("in-memory write");
     }
     String::from_utf8(w.into_inner().expect("in-memory flush")).expect("utf-8 cells")
+}
+
+/// Write a shard's sweep.csv and sweep.json into `out/shard-K-of-N/`, replacing an earlier
+/// run's directory whole ([`replace_dir`]); returns that directory.
+pub fn write_shard(out: &Path, result: &Output) -> std::io::Result<PathBuf> {
+    let dir = out.join(result.manifest.shard.dir_name());
+    let csv = csv_text(&result.manifest.columns, &result.rows);
+    let json = result.manifest.to_json();
+    replace_dir(
+        &dir,
+        &[
+            ("sweep.csv", csv.as_bytes()),
+            ("sweep.json", json.as_bytes()),
+        ],
+    )?;
+    Ok(dir)
 }
 
 /// Read a sweep directory (sweep.json + sweep.csv).
@@ -385,17 +384,31 @@ pub fn read_dir(dir: &Path) -> Result<Output, String> {
     Ok(Output { manifest, rows })
 }
 
-/// Join shard outputs into the complete sweep: same scene, grid and columns, every shard
-/// 1..N exactly once, every grid point exactly once.
+/// Join shard outputs into the complete sweep: same squeal version, scene, grid and
+/// columns, every shard 1..N exactly once, every grid point exactly once. A missing shard
+/// is named with the directory its array task writes (`shard-K-of-N`).
 pub fn merge(parts: Vec<Output>) -> Result<Output, String> {
     let first = parts.first().ok_or("no shard directories given")?;
-    let n = first.manifest.shard.n;
+    let f = &first.manifest;
+    let n = f.shard.n;
+    if n == 0 || f.grid.checked_len() != Some(f.points) {
+        return Err(format!(
+            "shard {}/{n}: its manifest is inconsistent (shard count or grid size)",
+            f.shard.k
+        ));
+    }
     let mut seen = vec![false; n];
     for p in &parts {
         let m = &p.manifest;
-        let f = &first.manifest;
+        if m.squeal_version != f.squeal_version {
+            return Err(format!(
+                "shard {}/{} was written by squeal {}, shard {}/{} by squeal {}",
+                m.shard.k, m.shard.n, m.squeal_version, f.shard.k, f.shard.n, f.squeal_version
+            ));
+        }
         if m.scene_fingerprint != f.scene_fingerprint
             || m.grid != f.grid
+            || m.points != f.points
             || m.columns != f.columns
             || m.backend != f.backend
             || m.transient_s != f.transient_s
@@ -410,12 +423,27 @@ pub fn merge(parts: Vec<Output>) -> Result<Output, String> {
         if m.shard.n != n {
             return Err(format!("shard counts differ ({} and {n})", m.shard.n));
         }
+        if m.shard.k == 0 || m.shard.k > n {
+            return Err(format!("shard {}/{n} does not exist", m.shard.k));
+        }
         if std::mem::replace(&mut seen[m.shard.k - 1], true) {
             return Err(format!("shard {}/{n} given twice", m.shard.k));
         }
     }
-    if let Some(k) = seen.iter().position(|s| !s) {
-        return Err(format!("shard {}/{n} is missing", k + 1));
+    let missing: Vec<Shard> = (1..=n)
+        .filter(|&k| !seen[k - 1])
+        .map(|k| Shard { k, n })
+        .collect();
+    if !missing.is_empty() {
+        let names: Vec<String> = missing
+            .iter()
+            .map(|s| format!("{}/{n} ({})", s.k, s.dir_name()))
+            .collect();
+        return Err(format!(
+            "{} of {n} shards missing: {} (did its array task fail?)",
+            missing.len(),
+            names.join(", ")
+        ));
     }
     let total = first.manifest.points;
     let mut manifest = first.manifest.clone();
