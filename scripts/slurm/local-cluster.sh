@@ -12,7 +12,8 @@
 # reach the cluster and keeps it up until interrupted.
 #
 # Environment: SQUEAL_SLURM_DIR (parent of the temporary directory, default $TMPDIR or
-# /tmp), SQUEAL_SLURM_PORT (slurmctld port; slurmd uses the next one; default 16817),
+# /tmp), SQUEAL_SLURM_PORT (slurmctld's port, default 16817, or the first free pair of
+# ports after it; slurmd takes the next one),
 # SQUEAL_SLURM_KEEP=1 (keep the directory, with the daemons' logs, after stopping).
 set -euo pipefail
 
@@ -40,9 +41,17 @@ install_packages() {
 install_packages
 
 WORK=$(mktemp -d "${SQUEAL_SLURM_DIR:-${TMPDIR:-/tmp}}/squeal-slurm.XXXXXX")
-chmod 700 "$WORK"
+# munged wants its socket reachable by all (x on every directory above it), else --force.
+chmod 711 "$WORK"
 mkdir -p "$WORK"/{munge,state,spool,log}
+chmod 755 "$WORK/munge"
+# The first pair of free ports from SQUEAL_SLURM_PORT on (another cluster may be up here).
+listening() { (exec 3<>"/dev/tcp/127.0.0.1/$1") 2>/dev/null; }
 PORT=${SQUEAL_SLURM_PORT:-16817}
+for _ in $(seq 50); do
+    listening "$PORT" || listening $((PORT + 1)) || break
+    PORT=$((PORT + 2))
+done
 HOST=$(hostname -s)
 CONF="$WORK/slurm.conf"
 PIDS=()
@@ -50,6 +59,7 @@ PIDS=()
 stop() {
     local rc=$?
     trap - EXIT INT TERM
+    set +e
     if [ -f "$WORK/slurmctld.pid" ]; then
         SLURM_CONF="$CONF" timeout 10 scontrol shutdown >/dev/null 2>&1 || true
     fi
@@ -82,7 +92,7 @@ dump_logs() {
 # munge: a key of our own, and a socket in WORK that slurm.conf's AuthInfo points to.
 dd if=/dev/urandom of="$WORK/munge/munge.key" bs=1024 count=1 status=none
 chmod 400 "$WORK/munge/munge.key"
-munged --force --key-file="$WORK/munge/munge.key" --socket="$WORK/munge/munge.socket" \
+munged --key-file="$WORK/munge/munge.key" --socket="$WORK/munge/munge.socket" \
     --pid-file="$WORK/munged.pid" --log-file="$WORK/log/munged.log" \
     --seed-file="$WORK/munge/munge.seed" \
     || { dump_logs; die "munged did not start"; }
@@ -116,6 +126,7 @@ SelectTypeParameters=CR_Core
 SchedulerType=sched/backfill
 MpiDefault=none
 ReturnToService=2
+MailProg=/bin/true
 SlurmdTimeout=30
 InactiveLimit=0
 KillWait=5
