@@ -84,7 +84,13 @@ fn jobs(id: &str) -> Vec<BTreeMap<String, String>> {
 fn done(state: &str) -> bool {
     !matches!(
         state,
-        "PENDING" | "RUNNING" | "CONFIGURING" | "COMPLETING" | "REQUEUED" | "RESIZING" | "SUSPENDED"
+        "PENDING"
+            | "RUNNING"
+            | "CONFIGURING"
+            | "COMPLETING"
+            | "REQUEUED"
+            | "RESIZING"
+            | "SUSPENDED"
     )
 }
 
@@ -183,7 +189,11 @@ fn array_sweep_merges_to_the_single_machine_bytes() {
     let t = tasks(&array);
     assert_eq!(t.len(), 4, "{t:?}");
     for (k, (s, code)) in &t {
-        assert_eq!((s.as_str(), code.as_str()), ("COMPLETED", "0:0"), "task {k}");
+        assert_eq!(
+            (s.as_str(), code.as_str()),
+            ("COMPLETED", "0:0"),
+            "task {k}"
+        );
     }
     // Each task wrote its own shard directory, which records version and scene hash.
     for k in 1..=4 {

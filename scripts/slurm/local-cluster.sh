@@ -141,7 +141,7 @@ slurmd -f "$CONF" || { dump_logs; die "slurmd did not start"; }
 
 # Wait for the node to register and go idle.
 state=""
-for _ in $(seq 100); do
+for _ in $(seq 300); do
     state=$(sinfo -h -n "$HOST" -o %t 2>/dev/null || true)
     [ "$state" = idle ] && break
     sleep 0.2

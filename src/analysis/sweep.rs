@@ -440,7 +440,7 @@ pub fn merge(parts: Vec<Output>) -> Result<Output, String> {
             .map(|s| format!("{}/{n} ({})", s.k, s.dir_name()))
             .collect();
         return Err(format!(
-            "{} of {n} shards missing: {} (did its array task fail?)",
+            "{} of {n} shards missing: {} (did an array task fail?)",
             missing.len(),
             names.join(", ")
         ));
