@@ -506,3 +506,85 @@ pub fn default_metrics(columns: &[String]) -> Vec<String> {
     m.push("max_growth_rate".into());
     m
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Shard `k` of `n` of a one-axis sweep of 6 points, its rows holding only the index.
+    fn part(k: usize, n: usize) -> Output {
+        let grid = Grid {
+            axes: vec![Axis {
+                key: "friction.mu".into(),
+                values: vec![0.1, 0.2, 0.3, 0.4, 0.5, 0.6],
+            }],
+        };
+        let shard = Shard { k, n };
+        let rows = shard
+            .indices(grid.len())
+            .into_iter()
+            .map(|index| Row {
+                index,
+                cells: vec![index.to_string()],
+            })
+            .collect();
+        Output {
+            manifest: Manifest {
+                squeal_version: VERSION.into(),
+                scene_name: "s".into(),
+                scene_file: "s.toml".into(),
+                scene_fingerprint: fingerprint("scene"),
+                backend: "ode".into(),
+                transient_s: 0.0,
+                max_steps: None,
+                points: grid.len(),
+                grid,
+                shard,
+                columns: vec!["index".into()],
+            },
+            rows,
+        }
+    }
+
+    #[test]
+    fn merge_joins_shards_in_grid_order() {
+        let m = merge(vec![part(3, 3), part(1, 3), part(2, 3)]).unwrap();
+        let idx: Vec<usize> = m.rows.iter().map(|r| r.index).collect();
+        assert_eq!(idx, (0..6).collect::<Vec<_>>());
+        assert_eq!(m.manifest.shard, Shard::ALL);
+    }
+
+    #[test]
+    fn merge_names_every_missing_shard() {
+        let e = merge(vec![part(2, 4)]).err().unwrap();
+        assert_eq!(
+            e,
+            "3 of 4 shards missing: 1/4 (shard-1-of-4), 3/4 (shard-3-of-4), \
+             4/4 (shard-4-of-4) (did an array task fail?)"
+        );
+        let e = merge(vec![part(1, 2), part(1, 2)]).err().unwrap();
+        assert_eq!(e, "shard 1/2 given twice");
+    }
+
+    #[test]
+    fn merge_refuses_other_versions_scenes_and_broken_manifests() {
+        let mut b = part(2, 2);
+        b.manifest.squeal_version = "0.0.1".into();
+        let e = merge(vec![part(1, 2), b]).err().unwrap();
+        assert!(e.contains("shard 2/2 was written by squeal 0.0.1"), "{e}");
+        let mut b = part(2, 2);
+        b.manifest.scene_fingerprint = fingerprint("another scene");
+        let e = merge(vec![part(1, 2), b]).err().unwrap();
+        assert!(e.contains("not from the same sweep"), "{e}");
+        // Hand-edited manifests are refused, not a panic or a huge allocation.
+        for (k, n, points) in [(0, 2, 6), (3, 2, 6), (1, 0, 6), (1, 2, usize::MAX)] {
+            let mut a = part(1, 2);
+            a.manifest.shard = Shard { k, n };
+            a.manifest.points = points;
+            let mut b = part(2, 2);
+            b.manifest.shard.n = n;
+            b.manifest.points = points;
+            assert!(merge(vec![b, a]).is_err(), "k {k} n {n} points {points}");
+        }
+    }
+}
