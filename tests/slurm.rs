@@ -259,3 +259,107 @@ fn a_failed_task_fails_the_merge_naming_its_shard() {
     assert!(!out.join("sweep.csv").exists(), "no merged sweep.csv");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+// Without a cluster: the array task's environment, as Slurm sets it, on plain processes.
+
+/// `squeal ARGS` as array task `id` of `--array=1-4`; returns (exit code, stderr).
+fn as_task(id: Option<&str>, args: &[&str]) -> (i32, String) {
+    let mut c = Command::new(SQUEAL);
+    c.args(args).current_dir(repo());
+    for v in squeal::analysis::sweep::SLURM_VARS {
+        c.env_remove(v);
+    }
+    if let Some(id) = id {
+        c.env("SLURM_ARRAY_TASK_ID", id)
+            .env("SLURM_ARRAY_TASK_COUNT", "4")
+            .env("SLURM_ARRAY_TASK_MIN", "1")
+            .env("SLURM_ARRAY_TASK_MAX", "4")
+            .env("SLURM_ARRAY_TASK_STEP", "1");
+    }
+    let o = c.output().unwrap();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+fn names(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn array_task_environment_picks_the_shard_and_its_directory() {
+    let dir = tmp("env");
+    let (single, out) = (dir.join("single"), dir.join("array"));
+    let grid = ["--a1", "100:180:20", "--a2", "135"];
+    local_sweep(&single, &grid);
+    let sweep = |id: Option<&str>, extra: &[&str]| {
+        let mut a = vec!["sweep", "scenes/paper/case3.toml"];
+        a.extend(grid);
+        a.extend(extra);
+        as_task(id, &a)
+    };
+    let o = out.to_str().unwrap();
+    for k in ["1", "2", "3", "4"] {
+        assert_eq!(sweep(Some(k), &["--out", o]).0, 0);
+    }
+    let shards: Vec<String> = (1..=4).map(|k| format!("shard-{k}-of-4")).collect();
+    assert_eq!(names(&out), shards);
+    // A re-run of a task replaces its shard whole and leaves no temporary directory.
+    let stale = out.join("shard-2-of-4/stale");
+    std::fs::write(&stale, "from an earlier run").unwrap();
+    assert_eq!(sweep(Some("2"), &["--out", o]).0, 0);
+    assert!(!stale.exists());
+    assert_eq!(names(&out), shards);
+    let mut a = vec!["merge"];
+    let paths: Vec<String> = shards.iter().map(|s| format!("{o}/{s}")).collect();
+    a.extend(paths.iter().map(String::as_str));
+    a.extend(["--out", o]);
+    assert_eq!(as_task(None, &a).0, 0);
+    assert_eq!(
+        read(&out.join("sweep.csv")),
+        read(&single.join("sweep.csv"))
+    );
+    assert_eq!(
+        read(&out.join("sweep.json")),
+        read(&single.join("sweep.json"))
+    );
+    // An explicit --shard wins over the environment and writes into --out itself.
+    let explicit = dir.join("explicit");
+    let e = explicit.to_str().unwrap();
+    assert_eq!(sweep(Some("3"), &["--shard", "1/2", "--out", e]).0, 0);
+    let m = String::from_utf8(read(&explicit.join("sweep.json"))).unwrap();
+    let m: serde_json::Value = serde_json::from_str(&m).unwrap();
+    assert_eq!(
+        (m["shard"]["k"].as_u64(), m["shard"]["n"].as_u64()),
+        (Some(1), Some(2))
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_array_task_variables_exit_2_naming_them() {
+    let dir = tmp("env-bad");
+    let o = dir.join("out");
+    let args = [
+        "sweep",
+        "scenes/paper/case3.toml",
+        "--a1",
+        "135",
+        "--out",
+        o.to_str().unwrap(),
+    ];
+    let (code, err) = as_task(Some("five"), &args);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("SLURM_ARRAY_TASK_ID=`five`"), "{err}");
+    let (code, err) = as_task(Some("5"), &args);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("above SLURM_ARRAY_TASK_MAX=4"), "{err}");
+    assert!(!o.exists(), "nothing written");
+    let _ = std::fs::remove_dir_all(&dir);
+}
