@@ -924,7 +924,18 @@ fn cmd_sweep(
     });
     if array_task {
         let d = sweep::write_shard(&dir, &result).map_err(io(&dir))?;
-        println!("swept shard {}/{} into {}", shard.k, shard.n, d.display());
+        let failed = result
+            .rows
+            .iter()
+            .filter(|r| r.cells.last().is_some_and(|c| !c.is_empty()));
+        println!(
+            "swept shard {}/{} ({} points, {} failed) on {jobs} thread(s) in {wall:.2} s into {}",
+            shard.k,
+            shard.n,
+            result.rows.len(),
+            failed.count(),
+            d.display()
+        );
         return Ok(());
     }
     let dir = OutDir::create(&dir)?;
