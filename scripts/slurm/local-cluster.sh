@@ -60,6 +60,7 @@ stop() {
     local rc=$?
     trap - EXIT INT TERM
     set +e
+    [ -n "${SLEEPER:-}" ] && kill "$SLEEPER" 2>/dev/null
     if [ -f "$WORK/slurmctld.pid" ]; then
         SLURM_CONF="$CONF" timeout 10 scontrol shutdown >/dev/null 2>&1 || true
     fi
@@ -158,4 +159,6 @@ if [ $# -gt 0 ]; then
     exit $rc
 fi
 echo "export SLURM_CONF=$CONF   # in another shell; Ctrl-C here stops the cluster"
-while :; do sleep 3600 & wait $!; done
+sleep infinity &
+SLEEPER=$!
+wait "$SLEEPER"
