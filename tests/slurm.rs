@@ -49,10 +49,11 @@ fn ok(cmd: &mut Command) -> String {
 fn require_cluster() {
     let o = Command::new("sinfo").args(["-h", "-o", "%t"]).output();
     let up = matches!(&o, Ok(o) if o.status.success()
-        && String::from_utf8_lossy(&o.stdout).lines().any(|l| l.trim() == "idle" || l.trim() == "mix"));
+        && String::from_utf8_lossy(&o.stdout).lines()
+            .any(|l| ["idle", "mix", "alloc", "comp"].contains(&l.trim())));
     assert!(
         up,
-        "no Slurm cluster with an idle node answers sinfo ({o:?}): run these tests under \
+        "no Slurm cluster with a working node answers sinfo ({o:?}): run these tests under \
          scripts/slurm/local-cluster.sh cargo test --release --test slurm -- --ignored"
     );
 }
