@@ -24,9 +24,16 @@ pub(super) struct Args<'a> {
 
 pub(super) fn sweep(a: Args) -> Result<(), Failure> {
     let grid = grid(a.axes)?;
-    let shard = match a.shard {
-        Some(s) => Shard::parse(s).map_err(|e| Failure::argument("--shard", e))?,
-        None => Shard::ALL,
+    // An explicit --shard wins; else a Slurm array task's own (written to OUT/shard-K-of-N).
+    let (shard, array_task) = match a.shard {
+        Some(s) => (
+            Shard::parse(s).map_err(|e| Failure::argument("--shard", e))?,
+            false,
+        ),
+        None => match Shard::from_env().map_err(|e| Failure::argument("Slurm array task", e))? {
+            Some(s) => (s, true),
+            None => (Shard::ALL, false),
+        },
     };
     let src = read_scene(a.path)?;
     // The unmodified scene first: its errors keep their line numbers, which the
@@ -54,7 +61,29 @@ pub(super) fn sweep(a: Args) -> Result<(), Failure> {
         )
         .expect("valid template"),
     );
-    let dir = OutDir::create(&a.out.unwrap_or_else(|| default_out(a.path, "-sweep")))?;
+    let out = a.out.unwrap_or_else(|| default_out(a.path, "-sweep"));
+    if array_task {
+        // Tasks of one array share OUT: each replaces its own shard directory whole.
+        let t0 = std::time::Instant::now();
+        let result = sweep::run(&spec, shard, jobs, &|| bar.inc(1))?;
+        bar.finish_and_clear();
+        let wall = t0.elapsed().as_secs_f64();
+        let d = sweep::write_shard(&out, &result).map_err(Failure::write(&out))?;
+        let failed = result
+            .rows
+            .iter()
+            .filter(|r| r.cells.last().is_some_and(|c| !c.is_empty()))
+            .count();
+        println!(
+            "swept shard {}/{} ({} points, {failed} failed) on {jobs} thread(s) in {wall:.2} s into {}",
+            shard.k,
+            shard.n,
+            result.rows.len(),
+            d.display()
+        );
+        return Ok(());
+    }
+    let dir = OutDir::create(&out)?;
     let t0 = std::time::Instant::now();
     let result = sweep::run(&spec, shard, jobs, &|| bar.inc(1))?;
     bar.finish_and_clear();
