@@ -9,6 +9,11 @@
 use crate::laws::{ContactSpring, Friction, Switch};
 use nalgebra::Vector2;
 
+pub mod builder;
+pub mod validate;
+pub use builder::ModelBuilder;
+pub use validate::{validate, Element, ModelError};
+
 /// Most bodies a model may hold (the ODE state is a fixed-size vector of 6 per body).
 pub const MAX_BODIES: usize = 3;
 /// Most contacts a model may hold.
@@ -89,6 +94,15 @@ pub enum Slip {
     ContactPoint,
 }
 
+impl std::fmt::Display for Slip {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Slip::Centre => "the body centre",
+            Slip::ContactPoint => "the contact point",
+        })
+    }
+}
+
 /// The state a run starts from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Start {
@@ -99,6 +113,16 @@ pub enum Start {
     /// At rest at the static equilibrium with friction acting (the point a linear stability
     /// analysis linearises about).
     Equilibrium,
+}
+
+impl std::fmt::Display for Start {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Start::Reference => "the reference configuration",
+            Start::FrictionlessEquilibrium => "the frictionless equilibrium",
+            Start::Equilibrium => "the equilibrium with friction",
+        })
+    }
 }
 
 /// The initial state: where to start, plus a perturbation added to every free body.

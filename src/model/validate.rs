@@ -1,0 +1,377 @@
+//! Validation of a resolved [`Model`]: the rules every model obeys, however it was made (a
+//! scene file, [`ModelBuilder`](super::builder::ModelBuilder) or a paper constructor).
+//!
+//! Each rule lives here once; a scene maps a [`ModelError`] back to the key of the element.
+
+use super::{world_point, Anchor, Model};
+use crate::laws::{spring_force, Friction, Switch};
+use nalgebra::Vector2;
+use std::fmt;
+
+/// Most bodies a model may hold.
+pub const MAX_MODEL_BODIES: usize = 64;
+/// Most contacts a model may hold.
+pub const MAX_MODEL_CONTACTS: usize = 256;
+/// Most support springs a model may hold.
+pub const MAX_MODEL_SPRINGS: usize = 256;
+
+/// The element of a model an error is about.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Element {
+    /// The model as a whole (pretension, disc, friction, counts).
+    Model,
+    Body {
+        index: usize,
+        name: String,
+    },
+    Spring {
+        index: usize,
+        name: String,
+    },
+    Contact {
+        index: usize,
+        name: String,
+    },
+}
+
+impl fmt::Display for Element {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Element::Model => write!(f, "model"),
+            Element::Body { index, name } => write!(f, "body {index} (`{name}`)"),
+            Element::Spring { index, name } => write!(f, "spring {index} (`{name}`)"),
+            Element::Contact { index, name } => write!(f, "contact {index} (`{name}`)"),
+        }
+    }
+}
+
+/// A model that breaks a rule: which element, which of its fields, and why.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{element}, field `{field}`: {message}")]
+pub struct ModelError {
+    pub element: Element,
+    /// The field, in the scene's key spelling (`k`, `free_length`, `point`, `pretension`).
+    pub field: String,
+    pub message: String,
+}
+
+impl ModelError {
+    pub fn new(element: Element, field: &str, message: impl Into<String>) -> Self {
+        ModelError {
+            element,
+            field: field.to_string(),
+            message: message.into(),
+        }
+    }
+}
+
+/// A number for a message: plain when of ordinary size, scientific otherwise (no 300-digit
+/// decimals).
+pub fn fmt_num(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() || (1e-3..1e6).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// `x` if finite, else "must be a finite number".
+pub(crate) fn finite(el: &Element, field: &str, x: f64) -> Result<f64, ModelError> {
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(ModelError::new(
+            el.clone(),
+            field,
+            format!("must be a finite number (got {})", fmt_num(x)),
+        ))
+    }
+}
+
+/// `x` if finite and > 0.
+pub(crate) fn positive(el: &Element, field: &str, x: f64) -> Result<f64, ModelError> {
+    finite(el, field, x)?;
+    if x > 0.0 {
+        Ok(x)
+    } else {
+        Err(ModelError::new(
+            el.clone(),
+            field,
+            format!("must be positive (got {})", fmt_num(x)),
+        ))
+    }
+}
+
+/// `x` if finite and >= 0.
+pub(crate) fn non_negative(el: &Element, field: &str, x: f64) -> Result<f64, ModelError> {
+    finite(el, field, x)?;
+    if x >= 0.0 {
+        Ok(x)
+    } else {
+        Err(ModelError::new(
+            el.clone(),
+            field,
+            format!("must not be negative (got {})", fmt_num(x)),
+        ))
+    }
+}
+
+/// A point whose coordinates are both finite.
+pub(crate) fn finite_point(
+    el: &Element,
+    field: &str,
+    p: Vector2<f64>,
+) -> Result<Vector2<f64>, ModelError> {
+    if p.iter().all(|v| v.is_finite()) {
+        Ok(p)
+    } else {
+        Err(ModelError::new(el.clone(), field, "must be finite"))
+    }
+}
+
+/// The friction law's parameters: coefficients >= 0, speeds > 0.
+pub(crate) fn check_friction(f: &Friction) -> Result<(), ModelError> {
+    let el = Element::Model;
+    match *f {
+        Friction::Coulomb { mu } => non_negative(&el, "friction.mu", mu).map(|_| ()),
+        Friction::Regularised { mu, v_reg } => {
+            non_negative(&el, "friction.mu", mu)?;
+            positive(&el, "friction.v_regularise", v_reg).map(|_| ())
+        }
+        Friction::Stribeck {
+            mu_static,
+            mu_kinetic,
+            v_stribeck,
+        } => {
+            non_negative(&el, "friction.mu_static", mu_static)?;
+            non_negative(&el, "friction.mu_kinetic", mu_kinetic)?;
+            positive(&el, "friction.v_stribeck", v_stribeck).map(|_| ())
+        }
+    }
+}
+
+/// `name` is not empty and not taken by an earlier element of the same kind.
+fn unique<'a>(
+    el: &Element,
+    kind: &str,
+    name: &str,
+    mut earlier: impl Iterator<Item = &'a str>,
+) -> Result<(), ModelError> {
+    if name.is_empty() {
+        return Err(ModelError::new(el.clone(), "name", "must not be empty"));
+    }
+    if earlier.any(|o| o == name) {
+        return Err(ModelError::new(
+            el.clone(),
+            "name",
+            format!("{kind} name `{name}` used twice"),
+        ));
+    }
+    Ok(())
+}
+
+/// Check every rule a model must obey: counts, names, indices, positive finite parameters,
+/// no support spring of zero length and finite forces in the reference configuration.
+pub fn validate(m: &Model) -> Result<(), ModelError> {
+    let el = Element::Model;
+    if m.bodies.is_empty() || m.bodies.len() > MAX_MODEL_BODIES {
+        return Err(ModelError::new(
+            el,
+            "bodies",
+            format!(
+                "give 1 to {MAX_MODEL_BODIES} bodies (got {})",
+                m.bodies.len()
+            ),
+        ));
+    }
+    if m.contacts.len() > MAX_MODEL_CONTACTS {
+        return Err(ModelError::new(
+            el,
+            "contacts",
+            format!(
+                "at most {MAX_MODEL_CONTACTS} contacts (got {})",
+                m.contacts.len()
+            ),
+        ));
+    }
+    if m.springs.len() > MAX_MODEL_SPRINGS {
+        return Err(ModelError::new(
+            el,
+            "springs",
+            format!(
+                "at most {MAX_MODEL_SPRINGS} springs (got {})",
+                m.springs.len()
+            ),
+        ));
+    }
+    positive(&el, "pretension", m.pretension)?;
+    finite(&el, "disc_speed", m.disc_speed)?;
+    check_friction(&m.friction)?;
+    if !m.initial.perturbation.iter().all(|v| v.is_finite()) {
+        return Err(ModelError::new(el, "perturbation", "must be finite"));
+    }
+    for (i, b) in m.bodies.iter().enumerate() {
+        let el = Element::Body {
+            index: i,
+            name: b.name.clone(),
+        };
+        unique(
+            &el,
+            "body",
+            &b.name,
+            m.bodies[..i].iter().map(|o| o.name.as_str()),
+        )?;
+        if b.name == "ground" {
+            return Err(ModelError::new(
+                el,
+                "name",
+                "body name `ground` is reserved",
+            ));
+        }
+        positive(&el, "mass", b.mass)?;
+        positive(&el, "inertia", b.inertia)?;
+        positive(&el, "width", 2.0 * b.half_width)?;
+        positive(&el, "height", 2.0 * b.half_height)?;
+        for (v, f) in b.reference.iter().zip(["x", "y", "theta_deg"]) {
+            finite(&el, f, *v)?;
+        }
+    }
+    let nb = m.bodies.len();
+    let in_range = |el: &Element, field: &str, b: usize| {
+        if b < nb {
+            Ok(())
+        } else {
+            Err(ModelError::new(
+                el.clone(),
+                field,
+                format!("body index {b} out of range (the model has {nb} bodies)"),
+            ))
+        }
+    };
+    let anchor_world = |a: &Anchor| match a {
+        Anchor::Ground(p) => *p,
+        Anchor::Body { body, point } => {
+            let [x, y, th] = m.bodies[*body].reference;
+            world_point(x, y, th, *point)
+        }
+    };
+    for (i, sp) in m.springs.iter().enumerate() {
+        let el = Element::Spring {
+            index: i,
+            name: sp.name.clone(),
+        };
+        unique(
+            &el,
+            "spring",
+            &sp.name,
+            m.springs[..i].iter().map(|o| o.name.as_str()),
+        )?;
+        in_range(&el, "body", sp.body)?;
+        finite_point(&el, "point", sp.point)?;
+        positive(&el, "k", sp.k)?;
+        positive(&el, "free_length", sp.free_length)?;
+        match &sp.anchor {
+            Anchor::Ground(p) => {
+                finite_point(&el, "anchor_point", *p)?;
+            }
+            Anchor::Body { body, point } => {
+                in_range(&el, "anchor", *body)?;
+                if *body == sp.body {
+                    return Err(ModelError::new(
+                        el,
+                        "anchor",
+                        "a spring cannot join a body to itself",
+                    ));
+                }
+                finite_point(&el, "anchor_point", *point)?;
+            }
+        }
+        let [x, y, th] = m.bodies[sp.body].reference;
+        let p = world_point(x, y, th, sp.point);
+        // The spring's direction is undefined if its ends coincide.
+        if !((p - anchor_world(&sp.anchor)).norm() > 1e-9 * sp.free_length.max(1e-300)) {
+            return Err(ModelError::new(
+                el,
+                "free_length",
+                format!(
+                    "spring `{}` has (numerically) zero length in the reference configuration",
+                    sp.name
+                ),
+            ));
+        }
+    }
+    for (j, c) in m.contacts.iter().enumerate() {
+        let el = Element::Contact {
+            index: j,
+            name: c.name.clone(),
+        };
+        unique(
+            &el,
+            "contact",
+            &c.name,
+            m.contacts[..j].iter().map(|o| o.name.as_str()),
+        )?;
+        in_range(&el, "body", c.body)?;
+        finite_point(&el, "point", c.point)?;
+        positive(&el, "k", c.spring.k)?;
+        positive(&el, "free_length", c.spring.free_length)?;
+        if let Switch::Smooth { sigma } = c.spring.switch {
+            positive(&el, "sigma", sigma)?;
+        }
+        finite(&el, "face", c.face.level)?;
+        if c.face.normal.abs() != 1.0 {
+            return Err(ModelError::new(
+                el,
+                "face",
+                "the face normal must be +1 or -1",
+            ));
+        }
+    }
+    reference_forces_are_finite(m)
+}
+
+/// The forces in the reference configuration, element by element through the laws: a
+/// stiffness, length or pretension out of range overflows here (paper eqs. 2, 3, 5, 6).
+fn reference_forces_are_finite(m: &Model) -> Result<(), ModelError> {
+    let pose = |b: usize| m.bodies[b].reference;
+    let torque = |r: Vector2<f64>, f: Vector2<f64>| r.x * f.y - r.y * f.x;
+    let not_finite = |el: Element| {
+        ModelError::new(
+            el,
+            "k",
+            "the forces in the reference configuration are not finite: a stiffness, length or pretension is out of range",
+        )
+    };
+    for (i, sp) in m.springs.iter().enumerate() {
+        let [x, y, th] = pose(sp.body);
+        let p = world_point(x, y, th, sp.point);
+        let a = match &sp.anchor {
+            Anchor::Ground(a) => *a,
+            Anchor::Body { body, point } => {
+                let [x, y, th] = pose(*body);
+                world_point(x, y, th, *point)
+            }
+        };
+        let f = spring_force(p, a, sp.k, sp.free_length);
+        if !(f.iter().all(|v| v.is_finite()) && torque(p - Vector2::new(x, y), f).is_finite()) {
+            return Err(not_finite(Element::Spring {
+                index: i,
+                name: sp.name.clone(),
+            }));
+        }
+    }
+    for (j, c) in m.contacts.iter().enumerate() {
+        let [x, y, th] = pose(c.body);
+        let p = world_point(x, y, th, c.point);
+        let n = c.spring.normal_force(c.face.length(p.y));
+        // At rest the sliding speed is the disc speed.
+        let f = Vector2::new(m.friction.mu(m.disc_speed) * n, c.face.normal * n);
+        if !(f.iter().all(|v| v.is_finite()) && torque(p - Vector2::new(x, y), f).is_finite()) {
+            return Err(not_finite(Element::Contact {
+                index: j,
+                name: c.name.clone(),
+            }));
+        }
+    }
+    Ok(())
+}

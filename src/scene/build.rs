@@ -1,0 +1,448 @@
+//! From the checked schema to a [`Scene`]: the top-level sections (friction, disc, initial
+//! state, solver, engine) and the paper models ([pad], [support], [contact]).
+//! The general form is in `general.rs`.
+
+use super::checks::Checker;
+use super::schema::*;
+use super::{general, ModelKind, Scene, SceneError};
+use super::{DEFAULT_ATOL, DEFAULT_ENGINE_DT, DEFAULT_OUTPUT_DT, DEFAULT_RTOL};
+use super::{MAX_FIXED_STEPS, MAX_SAMPLES};
+use crate::laws::{Friction, Switch};
+use crate::model::builder::DEFAULT_SIGMA;
+use crate::model::{validate, Element, Initial, Model, ModelError, PaperParams, Slip, Start};
+use crate::settings::{EngineSettings, Method, SolverSettings, SpringMode};
+use std::path::Path;
+
+/// The friction law of `[friction]`.
+fn friction(ck: &Checker, f: &File, path: &Path) -> Result<Friction, SceneError> {
+    let fr = &f.friction;
+    if fr.law != LawKind::Regularised {
+        if let Some(v) = &fr.v_regularise {
+            return Err(ck.err(
+                v.span(),
+                "friction.v_regularise",
+                "only applies to law = \"regularised\"".into(),
+            ));
+        }
+    }
+    Ok(match fr.law {
+        LawKind::Coulomb | LawKind::Regularised => {
+            for (v, k) in [
+                (&fr.mu_static, "friction.mu_static"),
+                (&fr.mu_kinetic, "friction.mu_kinetic"),
+                (&fr.v_stribeck, "friction.v_stribeck"),
+            ] {
+                if let Some(v) = v {
+                    return Err(ck.err(v.span(), k, "only applies to law = \"stribeck\"".into()));
+                }
+            }
+            let mu = match &fr.mu {
+                Some(v) => ck.non_negative(v, "friction.mu")?,
+                None => 0.0,
+            };
+            if fr.law == LawKind::Coulomb {
+                Friction::Coulomb { mu }
+            } else {
+                let v_reg = match &fr.v_regularise {
+                    Some(v) => ck.positive(v, "friction.v_regularise")?,
+                    None => {
+                        return Err(ck.err(
+                            f.model.span(),
+                            "friction.v_regularise",
+                            "required by law = \"regularised\"".into(),
+                        ))
+                    }
+                };
+                Friction::Regularised { mu, v_reg }
+            }
+        }
+        LawKind::Stribeck => {
+            if let Some(v) = &fr.mu {
+                return Err(ck.err(
+                    v.span(),
+                    "friction.mu",
+                    "law = \"stribeck\" takes mu_static and mu_kinetic".into(),
+                ));
+            }
+            let need = |v: &Option<Num>, k: &str| -> Result<f64, SceneError> {
+                match v {
+                    Some(v) => ck.non_negative(v, k),
+                    None => Err(SceneError {
+                        file: path.to_path_buf(),
+                        line: None,
+                        key: Some(k.into()),
+                        message: "required by law = \"stribeck\"".into(),
+                    }),
+                }
+            };
+            let mu_static = need(&fr.mu_static, "friction.mu_static")?;
+            let mu_kinetic = need(&fr.mu_kinetic, "friction.mu_kinetic")?;
+            let v_stribeck = need(&fr.v_stribeck, "friction.v_stribeck")?;
+            if v_stribeck <= 0.0 {
+                let v = fr.v_stribeck.as_ref().unwrap();
+                return Err(ck.err(
+                    v.span(),
+                    "friction.v_stribeck",
+                    format!("must be positive (got {v_stribeck})"),
+                ));
+            }
+            Friction::Stribeck {
+                mu_static,
+                mu_kinetic,
+                v_stribeck,
+            }
+        }
+    })
+}
+
+/// `[solver]` and `[engine]`, with the bounds on the work a scene may ask for.
+fn settings(
+    ck: &Checker,
+    f: &File,
+    t_end: f64,
+) -> Result<(SolverSettings, EngineSettings), SceneError> {
+    let sv = &f.solver;
+    let output_dt = ck.opt(&sv.output_dt, "solver.output_dt", DEFAULT_OUTPUT_DT, true)?;
+    let solver = SolverSettings {
+        method: match sv.method {
+            None | Some(MethodKind::Dopri5) => Method::Dopri5,
+            Some(MethodKind::Rk4) => Method::Rk4,
+        },
+        rtol: ck.opt(&sv.rtol, "solver.rtol", DEFAULT_RTOL, true)?,
+        atol: ck.opt(&sv.atol, "solver.atol", DEFAULT_ATOL, true)?,
+        dt: ck.opt(&sv.dt, "solver.dt", 1e-7, true)?,
+        max_steps: match &sv.max_steps {
+            None => 50_000_000,
+            Some(v) if *v.get_ref() > 0 => *v.get_ref() as u64,
+            Some(v) => {
+                return Err(ck.err(
+                    v.span(),
+                    "solver.max_steps",
+                    format!("must be positive (got {})", v.get_ref()),
+                ))
+            }
+        },
+        output_dt,
+    };
+    let ev = &f.engine;
+    let engine = EngineSettings {
+        dt: ck.opt(&ev.dt, "engine.dt", DEFAULT_ENGINE_DT, true)?,
+        springs: match ev.springs {
+            None | Some(SpringModeKind::Force) => SpringMode::Force,
+            Some(SpringModeKind::Joint) => SpringMode::Joint,
+        },
+        half_step_start: ev.half_step_start.unwrap_or(true),
+        substeps: match &ev.substeps {
+            None => 1,
+            Some(v) if (1..=64).contains(v.get_ref()) => *v.get_ref() as usize,
+            Some(v) => {
+                return Err(ck.err(
+                    v.span(),
+                    "engine.substeps",
+                    format!("must be between 1 and 64 (got {})", v.get_ref()),
+                ))
+            }
+        },
+    };
+    let out_span = || sv.output_dt.as_ref().map_or(0..0, |v| v.span());
+    if output_dt > t_end {
+        return Err(ck.err(
+            out_span(),
+            "solver.output_dt",
+            format!("output step {output_dt:e} s exceeds t_end = {t_end:e} s"),
+        ));
+    }
+    // Bounds on the work a scene may ask for, so a typo cannot start an endless run.
+    let samples = t_end / output_dt;
+    if samples > MAX_SAMPLES {
+        return Err(ck.err(out_span(), "solver.output_dt", format!("{output_dt:e} s over t_end = {t_end:e} s gives {samples:.3e} output samples; at most {MAX_SAMPLES:e}")));
+    }
+    for (dt, key, span) in [
+        (
+            engine.dt,
+            "engine.dt",
+            ev.dt.as_ref().map_or(0..0, |v| v.span()),
+        ),
+        (
+            solver.dt,
+            "solver.dt",
+            sv.dt.as_ref().map_or(0..0, |v| v.span()),
+        ),
+    ] {
+        let steps = t_end / dt;
+        if steps > MAX_FIXED_STEPS {
+            return Err(ck.err(span, key, format!("{dt:e} s over t_end = {t_end:e} s gives {steps:.3e} steps; at most {MAX_FIXED_STEPS:e}")));
+        }
+    }
+    Ok((solver, engine))
+}
+
+/// The model-independent parts of a model: friction, slip, disc speed, initial state.
+pub(super) struct Common {
+    pub friction: Friction,
+    pub slip: Slip,
+    pub speed: f64,
+    pub initial: Initial,
+}
+
+fn common(ck: &Checker, f: &File, path: &Path) -> Result<Common, SceneError> {
+    let friction = friction(ck, f, path)?;
+    let slip = match f.friction.slip {
+        SlipKind::Centre => Slip::Centre,
+        SlipKind::ContactPoint => Slip::ContactPoint,
+    };
+    let speed = ck.finite(&f.disc.speed, "disc.speed")?;
+    let pert = &f.initial.perturbation;
+    let mut perturbation = [0.0; 6];
+    for (i, (v, k)) in [
+        (&pert.x, "x"),
+        (&pert.y, "y"),
+        (&pert.theta, "theta"),
+        (&pert.vx, "vx"),
+        (&pert.vy, "vy"),
+        (&pert.omega, "omega"),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        perturbation[i] = ck.opt(v, &format!("initial.perturbation.{k}"), 0.0, false)?;
+    }
+    let start = match f.initial.start {
+        StartKind::Reference => Start::Reference,
+        StartKind::FrictionlessEquilibrium => Start::FrictionlessEquilibrium,
+        StartKind::Equilibrium => Start::Equilibrium,
+    };
+    Ok(Common {
+        friction,
+        slip,
+        speed,
+        initial: Initial {
+            start,
+            perturbation,
+        },
+    })
+}
+
+/// The whole scene from its parsed file.
+pub(super) fn build(ck: &Checker, f: File, path: &Path) -> Result<Scene, SceneError> {
+    let kind = *f.model.get_ref();
+    let t_end = ck.positive(&f.t_end, "t_end")?;
+    let c = common(ck, &f, path)?;
+    let (solver, engine) = settings(ck, &f, t_end)?;
+    let name = f.name.clone().unwrap_or_else(|| {
+        path.file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    });
+    let model = match kind {
+        ModelKind::Pad3 | ModelKind::Prior2 => {
+            for (present, key) in [
+                (f.bodies.is_some(), "bodies"),
+                (f.springs.is_some(), "springs"),
+                (f.contacts.is_some(), "contacts"),
+                (f.pretension.is_some(), "pretension"),
+                (f.disc.thickness.is_some(), "disc.thickness"),
+            ] {
+                if present {
+                    return Err(ck.err(f.model.span(), key, "belongs to model = \"general\"; the paper models take [pad], [support] and [contact]".into()));
+                }
+            }
+            let need = |present: bool, key: &str| {
+                if present {
+                    Ok(())
+                } else {
+                    Err(ck.err(
+                        f.model.span(),
+                        key,
+                        format!("missing section [{key}] (required by this model)"),
+                    ))
+                }
+            };
+            need(f.pad.is_some(), "pad")?;
+            need(f.support.is_some(), "support")?;
+            need(f.contact.is_some(), "contact")?;
+            let params = paper_params(ck, &f, kind, c)?;
+            let model = match kind {
+                ModelKind::Pad3 => Model::pad3(&name, &params),
+                _ => Model::prior2(&name, &params),
+            };
+            validate(&model).map_err(|e| paper_error(ck, &f, e))?;
+            model
+        }
+        ModelKind::General => {
+            for (present, key) in [
+                (f.pad.is_some(), "pad"),
+                (f.support.is_some(), "support"),
+                (f.contact.is_some(), "contact"),
+            ] {
+                if present {
+                    return Err(ck.err(f.model.span(), key, "belongs to the paper models; model = \"general\" takes [[bodies]], [[springs]] and [[contacts]]".into()));
+                }
+            }
+            general::model(ck, &f, &name, c)?
+        }
+    };
+    Ok(Scene {
+        path: path.to_path_buf(),
+        name,
+        kind,
+        model,
+        t_end,
+        solver,
+        engine,
+    })
+}
+
+/// The key and span in [pad], [support] or [contact] of a rule the paper model breaks.
+fn paper_error(ck: &Checker, f: &File, e: ModelError) -> SceneError {
+    let (pad, support, contact) = (
+        f.pad.as_ref().unwrap(),
+        f.support.as_ref().unwrap(),
+        f.contact.as_ref().unwrap(),
+    );
+    let (key, span) = match (&e.element, e.field.as_str()) {
+        (Element::Body { .. }, "mass") => ("pad.mass".to_string(), pad.mass.span()),
+        (Element::Body { .. }, "width") => ("pad.width".to_string(), pad.width.span()),
+        (Element::Body { .. }, "height") => ("pad.height".to_string(), pad.height.span()),
+        (Element::Body { .. }, "inertia") => (
+            "pad.inertia".to_string(),
+            pad.inertia.as_ref().map_or(pad.mass.span(), |v| v.span()),
+        ),
+        (Element::Spring { index, .. }, "k") => (format!("support.k[{index}]"), support.k.span()),
+        (Element::Spring { index, .. }, "free_length") => (
+            format!("support.free_length[{index}]"),
+            support.free_length.span(),
+        ),
+        (Element::Spring { index, .. }, _) => {
+            let a = [&support.a1_deg, &support.a2_deg][(*index).min(1)];
+            (format!("support.a{}_deg", index + 1), a.span())
+        }
+        (Element::Contact { index, .. }, "k") => (format!("contact.k[{index}]"), contact.k.span()),
+        (Element::Contact { index, .. }, "free_length") => (
+            format!("contact.free_length[{index}]"),
+            contact.free_length.span(),
+        ),
+        (Element::Contact { .. }, "sigma") => (
+            "contact.sigma".to_string(),
+            contact.sigma.as_ref().map_or(f.model.span(), |s| s.span()),
+        ),
+        (Element::Model, "disc_speed") => ("disc.speed".to_string(), f.disc.speed.span()),
+        (Element::Model, k) if k.starts_with("friction.") => (k.to_string(), f.model.span()),
+        (Element::Model, "perturbation") => ("initial.perturbation".to_string(), f.model.span()),
+        _ => ("contact.pretension".to_string(), contact.pretension.span()),
+    };
+    ck.model(e, &key, span)
+}
+
+/// Contact switch from `switch` and `sigma` keys under `prefix`.
+pub(super) fn parse_switch(
+    ck: &Checker,
+    switch: &toml::Spanned<SwitchKind>,
+    sigma: &Option<Num>,
+    prefix: &str,
+) -> Result<Switch, SceneError> {
+    Ok(match *switch.get_ref() {
+        SwitchKind::Hard => {
+            if let Some(s) = sigma {
+                return Err(ck.err(
+                    s.span(),
+                    &format!("{prefix}sigma"),
+                    "sigma only applies to switch = \"smooth\"".into(),
+                ));
+            }
+            Switch::Hard
+        }
+        SwitchKind::Smooth => Switch::Smooth {
+            sigma: ck.opt(sigma, &format!("{prefix}sigma"), DEFAULT_SIGMA, true)?,
+        },
+    })
+}
+
+/// The paper models' parameters from [pad], [support] and [contact].
+fn paper_params(
+    ck: &Checker,
+    f: &File,
+    kind: ModelKind,
+    c: Common,
+) -> Result<PaperParams, SceneError> {
+    let (pad, support, contact) = (
+        f.pad.as_ref().unwrap(),
+        f.support.as_ref().unwrap(),
+        f.contact.as_ref().unwrap(),
+    );
+    let width = ck.positive(&pad.width, "pad.width")?;
+    let height = ck.positive(&pad.height, "pad.height")?;
+    let mass = ck.positive(&pad.mass, "pad.mass")?;
+    let inertia = match &pad.inertia {
+        Some(v) => Some(ck.positive(v, "pad.inertia")?),
+        None => None,
+    };
+    let a1 = ck.finite(&support.a1_deg, "support.a1_deg")?;
+    let a2 = ck.finite(&support.a2_deg, "support.a2_deg")?;
+    let support_k = ck.pair_positive(&support.k, "support.k")?;
+    let support_l = ck.pair_positive(&support.free_length, "support.free_length")?;
+    let contact_k = ck.pair_positive(&contact.k, "contact.k")?;
+    let contact_l = ck.pair_positive(&contact.free_length, "contact.free_length")?;
+    let p0 = ck.positive(&contact.pretension, "contact.pretension")?;
+    if kind == ModelKind::Prior2 {
+        for (v, key) in [
+            (&contact.k, "contact.k"),
+            (&contact.free_length, "contact.free_length"),
+        ] {
+            let p = v.get_ref().get();
+            if p[0] != p[1] {
+                return Err(ck.err(
+                    v.span(),
+                    key,
+                    "the prior model has one contact spring: give a single number".into(),
+                ));
+            }
+        }
+    }
+    for j in 0..2 {
+        let delta0 = p0 / contact_k[j];
+        if delta0 >= contact_l[j] {
+            return Err(ck.err(
+                contact.pretension.span(),
+                "contact.pretension",
+                format!(
+                    "pretension {p0} N compresses contact spring {} by {delta0:e} m, past its free length {} m (zero or negative length)",
+                    j + 3,
+                    contact_l[j]
+                ),
+            ));
+        }
+    }
+    // Both contacts rest on one flat disc: L3 - P0/k3 must equal L4 - P0/k4 (MODEL.md).
+    let gap = |j: usize| contact_l[j] - p0 / contact_k[j];
+    if kind == ModelKind::Pad3 && (gap(0) - gap(1)).abs() > 1e-12 * contact_l[0].max(contact_l[1]) {
+        return Err(ck.err(
+            contact.free_length.span(),
+            "contact.free_length",
+            format!(
+                "the pretensioned contact springs must have equal lengths on a flat disc: L3 - P0/k3 = {:e} m but L4 - P0/k4 = {:e} m",
+                gap(0),
+                gap(1)
+            ),
+        ));
+    }
+    let switch = parse_switch(ck, &contact.switch, &contact.sigma, "contact.")?;
+    Ok(PaperParams {
+        width,
+        height,
+        mass,
+        inertia,
+        a1_deg: a1,
+        a2_deg: a2,
+        support_k,
+        support_free_length: support_l,
+        contact_k,
+        contact_free_length: contact_l,
+        pretension: p0,
+        switch,
+        friction: c.friction,
+        slip: c.slip,
+        disc_speed: c.speed,
+        initial: c.initial,
+    })
+}

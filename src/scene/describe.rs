@@ -1,0 +1,170 @@
+//! What `squeal check` prints: the scene's model and settings in words and readable numbers
+//! (display names, never Rust Debug output).
+
+use super::Scene;
+use crate::laws::{Friction, Switch};
+use crate::model::Anchor;
+use crate::settings::{Method, SpringMode};
+use std::fmt::Write;
+
+/// `x` with at most six significant digits: plain when of ordinary size, else `1.5e7`;
+/// no trailing zeros, no `-0`.
+pub fn readable(x: f64) -> String {
+    if x == 0.0 {
+        return "0".into();
+    }
+    if !x.is_finite() {
+        return format!("{x}");
+    }
+    let trim = |s: &str| -> String {
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s.to_string()
+        }
+    };
+    let a = x.abs();
+    if (1e-3..1e6).contains(&a) {
+        let decimals = (5 - a.log10().floor() as i32).max(0) as usize;
+        trim(&format!("{x:.decimals$}"))
+    } else {
+        let s = format!("{x:.5e}");
+        let (m, e) = s
+            .split_once('e')
+            .expect("scientific format has an exponent");
+        format!("{}e{e}", trim(m))
+    }
+}
+
+/// A point `(x, y)` in readable numbers.
+fn point(x: f64, y: f64) -> String {
+    format!("({}, {})", readable(x), readable(y))
+}
+
+/// The friction law in words.
+pub fn friction_text(f: &Friction) -> String {
+    match *f {
+        Friction::Coulomb { mu } => format!("Coulomb friction mu = {}", readable(mu)),
+        Friction::Stribeck {
+            mu_static,
+            mu_kinetic,
+            v_stribeck,
+        } => format!(
+            "Stribeck friction mu_static = {}, mu_kinetic = {}, v_stribeck = {} m/s",
+            readable(mu_static),
+            readable(mu_kinetic),
+            readable(v_stribeck)
+        ),
+        Friction::Regularised { mu, v_reg } => format!(
+            "regularised Coulomb friction mu = {}, v_regularise = {} m/s",
+            readable(mu),
+            readable(v_reg)
+        ),
+    }
+}
+
+/// The contact switch in words.
+pub fn switch_text(s: &Switch) -> String {
+    match *s {
+        Switch::Hard => "hard switch".into(),
+        Switch::Smooth { sigma } => format!("smooth switch (sigma = {} 1/m)", readable(sigma)),
+    }
+}
+
+/// One paragraph: the model's elements, then its loading and both backends' settings.
+pub(super) fn describe(sc: &Scene) -> String {
+    let m = &sc.model;
+    let r = readable;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "scene \"{}\" ({}): {} model, t_end = {} s",
+        sc.name,
+        sc.path.display(),
+        sc.kind,
+        r(sc.t_end)
+    );
+    for b in &m.bodies {
+        let _ = writeln!(
+            s,
+            "  body {}: m = {} kg, I = {} kg m^2, 2w x 2h = {} x {} m{}, reference centre {} m",
+            b.name,
+            r(b.mass),
+            r(b.inertia),
+            r(2.0 * b.half_width),
+            r(2.0 * b.half_height),
+            if b.locked_rotation {
+                ", rotation locked"
+            } else {
+                ""
+            },
+            point(b.reference[0], b.reference[1])
+        );
+    }
+    for sp in &m.springs {
+        let a = match &sp.anchor {
+            Anchor::Ground(a) => format!("ground {}", point(a.x, a.y)),
+            Anchor::Body { body, point: p } => {
+                format!("{} {}", m.bodies[*body].name, point(p.x, p.y))
+            }
+        };
+        let _ = writeln!(
+            s,
+            "  support spring {}: k = {} N/m, L = {} m, at {} of {}, anchored at {a}",
+            sp.name,
+            r(sp.k),
+            r(sp.free_length),
+            point(sp.point.x, sp.point.y),
+            m.bodies[sp.body].name
+        );
+    }
+    for c in &m.contacts {
+        let _ = writeln!(
+            s,
+            "  contact {}: k = {} N/m, L = {} m, {}, at {} of {}, disc {} face y = {} m",
+            c.name,
+            r(c.spring.k),
+            r(c.spring.free_length),
+            switch_text(&c.spring.switch),
+            point(c.point.x, c.point.y),
+            m.bodies[c.body].name,
+            if c.face.normal > 0.0 { "top" } else { "bottom" },
+            r(c.face.level)
+        );
+    }
+    let _ = writeln!(
+        s,
+        "  pretension P0 = {} N, disc speed V = {} m/s, {} (slip measured at {}), start at {}",
+        r(m.pretension),
+        r(m.disc_speed),
+        friction_text(&m.friction),
+        m.slip,
+        m.initial.start
+    );
+    let (sv, en) = (&sc.solver, &sc.engine);
+    // Not a match: a method added to the settings (another integrator) still compiles here.
+    let method = if sv.method == Method::Rk4 {
+        format!("RK4, dt {} s", r(sv.dt))
+    } else {
+        let name = if sv.method == Method::Dopri5 {
+            "Dormand-Prince 5(4)".to_string()
+        } else {
+            format!("{:?}", sv.method).to_lowercase()
+        };
+        format!("{name}, rtol {}, atol {}", r(sv.rtol), r(sv.atol))
+    };
+    let _ = writeln!(
+        s,
+        "  ode: {method}, output every {} s; engine: dt {} s, springs as {}, half-step start {}, {} substep{}",
+        r(sv.output_dt),
+        r(en.dt),
+        match en.springs {
+            SpringMode::Force => "exact forces",
+            SpringMode::Joint => "rapier spring joints",
+        },
+        if en.half_step_start { "on" } else { "off" },
+        en.substeps,
+        if en.substeps == 1 { "" } else { "s" }
+    );
+    s
+}

@@ -1,0 +1,144 @@
+//! Scene files: the TOML format, its defaults, and its validation into a [`Model`] plus run
+//! settings. The format keeps the paper's vocabulary (a1, a2 in degrees, leading/trailing,
+//! pretension) so that a reader of the paper can write a scene without translating.
+//!
+//! Every error names the file, the line and column, and the key. See `docs/scenes.md`.
+//! Layout: `schema` (serde types), `checks` (spans and keys), `build` (top level and paper
+//! models), `general` (the general form, through the model builder), `overrides` (`--set`),
+//! `describe` (what `squeal check` prints). The scene imports the model only.
+
+mod build;
+mod checks;
+mod describe;
+mod general;
+mod overrides;
+mod schema;
+
+use crate::model::Model;
+use crate::settings::{EngineSettings, SolverSettings};
+use std::fmt;
+use std::io::Read;
+use std::path::{Path, PathBuf};
+
+pub use describe::{friction_text, readable, switch_text};
+pub use schema::ModelKind;
+
+/// A scene that could not be read, parsed or validated.
+#[derive(Debug, Clone)]
+pub struct SceneError {
+    pub file: PathBuf,
+    /// 1-based line and column of the offending text, when known.
+    pub line: Option<(usize, usize)>,
+    /// Dotted key path, when known (`pad.mass`).
+    pub key: Option<String>,
+    pub message: String,
+}
+
+impl fmt::Display for SceneError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.file.display())?;
+        if let Some((l, c)) = self.line {
+            write!(f, ":{l}:{c}")?;
+        }
+        if let Some(k) = &self.key {
+            write!(f, ": key `{k}`")?;
+        }
+        write!(f, ": {}", self.message)
+    }
+}
+
+impl std::error::Error for SceneError {}
+
+/// A validated scene: the model, its time span and the settings of both backends.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    pub path: PathBuf,
+    pub name: String,
+    pub kind: ModelKind,
+    pub model: Model,
+    pub t_end: f64,
+    pub solver: SolverSettings,
+    pub engine: EngineSettings,
+}
+
+/// Default output step, s: resolves the paper's dynamics (kHz) with margin.
+pub const DEFAULT_OUTPUT_DT: f64 = 1e-6;
+/// Default relative and absolute tolerances of Dormand-Prince.
+pub const DEFAULT_RTOL: f64 = 1e-10;
+pub const DEFAULT_ATOL: f64 = 1e-13;
+/// Most output samples a scene may ask for (t_end / output_dt): 1e9 rows is ~140 GB of CSV.
+pub const MAX_SAMPLES: f64 = 1e9;
+/// Most fixed steps (engine, RK4) a scene may ask for (t_end / dt): hours of work.
+pub const MAX_FIXED_STEPS: f64 = 1e10;
+/// Default engine step, s.
+pub const DEFAULT_ENGINE_DT: f64 = 1e-6;
+/// Largest scene file read, bytes: a scene is a page of text; this bounds `/dev/zero`.
+pub const MAX_SCENE_BYTES: u64 = 1 << 20;
+
+impl Scene {
+    /// Read and validate the scene file at `path` (a regular file of at most 1 MiB, UTF-8).
+    pub fn load(path: &Path) -> Result<Scene, SceneError> {
+        let fail = |message: String| SceneError {
+            file: path.to_path_buf(),
+            line: None,
+            key: None,
+            message,
+        };
+        let meta = std::fs::metadata(path).map_err(|e| fail(format!("cannot read: {e}")))?;
+        if !meta.is_file() {
+            return Err(fail("cannot read: not a regular file".into()));
+        }
+        let too_big = |n: u64| {
+            fail(format!(
+                "too large: {n} bytes (a scene is at most {MAX_SCENE_BYTES} bytes)"
+            ))
+        };
+        if meta.len() > MAX_SCENE_BYTES {
+            return Err(too_big(meta.len()));
+        }
+        let mut bytes = Vec::new();
+        std::fs::File::open(path)
+            .and_then(|f| f.take(MAX_SCENE_BYTES + 1).read_to_end(&mut bytes))
+            .map_err(|e| fail(format!("cannot read: {e}")))?;
+        if bytes.len() as u64 > MAX_SCENE_BYTES {
+            return Err(too_big(bytes.len() as u64));
+        }
+        let src = String::from_utf8(bytes).map_err(|e| {
+            let at = e.utf8_error().valid_up_to();
+            let valid = std::str::from_utf8(&e.as_bytes()[..at]).unwrap_or_default();
+            SceneError {
+                file: path.to_path_buf(),
+                line: Some(checks::line_col(valid, at)),
+                key: None,
+                message: format!("invalid UTF-8 at byte offset {at}"),
+            }
+        })?;
+        Scene::parse(&src, path)
+    }
+
+    /// Parse and validate scene text `src`; `path` names it in messages and gives the default name.
+    pub fn parse(src: &str, path: &Path) -> Result<Scene, SceneError> {
+        let file: schema::File =
+            toml::from_str(src).map_err(|e| checks::parse_error(src, path, &e))?;
+        let ck = checks::Checker { src, file: path };
+        build::build(&ck, file, path)
+    }
+
+    /// Parse `src` with some numeric keys replaced (dotted paths such as `support.a1_deg`):
+    /// how sweeps vary any numeric key of a scene.
+    pub fn parse_with(
+        src: &str,
+        path: &Path,
+        overrides: &[(String, f64)],
+    ) -> Result<Scene, SceneError> {
+        if overrides.is_empty() {
+            return Scene::parse(src, path);
+        }
+        overrides::parse_with(src, path, overrides)
+    }
+
+    /// A one-paragraph description of what the scene holds (for `squeal check`).
+    pub fn describe(&self) -> String {
+        describe::describe(self)
+    }
+}
