@@ -14,7 +14,7 @@ const PAD: (f64, f64, f64, f64) = (0.100, 0.0614, 0.80, 7.5276e-4);
 
 /// One floating caliper named `tag` at `x`: two pads, the caliper body, seven springs and
 /// four contacts, added to `b`.
-fn caliper(b: ModelBuilder, tag: &str, x: f64) -> ModelBuilder {
+pub fn caliper(b: ModelBuilder, tag: &str, x: f64) -> ModelBuilder {
     let (w, h, m, i) = PAD;
     let n = |s: &str| format!("{tag}.{s}");
     let (inner, outer, body) = (n("inner"), n("outer"), n("caliper"));

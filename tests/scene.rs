@@ -492,3 +492,26 @@ fn describe_uses_display_names_and_readable_numbers() {
     assert_eq!(squeal::scene::readable(1e7), "1e7");
     assert_eq!(squeal::scene::readable(-1e-9), "-1e-9");
 }
+
+/// One caliper of the twin, alone (three bodies): at its frictionless equilibrium every one of
+/// its four contacts still carries load. In the twin, mirror symmetry about x = 0 keeps the
+/// calipers' x fixed and the horizontal tie bar unstretched, so each caliper sits at this same
+/// equilibrium (the run on six bodies waits for the ODE backend's cap to be lifted).
+#[test]
+fn one_twin_caliper_clamps_all_its_contacts_at_equilibrium() {
+    let b = ModelBuilder::new("caliper a")
+        .pretension(1000.0)
+        .disc_speed(5.0)
+        .disc_thickness(0.02);
+    let m = build_in_code::caliper(b, "a", -0.15).build().unwrap();
+    let eq =
+        squeal::mechanics::statics::equilibrium(&m, squeal::laws::Friction::Coulomb { mu: 0.0 })
+            .unwrap();
+    assert!(eq.residual < 1e-9, "residual {}", eq.residual);
+    for c in &m.contacts {
+        let i = 6 * c.body;
+        let p = world_point(eq.state[i], eq.state[i + 1], eq.state[i + 2], c.point);
+        let n = c.spring.normal_force(c.face.length(p.y)) / m.pretension;
+        assert!(n > 0.2 && n < 2.0, "{}: N/P0 = {n} at equilibrium", c.name);
+    }
+}

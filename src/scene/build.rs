@@ -4,13 +4,10 @@
 
 use super::checks::Checker;
 use super::schema::*;
-use super::{general, ModelKind, Scene, SceneError};
-use super::{DEFAULT_ATOL, DEFAULT_ENGINE_DT, DEFAULT_OUTPUT_DT, DEFAULT_RTOL};
-use super::{MAX_FIXED_STEPS, MAX_SAMPLES};
+use super::{general, solver::settings, ModelKind, Scene, SceneError};
 use crate::laws::{Friction, Switch};
 use crate::model::builder::DEFAULT_SIGMA;
 use crate::model::{validate, Element, Initial, Model, ModelError, PaperParams, Slip, Start};
-use crate::settings::{EngineSettings, Method, SolverSettings, SpringMode};
 use std::path::Path;
 
 /// The friction law of `[friction]`.
@@ -93,88 +90,6 @@ fn friction(ck: &Checker, f: &File, path: &Path) -> Result<Friction, SceneError>
             }
         }
     })
-}
-
-/// `[solver]` and `[engine]`, with the bounds on the work a scene may ask for.
-fn settings(
-    ck: &Checker,
-    f: &File,
-    t_end: f64,
-) -> Result<(SolverSettings, EngineSettings), SceneError> {
-    let sv = &f.solver;
-    let output_dt = ck.opt(&sv.output_dt, "solver.output_dt", DEFAULT_OUTPUT_DT, true)?;
-    let solver = SolverSettings {
-        method: match sv.method {
-            None | Some(MethodKind::Dopri5) => Method::Dopri5,
-            Some(MethodKind::Rk4) => Method::Rk4,
-        },
-        rtol: ck.opt(&sv.rtol, "solver.rtol", DEFAULT_RTOL, true)?,
-        atol: ck.opt(&sv.atol, "solver.atol", DEFAULT_ATOL, true)?,
-        dt: ck.opt(&sv.dt, "solver.dt", 1e-7, true)?,
-        max_steps: match &sv.max_steps {
-            None => 50_000_000,
-            Some(v) if *v.get_ref() > 0 => *v.get_ref() as u64,
-            Some(v) => {
-                return Err(ck.err(
-                    v.span(),
-                    "solver.max_steps",
-                    format!("must be positive (got {})", v.get_ref()),
-                ))
-            }
-        },
-        output_dt,
-    };
-    let ev = &f.engine;
-    let engine = EngineSettings {
-        dt: ck.opt(&ev.dt, "engine.dt", DEFAULT_ENGINE_DT, true)?,
-        springs: match ev.springs {
-            None | Some(SpringModeKind::Force) => SpringMode::Force,
-            Some(SpringModeKind::Joint) => SpringMode::Joint,
-        },
-        half_step_start: ev.half_step_start.unwrap_or(true),
-        substeps: match &ev.substeps {
-            None => 1,
-            Some(v) if (1..=64).contains(v.get_ref()) => *v.get_ref() as usize,
-            Some(v) => {
-                return Err(ck.err(
-                    v.span(),
-                    "engine.substeps",
-                    format!("must be between 1 and 64 (got {})", v.get_ref()),
-                ))
-            }
-        },
-    };
-    let out_span = || sv.output_dt.as_ref().map_or(0..0, |v| v.span());
-    if output_dt > t_end {
-        return Err(ck.err(
-            out_span(),
-            "solver.output_dt",
-            format!("output step {output_dt:e} s exceeds t_end = {t_end:e} s"),
-        ));
-    }
-    // Bounds on the work a scene may ask for, so a typo cannot start an endless run.
-    let samples = t_end / output_dt;
-    if samples > MAX_SAMPLES {
-        return Err(ck.err(out_span(), "solver.output_dt", format!("{output_dt:e} s over t_end = {t_end:e} s gives {samples:.3e} output samples; at most {MAX_SAMPLES:e}")));
-    }
-    for (dt, key, span) in [
-        (
-            engine.dt,
-            "engine.dt",
-            ev.dt.as_ref().map_or(0..0, |v| v.span()),
-        ),
-        (
-            solver.dt,
-            "solver.dt",
-            sv.dt.as_ref().map_or(0..0, |v| v.span()),
-        ),
-    ] {
-        let steps = t_end / dt;
-        if steps > MAX_FIXED_STEPS {
-            return Err(ck.err(span, key, format!("{dt:e} s over t_end = {t_end:e} s gives {steps:.3e} steps; at most {MAX_FIXED_STEPS:e}")));
-        }
-    }
-    Ok((solver, engine))
 }
 
 /// The model-independent parts of a model: friction, slip, disc speed, initial state.

@@ -4,8 +4,9 @@
 //!
 //! Every error names the file, the line and column, and the key. See `docs/scenes.md`.
 //! Layout: `schema` (serde types), `checks` (spans and keys), `build` (top level and paper
-//! models), `general` (the general form, through the model builder), `overrides` (`--set`),
-//! `describe` (what `squeal check` prints). The scene imports the model only.
+//! models), `general` (the general form, through the model builder), `solver` ([solver] and
+//! [engine]), `overrides` (`--set`), `describe` (what `squeal check` prints). The scene
+//! imports the model and the settings only.
 
 mod build;
 mod checks;
@@ -13,6 +14,7 @@ mod describe;
 mod general;
 mod overrides;
 mod schema;
+mod solver;
 
 use crate::model::Model;
 use crate::settings::{EngineSettings, SolverSettings};
