@@ -508,10 +508,20 @@ fn one_twin_caliper_clamps_all_its_contacts_at_equilibrium() {
         squeal::mechanics::statics::equilibrium(&m, squeal::laws::Friction::Coulomb { mu: 0.0 })
             .unwrap();
     assert!(eq.residual < 1e-9, "residual {}", eq.residual);
+    let mut faces = [0.0; 2]; // total N/P0 on the top and bottom faces
     for c in &m.contacts {
         let i = 6 * c.body;
         let p = world_point(eq.state[i], eq.state[i + 1], eq.state[i + 2], c.point);
         let n = c.spring.normal_force(c.face.length(p.y)) / m.pretension;
         assert!(n > 0.2 && n < 2.0, "{}: N/P0 = {n} at equilibrium", c.name);
+        faces[usize::from(c.face.normal < 0.0)] += n;
     }
+    // The caliper floats: the clamp on one face balances the other through it, but for the
+    // soft bracket's share (1e5 N/m against 2e7 N/m pad springs).
+    assert!(
+        (faces[0] - faces[1]).abs() < 1e-3 * faces[0],
+        "top {} vs bottom {}",
+        faces[0],
+        faces[1]
+    );
 }
