@@ -289,7 +289,8 @@ pub fn validate(m: &Model) -> Result<(), ModelError> {
         let [x, y, th] = m.bodies[sp.body].reference;
         let p = world_point(x, y, th, sp.point);
         // The spring's direction is undefined if its ends coincide.
-        if !((p - anchor_world(&sp.anchor)).norm() > 1e-9 * sp.free_length.max(1e-300)) {
+        let l = (p - anchor_world(&sp.anchor)).norm();
+        if l.is_nan() || l <= 1e-9 * sp.free_length.max(1e-300) {
             return Err(ModelError::new(
                 el,
                 "free_length",
