@@ -142,16 +142,18 @@ pub(super) fn describe(sc: &Scene) -> String {
         m.initial.start
     );
     let (sv, en) = (&sc.solver, &sc.engine);
-    // Not a match: a method added to the settings (another integrator) still compiles here.
-    let method = if sv.method == Method::Rk4 {
-        format!("RK4, dt {} s", r(sv.dt))
-    } else {
-        let name = if sv.method == Method::Dopri5 {
-            "Dormand-Prince 5(4)".to_string()
-        } else {
-            format!("{:?}", sv.method).to_lowercase()
-        };
-        format!("{name}, rtol {}, atol {}", r(sv.rtol), r(sv.atol))
+    let method = match sv.method {
+        Method::Rk4 => format!("RK4, dt {} s", r(sv.dt)),
+        Method::Dopri5 => format!(
+            "Dormand-Prince 5(4), rtol {}, atol {}",
+            r(sv.rtol),
+            r(sv.atol)
+        ),
+        Method::Dop853 => format!(
+            "Dormand-Prince 8(5,3), rtol {}, atol {}",
+            r(sv.rtol),
+            r(sv.atol)
+        ),
     };
     let _ = writeln!(
         s,

@@ -330,6 +330,7 @@ pub(super) struct Perturbation {
 #[serde(rename_all = "lowercase")]
 pub(super) enum MethodKind {
     Dopri5,
+    Dop853,
     Rk4,
 }
 

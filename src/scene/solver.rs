@@ -19,6 +19,7 @@ pub(super) fn settings(
     let solver = SolverSettings {
         method: match sv.method {
             None | Some(MethodKind::Dopri5) => Method::Dopri5,
+            Some(MethodKind::Dop853) => Method::Dop853,
             Some(MethodKind::Rk4) => Method::Rk4,
         },
         rtol: ck.opt(&sv.rtol, "solver.rtol", DEFAULT_RTOL, true)?,
