@@ -137,7 +137,7 @@ fn runs(c: &mut Criterion) {
 struct Forces(Vec<f64>);
 
 impl squeal::Observer for Forces {
-    fn sample(&mut self, _t: f64, _y: &[f64], f: &[f64]) -> Result<(), String> {
+    fn sample(&mut self, _t: f64, _y: &[f64], f: &[f64]) -> std::io::Result<()> {
         self.0.extend_from_slice(f);
         Ok(())
     }

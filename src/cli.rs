@@ -291,7 +291,7 @@ impl Drop for OutDir {
 /// failures (exit 3).
 fn run_failure(path: &Path) -> impl Fn(crate::RunError) -> Failure + '_ {
     move |e| match e {
-        crate::RunError::Output(m) => Failure::Io(m),
+        crate::RunError::Output(m) => Failure::Io(m.to_string()),
         e => Failure::Simulation(format!("{}: {e}", path.display())),
     }
 }
@@ -365,7 +365,7 @@ fn cmd_run(
 struct OptObs<'a, O: crate::Observer>(Option<&'a mut O>);
 
 impl<O: crate::Observer> crate::Observer for OptObs<'_, O> {
-    fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> Result<(), String> {
+    fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> std::io::Result<()> {
         match &mut self.0 {
             Some(o) => o.sample(t, state, forces),
             None => Ok(()),

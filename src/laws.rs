@@ -4,7 +4,9 @@
 //! that geometry into a force. Keeping the laws here is what lets the ODE and engine
 //! backends be independent in kinematics and integration yet solve the same physics.
 
+use crate::text::readable;
 use nalgebra::Vector2;
+use std::fmt;
 
 /// Hooke force on the free end `p` of a spring anchored at `a` (paper eq. 2).
 ///
@@ -139,6 +141,11 @@ impl Friction {
         Friction::Coulomb { mu: 0.0 }
     }
 
+    /// Whether this law has no friction at all (mu = 0 Coulomb, e.g. from [`Friction::off`]).
+    pub fn is_off(&self) -> bool {
+        *self == Friction::Coulomb { mu: 0.0 }
+    }
+
     /// Friction coefficient magnitude at large sliding speed (for reports).
     pub fn nominal_mu(&self) -> f64 {
         match *self {
@@ -149,12 +156,38 @@ impl Friction {
     }
 }
 
-/// A contact law: normal and tangential force at one contact point from its spring length
-/// and sliding speed. The engine's contact hook calls it, so another law (rate-dependent
-/// friction, a nonlinear contact stiffness) plugs in without touching the engine.
-pub trait ContactLaw: Send + Sync {
-    /// `(normal, tangential)` force on the pad at spring length `l` and sliding speed `v_rel`.
-    fn forces(&self, l: f64, v_rel: f64) -> (f64, f64);
+/// What a contact law sees of its contact: the contact spring's length `l` (m) and rate
+/// `dl_dt` (m/s, the contact point's velocity along the face normal), and the slip speed
+/// `v_slip = V - v_x` (m/s) of the disc relative to the pad's sliding point.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ContactKinematics {
+    pub l: f64,
+    pub dl_dt: f64,
+    pub v_slip: f64,
+}
+
+/// A contact law: normal and tangential force at one contact from its [`ContactKinematics`].
+///
+/// Every consumer evaluates contacts through this interface (the ODE's load assembly, the
+/// statics, the stability analysis and the engine's force hook), so a custom law (a
+/// stiffening contact, a rate-dependent friction, a dashpot) keeps the backends in agreement.
+/// A law with a jump in its forces (the hard switch) reports a [`ContactLaw::gap`]; the ODE
+/// then locates its sign changes as events and evaluates [`ContactLaw::forces_frozen`] on
+/// the side it was on at the start of the step.
+pub trait ContactLaw: Send + Sync + fmt::Debug {
+    /// `(normal, tangential)` force on the pad: normal along the face normal (pushing the pad
+    /// off the disc when positive), tangential along +x.
+    fn forces(&self, k: &ContactKinematics) -> (f64, f64);
+
+    /// Event function of a jump in the forces (`< 0` engaged), or `None` for a law without one.
+    fn gap(&self, _l: f64) -> Option<f64> {
+        None
+    }
+
+    /// Forces with a jump frozen at `engaged` (see [`ContactLaw::gap`]); by default [`ContactLaw::forces`].
+    fn forces_frozen(&self, k: &ContactKinematics, _engaged: bool) -> (f64, f64) {
+        self.forces(k)
+    }
 }
 
 /// The paper's contact: compliant spring (eq. 5/6) plus the friction law (eq. 3).
@@ -166,9 +199,54 @@ pub struct CompliantContact {
 
 impl ContactLaw for CompliantContact {
     #[inline]
-    fn forces(&self, l: f64, v_rel: f64) -> (f64, f64) {
-        let n = self.spring.normal_force(l);
-        (n, self.friction.mu(v_rel) * n)
+    fn forces(&self, k: &ContactKinematics) -> (f64, f64) {
+        let n = self.spring.normal_force(k.l);
+        (n, self.friction.mu(k.v_slip) * n)
+    }
+
+    #[inline]
+    fn gap(&self, l: f64) -> Option<f64> {
+        (self.spring.switch == Switch::Hard).then(|| self.spring.gap(l))
+    }
+
+    #[inline]
+    fn forces_frozen(&self, k: &ContactKinematics, engaged: bool) -> (f64, f64) {
+        let n = self.spring.normal_force_frozen(k.l, engaged);
+        (n, self.friction.mu(k.v_slip) * n)
+    }
+}
+
+impl fmt::Display for Switch {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Switch::Hard => f.write_str("hard"),
+            Switch::Smooth { sigma } => write!(f, "smooth (sigma = {} 1/m)", readable(*sigma)),
+        }
+    }
+}
+
+impl fmt::Display for Friction {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Friction::Coulomb { mu } => write!(f, "Coulomb, mu = {}", readable(mu)),
+            Friction::Stribeck {
+                mu_static,
+                mu_kinetic,
+                v_stribeck,
+            } => write!(
+                f,
+                "Stribeck, mu_static = {}, mu_kinetic = {}, v_stribeck = {} m/s",
+                readable(mu_static),
+                readable(mu_kinetic),
+                readable(v_stribeck)
+            ),
+            Friction::Regularised { mu, v_reg } => write!(
+                f,
+                "regularised Coulomb, mu = {}, v_regularise = {} m/s",
+                readable(mu),
+                readable(v_reg)
+            ),
+        }
     }
 }
 

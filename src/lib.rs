@@ -2,9 +2,10 @@
 //! 2-DOF particle model) on two independent backends that must agree: a direct ODE
 //! integration of the paper's equations and a rapier2d-f64 rigid-body world.
 //!
-//! Data flow: [`scene`] (TOML) -> [`model`] (resolved physics as data) -> a backend
-//! ([`ode`] or [`engine`]) -> samples to [`run::Observer`]s -> [`analysis`] and [`output`].
-//! Each element's force law lives in [`laws`], and both backends call it.
+//! Data flow: [`scene`] (TOML) -> [`model`] (resolved physics as data) -> [`simulation`]
+//! (a model plus [`settings`]) -> a backend ([`ode`] on [`mechanics`], or [`engine`]) ->
+//! samples to [`run::Observer`]s -> [`analysis`] and [`output`]. Each element's force law
+//! lives in [`laws`] (a contact's law is part of the model), and every consumer calls it.
 
 pub mod analysis;
 pub mod cli;
@@ -19,8 +20,10 @@ pub mod run;
 pub mod scene;
 pub mod settings;
 pub mod simulation;
+pub mod text;
 
 pub use model::Model;
 pub use run::{Backend, Observer, RunError, RunStats};
 pub use scene::{Scene, SceneError};
-pub use simulation::simulate;
+pub use settings::Settings;
+pub use simulation::{simulate, Simulation};

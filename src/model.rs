@@ -6,13 +6,16 @@
 //! 3-DOF pad and the prior 2-DOF particle are two constructors of the same data; a caliper
 //! with several pads is more bodies and elements of the same kinds.
 
-use crate::laws::{ContactSpring, Friction, Switch};
+use crate::laws::{CompliantContact, ContactLaw, ContactSpring, Friction, Switch};
 use nalgebra::Vector2;
+use std::fmt;
+use std::sync::Arc;
 
-/// Most bodies a model may hold (the ODE state is a fixed-size vector of 6 per body).
-pub const MAX_BODIES: usize = 3;
-/// Most contacts a model may hold.
-pub const MAX_CONTACTS: usize = 8;
+/// Most bodies a model may hold: a validation bound (the ODE backend instantiates its
+/// fixed-size state for every body count up to this), not an array size.
+pub const MAX_BODIES: usize = 16;
+/// Most contacts a model may hold: a validation bound, not an array size.
+pub const MAX_CONTACTS: usize = 64;
 /// State components per body: x, y, theta, vx, vy, omega (centre, absolute, SI).
 pub const BODY_DOF: usize = 6;
 
@@ -77,7 +80,68 @@ pub struct Contact {
     pub body: usize,
     pub point: Vector2<f64>,
     pub face: Face,
+    /// The contact spring: its free length and pretension fix the geometry (reference pose,
+    /// disc level); with [`Law::Paper`] it is also the force law.
     pub spring: ContactSpring,
+    /// How the contact's forces follow from its length, rate and slip speed.
+    pub law: Law,
+}
+
+/// The force law of one contact, evaluated the same way by every consumer.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum Law {
+    /// The paper's law: this contact's `spring` with the model's `friction` (the fast path,
+    /// no dynamic dispatch).
+    #[default]
+    Paper,
+    /// A user law, which owns its normal and friction behaviour. The model's `friction`
+    /// does not enter it; with friction switched off (the frictionless equilibrium) its
+    /// tangential force is dropped.
+    Custom(CustomLaw),
+}
+
+/// A user contact law, shared between the model's copies (equal when it is the same law).
+#[derive(Clone)]
+pub struct CustomLaw(pub Arc<dyn ContactLaw>);
+
+impl CustomLaw {
+    pub fn new(law: impl ContactLaw + 'static) -> CustomLaw {
+        CustomLaw(Arc::new(law))
+    }
+}
+
+impl fmt::Debug for CustomLaw {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
+impl PartialEq for CustomLaw {
+    fn eq(&self, other: &CustomLaw) -> bool {
+        Arc::ptr_eq(&self.0, &other.0)
+    }
+}
+
+impl Contact {
+    /// This contact's law as a trait object, with `friction` for the paper's law.
+    pub fn law_with(&self, friction: Friction) -> Arc<dyn ContactLaw> {
+        match &self.law {
+            Law::Paper => Arc::new(CompliantContact {
+                spring: self.spring,
+                friction,
+            }),
+            Law::Custom(c) => c.0.clone(),
+        }
+    }
+
+    /// Event gap of this contact's law at spring length `l` (`None`: no jump to locate).
+    #[inline]
+    pub fn gap(&self, l: f64) -> Option<f64> {
+        match &self.law {
+            Law::Paper => (self.spring.switch == Switch::Hard).then(|| self.spring.gap(l)),
+            Law::Custom(c) => c.0.gap(l),
+        }
+    }
 }
 
 /// Where the sliding speed of a contact is measured.
@@ -87,6 +151,15 @@ pub enum Slip {
     Centre,
     /// `V - (dP/dt)_x` of the contact point (adds the rotation's share).
     ContactPoint,
+}
+
+impl fmt::Display for Slip {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Slip::Centre => "centre",
+            Slip::ContactPoint => "contact point",
+        })
+    }
 }
 
 /// The state a run starts from.
@@ -99,6 +172,16 @@ pub enum Start {
     /// At rest at the static equilibrium with friction acting (the point a linear stability
     /// analysis linearises about).
     Equilibrium,
+}
+
+impl fmt::Display for Start {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Start::Reference => "reference",
+            Start::FrictionlessEquilibrium => "frictionless equilibrium",
+            Start::Equilibrium => "equilibrium",
+        })
+    }
 }
 
 /// The initial state: where to start, plus a perturbation added to every free body.
@@ -221,6 +304,7 @@ impl Model {
                     free_length: p.contact_free_length[j],
                     switch: p.switch,
                 },
+                law: Law::Paper,
             })
             .collect();
         Model {
@@ -276,6 +360,7 @@ impl Model {
                 free_length: p.contact_free_length[0],
                 switch: p.switch,
             },
+            law: Law::Paper,
         }];
         Model {
             name: name.into(),
@@ -312,11 +397,11 @@ impl Model {
             .collect()
     }
 
-    /// Whether any contact uses the hard switch (the ODE backend then locates events).
+    /// Whether any contact's law has a jump (the hard switch): the ODE then locates events.
     pub fn has_hard_contacts(&self) -> bool {
         self.contacts
             .iter()
-            .any(|c| c.spring.switch == Switch::Hard)
+            .any(|c| c.gap(c.spring.free_length).is_some())
     }
 
     /// Names of the time-series columns: `t`, each body's state, each contact's N/P0.

@@ -158,12 +158,12 @@ impl Drop for CsvWriter {
 }
 
 impl Observer for CsvWriter {
-    fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> Result<(), String> {
+    fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> std::io::Result<()> {
         self.chunk.push(t);
         self.chunk.extend_from_slice(state);
         self.chunk.extend_from_slice(forces);
         if self.chunk.len() >= CHUNK_ROWS * self.width {
-            self.send()?;
+            self.send().map_err(std::io::Error::other)?;
         }
         Ok(())
     }

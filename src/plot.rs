@@ -550,7 +550,7 @@ impl History {
 }
 
 impl Observer for History {
-    fn sample(&mut self, t: f64, _state: &[f64], forces: &[f64]) -> Result<(), String> {
+    fn sample(&mut self, t: f64, _state: &[f64], forces: &[f64]) -> std::io::Result<()> {
         for (c, &f) in self.cur.iter_mut().zip(forces) {
             *c = Some(match *c {
                 None => ((t, f), (t, f)),

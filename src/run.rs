@@ -1,6 +1,7 @@
 //! What every backend shares: the output sampling grid, the observer that consumes samples
 //! as they are produced (so a long run never holds its history), and run errors and stats.
 
+use crate::text::readable;
 use std::fmt;
 
 /// Which backend produced a run.
@@ -36,12 +37,12 @@ impl fmt::Display for Backend {
 /// Consumes output samples: time, full state (6 per body), and each contact's N/P0.
 pub trait Observer {
     /// Take one sample; an error (e.g. a failed write) stops the run.
-    fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> Result<(), String>;
+    fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> std::io::Result<()>;
 }
 
 /// Several observers fed from one run.
 impl<A: Observer, B: Observer> Observer for (A, B) {
-    fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> Result<(), String> {
+    fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> std::io::Result<()> {
         self.0.sample(t, state, forces)?;
         self.1.sample(t, state, forces)
     }
@@ -51,7 +52,7 @@ impl<A: Observer, B: Observer> Observer for (A, B) {
 pub struct Discard;
 
 impl Observer for Discard {
-    fn sample(&mut self, _: f64, _: &[f64], _: &[f64]) -> Result<(), String> {
+    fn sample(&mut self, _: f64, _: &[f64], _: &[f64]) -> std::io::Result<()> {
         Ok(())
     }
 }
@@ -100,25 +101,86 @@ pub struct RunStats {
 }
 
 /// Why a run failed.
-#[derive(Debug, Clone, thiserror::Error)]
+#[derive(Debug, thiserror::Error)]
 pub enum RunError {
-    /// The model cannot be started (e.g. no static equilibrium).
+    /// The settings cannot drive this model (e.g. an output step the engine cannot sample on).
     #[error("{0}")]
-    Setup(String),
-    /// The integration diverged or stalled.
-    #[error("simulation diverged at t = {t:e} s: {reason}; last state: {state}")]
+    Settings(String),
+    /// The model has no state to start from (no static equilibrium).
+    #[error(transparent)]
+    Equilibrium(#[from] crate::mechanics::statics::EquilibriumError),
+    /// The integration diverged or stalled at time `t`.
+    #[error("simulation diverged at t = {} s: {reason}; last state: {}", readable(*.t), describe_state(.bodies, .state))]
     Diverged {
         t: f64,
-        reason: String,
-        state: String,
+        reason: Diverged,
+        /// The last state (6 per body) and the names of the bodies, in model order.
+        state: Vec<f64>,
+        bodies: Vec<String>,
     },
     /// An observer failed (e.g. writing output).
     #[error("output: {0}")]
-    Output(String),
+    Output(#[from] std::io::Error),
+}
+
+/// What stopped a diverging run.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Diverged {
+    /// The adaptive step fell below its floor.
+    #[error("step size {} s below the floor", readable(*.h))]
+    StepSizeUnderflow { h: f64 },
+    /// The step budget ran out.
+    #[error("too many steps ({max_steps})")]
+    TooManySteps { max_steps: u64 },
+    /// A state or force became NaN or infinite.
+    #[error("non-finite state or force")]
+    NonFinite,
+    /// rapier quarantined a body.
+    #[error("rapier quarantined a body with non-finite state")]
+    Quarantined,
+    /// A body slides at the disc speed and Coulomb's sign(Vrel) chatters (with the step error).
+    #[error(
+        "{cause}: body `{body}` slides at the disc speed, so it sticks and Coulomb friction's \
+         sign(Vrel) chatters; friction law = \"regularised\" with v_regularise models sticking"
+    )]
+    Sticking { body: String, cause: Box<Diverged> },
+}
+
+/// Bodies' states as `name: x = .. m, ...`, readable numbers.
+pub fn describe_state(bodies: &[String], y: &[f64]) -> String {
+    let mut parts = Vec::new();
+    for (b, name) in bodies.iter().enumerate() {
+        let o = crate::model::BODY_DOF * b;
+        if o + crate::model::BODY_DOF > y.len() {
+            break;
+        }
+        parts.push(format!(
+            "{name}: x = {} m, y = {} m, theta = {} rad, vx = {} m/s, vy = {} m/s, omega = {} rad/s",
+            readable(y[o]),
+            readable(y[o + 1]),
+            readable(y[o + 2]),
+            readable(y[o + 3]),
+            readable(y[o + 4]),
+            readable(y[o + 5])
+        ));
+    }
+    parts.join("; ")
+}
+
+impl RunError {
+    /// A divergence of `model` at `t` in state `y`.
+    pub fn diverged(model: &crate::model::Model, t: f64, reason: Diverged, y: &[f64]) -> RunError {
+        RunError::Diverged {
+            t,
+            reason,
+            state: y.to_vec(),
+            bodies: model.bodies.iter().map(|b| b.name.clone()).collect(),
+        }
+    }
 }
 
 impl<O: Observer + ?Sized> Observer for &mut O {
-    fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> Result<(), String> {
+    fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> std::io::Result<()> {
         (**self).sample(t, state, forces)
     }
 }

@@ -1209,6 +1209,7 @@ fn general_model(
                 free_length,
                 switch,
             },
+            law: Default::default(),
         });
     }
     for (i, (b, sec)) in bodies.iter_mut().zip(secs).enumerate() {

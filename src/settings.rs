@@ -44,3 +44,69 @@ pub struct EngineSettings {
     pub half_step_start: bool,
     pub substeps: usize,
 }
+
+/// Everything a run needs beside the model: its length and each backend's settings.
+///
+/// The output step lives in [`SolverSettings::output_dt`] (both backends sample on that
+/// grid; the engine needs it to be a whole multiple of its step).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Settings {
+    /// Simulated time, s.
+    pub t_end: f64,
+    pub solver: SolverSettings,
+    pub engine: EngineSettings,
+}
+
+/// Default tolerances and steps: the values a scene file gets when it omits them.
+impl Default for SolverSettings {
+    fn default() -> Self {
+        SolverSettings {
+            method: Method::Dopri5,
+            rtol: 1e-10,
+            atol: 1e-13,
+            dt: 1e-7,
+            max_steps: 50_000_000,
+            output_dt: 1e-6,
+        }
+    }
+}
+
+impl Default for EngineSettings {
+    fn default() -> Self {
+        EngineSettings {
+            dt: 1e-6,
+            springs: SpringMode::Force,
+            half_step_start: true,
+            substeps: 1,
+        }
+    }
+}
+
+/// 0.01 s (the paper's window) with the default solver and engine settings.
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            t_end: 0.01,
+            solver: SolverSettings::default(),
+            engine: EngineSettings::default(),
+        }
+    }
+}
+
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Method::Dopri5 => "Dormand-Prince 5(4)",
+            Method::Rk4 => "RK4",
+        })
+    }
+}
+
+impl std::fmt::Display for SpringMode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            SpringMode::Force => "force",
+            SpringMode::Joint => "joint",
+        })
+    }
+}

@@ -95,7 +95,7 @@ fn hoffmann_flutters_beyond_d_1() {
 struct Pose(Vec<[f64; 3]>);
 
 impl squeal::Observer for Pose {
-    fn sample(&mut self, _t: f64, s: &[f64], _f: &[f64]) -> Result<(), String> {
+    fn sample(&mut self, _t: f64, s: &[f64], _f: &[f64]) -> std::io::Result<()> {
         self.0.push([s[0], s[1], s[2]]);
         Ok(())
     }

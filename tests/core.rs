@@ -19,7 +19,7 @@ struct Recorder {
 }
 
 impl Observer for Recorder {
-    fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> Result<(), String> {
+    fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> std::io::Result<()> {
         self.t.push(t);
         self.y.push(state.to_vec());
         self.f.push(forces.to_vec());
@@ -313,7 +313,7 @@ struct EnergyDrift<'m> {
 }
 
 impl Observer for EnergyDrift<'_> {
-    fn sample(&mut self, _t: f64, y: &[f64], f: &[f64]) -> Result<(), String> {
+    fn sample(&mut self, _t: f64, y: &[f64], f: &[f64]) -> std::io::Result<()> {
         let e = self.sys.energy(y);
         let e0 = *self.e0.get_or_insert(e);
         self.worst = self.worst.max(((e - e0) / e0).abs());

@@ -1,16 +1,19 @@
 //! The engine backend (rapier2d-f64 with force hooks) against exact solutions and against the
 //! ODE backend.
 
+mod common;
+
+use common::{paper as scene, scene_path};
 use nalgebra::Vector2;
 use squeal::engine::compare::{compare, Comparison, Recorder};
-use squeal::engine::{run_model, EngineWorld};
-use squeal::laws::{CompliantContact, ContactLaw, Friction};
-use squeal::model::{Anchor, Body, Initial, Model, Slip, Spring, Start};
-use squeal::settings::{EngineSettings, SpringMode};
-use squeal::{Observer, Scene};
+use squeal::engine::EngineWorld;
+use squeal::laws::{CompliantContact, ContactKinematics, ContactLaw};
+use squeal::model::Model;
+use squeal::settings::{EngineSettings, Settings, SolverSettings, SpringMode};
+use squeal::{Backend, Observer, Scene, Simulation};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
-use std::path::Path;
+use std::sync::Arc;
 
 // ---------------------------------------------------------------- allocation counting
 
@@ -43,19 +46,6 @@ fn allocations() -> u64 {
 
 // ---------------------------------------------------------------- helpers
 
-fn scene_path(name: &str) -> std::path::PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("scenes/paper")
-        .join(format!("{name}.toml"))
-}
-
-fn scene(name: &str, overrides: &[(&str, f64)]) -> Scene {
-    let p = scene_path(name);
-    let src = std::fs::read_to_string(&p).unwrap();
-    let ov: Vec<(String, f64)> = overrides.iter().map(|(k, v)| (k.to_string(), *v)).collect();
-    Scene::parse_with(&src, &p, &ov).unwrap()
-}
-
 fn settings(dt: f64, springs: SpringMode, substeps: usize) -> EngineSettings {
     EngineSettings {
         dt,
@@ -72,35 +62,23 @@ const A: f64 = 1.0e-4;
 /// One body on one vertical spring to the ground (no contacts), released from a displacement
 /// A along the spring: y(t) = A cos(w t), w = sqrt(k/m).
 fn oscillator() -> Model {
-    Model {
-        name: "oscillator".into(),
-        bodies: vec![Body {
-            name: "mass".into(),
-            mass: M,
-            inertia: 1e-4,
-            half_width: 0.01,
-            half_height: 0.01,
-            locked_rotation: false,
-            reference: [0.0, 0.0, 0.0],
-        }],
-        springs: vec![Spring {
-            name: "k".into(),
-            body: 0,
-            point: Vector2::zeros(),
-            anchor: Anchor::Ground(Vector2::new(0.0, 0.05)),
-            k: K,
-            free_length: 0.05,
-        }],
-        contacts: vec![],
-        disc_speed: 0.0,
-        friction: Friction::Coulomb { mu: 0.0 },
-        slip: Slip::Centre,
-        pretension: 1.0,
-        initial: Initial {
-            start: Start::Reference,
-            perturbation: [0.0, A, 0.0, 0.0, 0.0, 0.0],
+    common::oscillator(K, M, Vector2::new(0.0, 1.0), A, false, 1e-4)
+}
+
+/// Run the oscillator on the engine with `set`, for `t_end`, sampled every `output_dt`.
+fn run_oscillator(set: &EngineSettings, t_end: f64, output_dt: f64, obs: &mut dyn Observer) {
+    let settings = Settings {
+        t_end,
+        solver: SolverSettings {
+            output_dt,
+            ..SolverSettings::default()
         },
-    }
+        engine: set.clone(),
+    };
+    Simulation::new(&oscillator())
+        .settings(settings)
+        .run(Backend::Engine, obs)
+        .unwrap();
 }
 
 /// Samples of (t, y, vy) of the first body.
@@ -108,7 +86,7 @@ fn oscillator() -> Model {
 struct Track(Vec<(f64, f64, f64)>);
 
 impl Observer for Track {
-    fn sample(&mut self, t: f64, s: &[f64], _: &[f64]) -> Result<(), String> {
+    fn sample(&mut self, t: f64, s: &[f64], _: &[f64]) -> std::io::Result<()> {
         self.0.push((t, s[1], s[4]));
         Ok(())
     }
@@ -117,7 +95,7 @@ impl Observer for Track {
 /// Max position and velocity error relative to the amplitude, against the exact solution.
 fn oscillator_error(set: &EngineSettings, t_end: f64, output_dt: f64) -> (f64, f64) {
     let mut tr = Track::default();
-    run_model(&oscillator(), set, t_end, output_dt, &mut tr).unwrap();
+    run_oscillator(set, t_end, output_dt, &mut tr);
     let w = (K / M).sqrt();
     let mut ey: f64 = 0.0;
     let mut ev: f64 = 0.0;
@@ -131,7 +109,7 @@ fn oscillator_error(set: &EngineSettings, t_end: f64, output_dt: f64) -> (f64, f
 /// Amplitude left (fraction of A) after `t_end`, from the last sample's position and velocity.
 fn amplitude_left(set: &EngineSettings, t_end: f64) -> f64 {
     let mut tr = Track::default();
-    run_model(&oscillator(), set, t_end, 1e-4, &mut tr).unwrap();
+    run_oscillator(set, t_end, 1e-4, &mut tr);
     let w = (K / M).sqrt();
     let &(_, y, v) = tr.0.last().unwrap();
     (y * y + (v / w) * (v / w)).sqrt() / A
@@ -268,7 +246,11 @@ fn contact_hook_gives_the_exact_spring_and_friction_force() {
                 spring: c.spring,
                 friction: m.friction,
             };
-            let (n, f) = law.forces(l, m.disc_speed);
+            let (n, f) = law.forces(&ContactKinematics {
+                l,
+                dl_dt: 0.0,
+                v_slip: m.disc_speed,
+            });
             let got = w.contact_forces()[j];
             assert!((got - n).abs() <= 1e-9 * n.abs().max(1.0), "N {got} vs {n}");
             assert!((got * 0.39 - f).abs() <= 1e-9 * f.abs().max(1.0));
@@ -326,13 +308,14 @@ fn no_rapier_contact_impulse_acts_between_pad_and_disc() {
     }
     // Control: with rapier's contacts left on, the same checks see rapier's contact act.
     // (Contact law switched off, so that only rapier's contact can stop the pad.)
+    #[derive(Debug)]
     struct Off;
     impl ContactLaw for Off {
-        fn forces(&self, _: f64, _: f64) -> (f64, f64) {
+        fn forces(&self, _: &ContactKinematics) -> (f64, f64) {
             (0.0, 0.0)
         }
     }
-    let laws: Vec<Box<dyn ContactLaw>> = vec![Box::new(Off), Box::new(Off)];
+    let laws: Vec<Arc<dyn ContactLaw>> = vec![Arc::new(Off), Arc::new(Off)];
     let mut w = EngineWorld::with_laws(m, &set, laws).unwrap();
     w.enable_rapier_contacts();
     w.set_state(&y);
@@ -401,12 +384,12 @@ fn the_step_loop_allocates_nothing_beyond_rapiers_own_two_per_step() {
 #[test]
 fn output_step_must_be_a_multiple_of_the_engine_step() {
     let sc = scene("case3", &[("engine.dt", 3e-7)]);
-    let e = squeal::engine::run(&sc, &mut squeal::run::Discard).unwrap_err();
+    let e = squeal::simulate(&sc, Backend::Engine, &mut squeal::run::Discard).unwrap_err();
     let msg = e.to_string();
     assert!(msg.contains("whole multiple"), "{msg}");
     let mut sc = scene("case3", &[]);
     sc.engine.substeps = 4;
-    let e = squeal::engine::run(&sc, &mut squeal::run::Discard).unwrap_err();
+    let e = squeal::simulate(&sc, Backend::Engine, &mut squeal::run::Discard).unwrap_err();
     assert!(e.to_string().contains("substeps"), "{e}");
 }
 
@@ -421,10 +404,18 @@ fn divergence_is_reported_with_time_and_state() {
             ("t_end", 5.0),
         ],
     );
-    match squeal::engine::run(&sc, &mut squeal::run::Discard) {
-        Err(squeal::RunError::Diverged { t, state, reason }) => {
-            println!("diverged at {t}: {reason}; {state}");
-            assert!(t > 0.0 && state.contains("pad: x ="));
+    match squeal::simulate(&sc, Backend::Engine, &mut squeal::run::Discard) {
+        Err(e @ squeal::RunError::Diverged { .. }) => {
+            let msg = e.to_string();
+            println!("{msg}");
+            let squeal::RunError::Diverged {
+                t, state, bodies, ..
+            } = e
+            else {
+                unreachable!()
+            };
+            assert!(t > 0.0 && state.len() == 6 && bodies == ["pad"]);
+            assert!(msg.contains("pad: x = ") && !msg.contains("e0"), "{msg}");
         }
         other => panic!("expected divergence, got {other:?}"),
     }
@@ -473,18 +464,19 @@ fn halving_the_engine_step_cuts_the_difference_by_3_or_more_on_case3() {
 #[test]
 fn a_user_contact_law_plugs_in() {
     /// Twice the paper's contact stiffness, no friction.
+    #[derive(Debug)]
     struct Stiff(squeal::laws::ContactSpring);
     impl ContactLaw for Stiff {
-        fn forces(&self, l: f64, _v: f64) -> (f64, f64) {
-            (2.0 * self.0.normal_force(l), 0.0)
+        fn forces(&self, k: &ContactKinematics) -> (f64, f64) {
+            (2.0 * self.0.normal_force(k.l), 0.0)
         }
     }
     let sc = scene("case3", &[]);
-    let laws: Vec<Box<dyn ContactLaw>> = sc
+    let laws: Vec<Arc<dyn ContactLaw>> = sc
         .model
         .contacts
         .iter()
-        .map(|c| Box::new(Stiff(c.spring)) as Box<dyn ContactLaw>)
+        .map(|c| Arc::new(Stiff(c.spring)) as Arc<dyn ContactLaw>)
         .collect();
     let mut w = EngineWorld::with_laws(&sc.model, &sc.engine, laws).unwrap();
     let y = squeal::mechanics::statics::initial_state(&sc.model).unwrap();
@@ -512,7 +504,7 @@ fn step_cost() {
         sc.engine.springs = springs;
         let mut best = f64::INFINITY;
         for _ in 0..3 {
-            let st = squeal::engine::run(&sc, &mut squeal::run::Discard).unwrap();
+            let st = squeal::simulate(&sc, Backend::Engine, &mut squeal::run::Discard).unwrap();
             best = best.min(st.wall_s / st.steps as f64);
         }
         println!(
@@ -547,8 +539,7 @@ fn step_cost() {
 /// model runs on the engine and agrees with the ODE like the paper's pad.
 #[test]
 fn engine_agrees_with_ode_on_the_two_pad_caliper() {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/caliper/two-pad.toml");
-    let s = Scene::load(&p).unwrap();
+    let s = Scene::load(&scene_path("caliper/two-pad.toml")).unwrap();
     check_agreement(&compare(&s, 5e-3).unwrap());
 }
 

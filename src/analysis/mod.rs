@@ -133,7 +133,7 @@ impl Statistics {
 }
 
 impl Observer for Statistics {
-    fn sample(&mut self, t: f64, _state: &[f64], forces: &[f64]) -> Result<(), String> {
+    fn sample(&mut self, t: f64, _state: &[f64], forces: &[f64]) -> std::io::Result<()> {
         if t < self.t_from {
             return Ok(());
         }

@@ -104,7 +104,7 @@ impl ForceBuffer {
 }
 
 impl Observer for ForceBuffer {
-    fn sample(&mut self, t: f64, _state: &[f64], forces: &[f64]) -> Result<(), String> {
+    fn sample(&mut self, t: f64, _state: &[f64], forces: &[f64]) -> std::io::Result<()> {
         if t < self.t_from {
             return Ok(());
         }

@@ -29,7 +29,7 @@
 use crate::laws::Friction;
 use crate::mechanics::statics;
 use crate::mechanics::System;
-use crate::model::{Model, BODY_DOF, MAX_CONTACTS};
+use crate::model::{Model, BODY_DOF};
 use nalgebra::{Complex, DMatrix, SMatrix, Schur};
 use serde::Serialize;
 
@@ -51,10 +51,8 @@ pub enum StabilityError {
     Equilibrium(#[from] statics::EquilibriumError),
     #[error("Schur decomposition did not converge in {MAX_SCHUR_ITERATIONS} iterations")]
     NoConvergence,
-    #[error("matrix of size {0} not supported (even sizes 2 to 18)")]
-    Size(usize),
-    #[error("non-finite Jacobian entry (row {0}, column {1})")]
-    NonFinite(usize, usize),
+    #[error("non-finite Jacobian entry (row {row}, column {column})")]
+    NonFinite { row: usize, column: usize },
 }
 
 /// The linearisation of a model about its static equilibrium with friction.
@@ -152,10 +150,12 @@ pub fn friction_equilibrium(
             Ok(e) => eq = e,
             Err(e) => {
                 let reached = mu * (k - 1) as f64 / CONTINUATION_STEPS as f64;
-                return Err(statics::EquilibriumError(format!(
-                    "{}; continuation from mu = 0 reached mu = {reached:.4} and failed at mu = {m:.4}: {}",
-                    direct.0, e.0
-                ))
+                return Err(statics::EquilibriumError::Continuation {
+                    direct: Box::new(direct),
+                    reached,
+                    failed_at: m,
+                    cause: Box::new(e),
+                }
                 .into());
             }
         }
@@ -169,14 +169,9 @@ pub fn linearise(model: &Model, friction: Friction) -> Result<Linearisation, Sta
     let sys = System::with_friction(model, friction);
     let coords = free_coords(model);
     // Hard switches frozen at their equilibrium state (as the statics decide them).
-    let mut l = [0.0; MAX_CONTACTS];
-    sys.contact_lengths(&eq.state, &mut l);
-    let engaged: Vec<bool> = model
-        .contacts
-        .iter()
-        .enumerate()
-        .map(|(j, c)| c.spring.gap(l[j]) < 0.0)
-        .collect();
+    let mut gaps = vec![None; model.contacts.len()];
+    sys.contact_gaps(&eq.state, &mut gaps);
+    let engaged: Vec<bool> = gaps.iter().map(|g| g.is_none_or(|g| g < 0.0)).collect();
     let mut f = vec![0.0; model.contacts.len()];
     sys.contact_forces(&eq.state, &engaged, &mut f);
     f.iter_mut().for_each(|v| *v /= model.pretension);
@@ -186,7 +181,7 @@ pub fn linearise(model: &Model, friction: Friction) -> Result<Linearisation, Sta
     for i in 0..2 * n {
         for j in 0..2 * n {
             if !a[(i, j)].is_finite() {
-                return Err(StabilityError::NonFinite(i, j));
+                return Err(StabilityError::NonFinite { row: i, column: j });
             }
         }
     }
@@ -271,12 +266,15 @@ macro_rules! eig_sizes {
                     .map(|s| s.complex_eigenvalues().iter().cloned().collect::<Vec<_>>())
                     .ok_or(StabilityError::NoConvergence)
             })*
-            n => Err(StabilityError::Size(n)),
+            _ => Schur::try_new($a.clone(), f64::EPSILON, MAX_SCHUR_ITERATIONS)
+                .map(|s| s.complex_eigenvalues().iter().cloned().collect::<Vec<_>>())
+                .ok_or(StabilityError::NoConvergence),
         }
     };
 }
 
-/// Complex eigenvalues of a square real matrix (size 1..=18: up to 3 bodies).
+/// Complex eigenvalues of a square real matrix (on the stack up to size 18, three bodies;
+/// heap-allocated beyond).
 ///
 /// An undamped second-order system's matrix `[[0, I], [K, 0]]` (exact zeros and identity,
 /// as [`linearise`] builds it for Coulomb friction) is solved in half size: s^2 = mu_k, the

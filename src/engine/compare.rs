@@ -28,7 +28,7 @@ impl Recorder {
 }
 
 impl Observer for Recorder {
-    fn sample(&mut self, t: f64, _state: &[f64], forces: &[f64]) -> Result<(), String> {
+    fn sample(&mut self, t: f64, _state: &[f64], forces: &[f64]) -> std::io::Result<()> {
         self.t.push(t);
         for (s, f) in self.forces.iter_mut().zip(forces) {
             s.push(*f);
@@ -170,7 +170,7 @@ pub fn diffs(
     tol: f64,
 ) -> Result<Vec<ContactDiff>, RunError> {
     if ode.t.len() != engine.t.len() {
-        return Err(RunError::Setup(format!(
+        return Err(RunError::Settings(format!(
             "the backends produced {} and {} samples",
             ode.t.len(),
             engine.t.len()

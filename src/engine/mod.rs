@@ -49,14 +49,14 @@
 
 pub mod compare;
 
-use crate::laws::{CompliantContact, ContactLaw};
+use crate::laws::{ContactKinematics, ContactLaw};
 use crate::model::{Anchor, Model, Slip, BODY_DOF};
-use crate::run::{Backend, Observer, RunError, RunStats, Sampler};
-use crate::scene::Scene;
-use crate::settings::{EngineSettings, SpringMode};
+use crate::run::{Backend, Diverged, Observer, RunError, RunStats, Sampler};
+use crate::settings::{EngineSettings, Settings, SpringMode};
 use rapier2d_f64::parry::query::PointQuery;
 use rapier2d_f64::parry::shape::Cuboid;
 use rapier2d_f64::prelude::*;
+use std::sync::Arc;
 
 /// Half-length of the disc colliders along x, m (the disc body is moved back by half of this
 /// whenever it has travelled that far, so the pads always stay over the colliders).
@@ -65,39 +65,31 @@ pub const DISC_HALF_LENGTH: f64 = 1.0e4;
 /// for a face at y = 0).
 pub const DISC_HALF_THICKNESS: f64 = 0.0625;
 
-/// Run `scene` on the engine backend, feeding every output sample to `obs`.
-///
-/// The samples are on the [`Sampler`] grid of `scene.solver.output_dt`, which must be a whole
-/// multiple of `scene.engine.dt` (the engine samples at its own steps, no interpolation).
-pub fn run(scene: &Scene, obs: &mut dyn Observer) -> Result<RunStats, RunError> {
-    run_model(
-        &scene.model,
-        &scene.engine,
-        scene.t_end,
-        scene.solver.output_dt,
-        obs,
-    )
-}
-
-/// Run `model` from its initial state (`model.initial`) for `t_end` seconds with the engine
-/// `settings`, sampling every `output_dt` (a whole multiple of `settings.dt`).
-pub fn run_model(
+/// Run `model` from the state `y0` (6 per body) for `settings.t_end` seconds with the engine
+/// settings, sampling every `settings.solver.output_dt` (a whole multiple of the engine step:
+/// the engine samples at its own steps, no interpolation).
+pub fn run(
     model: &Model,
-    settings: &EngineSettings,
-    t_end: f64,
-    output_dt: f64,
+    settings: &Settings,
+    y0: &[f64],
     obs: &mut dyn Observer,
 ) -> Result<RunStats, RunError> {
-    let per_sample = steps_per_sample(settings.dt, output_dt)?;
-    let y0 = crate::mechanics::statics::initial_state(model)
-        .map_err(|e| RunError::Setup(e.to_string()))?;
-    let mut w = EngineWorld::new(model, settings)?;
-    w.start(&y0)?;
+    let engine = &settings.engine;
+    let per_sample = steps_per_sample(engine.dt, settings.solver.output_dt)?;
+    if y0.len() != model.state_len() {
+        return Err(RunError::Settings(format!(
+            "initial state of {} components for {} bodies (6 each)",
+            y0.len(),
+            model.bodies.len()
+        )));
+    }
+    let mut w = EngineWorld::new(model, engine)?;
+    w.start(y0)?;
     let nc = model.contacts.len();
     let nb = model.bodies.len();
     let mut state = vec![0.0; BODY_DOF * nb];
     let mut forces = vec![0.0; nc];
-    let mut sampler = Sampler::new(t_end, output_dt);
+    let mut sampler = Sampler::new(settings.t_end, settings.solver.output_dt);
     let started = std::time::Instant::now();
     let emit = |w: &EngineWorld,
                 t: f64,
@@ -107,7 +99,7 @@ pub fn run_model(
      -> Result<(), RunError> {
         w.state(state);
         w.normalised_contact_forces(forces);
-        obs.sample(t, state, forces).map_err(RunError::Output)
+        Ok(obs.sample(t, state, forces)?)
     };
     while let Some(t) = sampler.next_time() {
         if t > 0.0 {
@@ -130,14 +122,14 @@ pub fn run_model(
 /// Engine steps per output sample: `output_dt / dt`, which must be a whole number.
 pub fn steps_per_sample(dt: f64, output_dt: f64) -> Result<u64, RunError> {
     if !(dt > 0.0 && dt.is_finite()) {
-        return Err(RunError::Setup(format!(
+        return Err(RunError::Settings(format!(
             "engine.dt must be positive and finite (got {dt})"
         )));
     }
     let r = output_dt / dt;
     let n = r.round();
     if n < 1.0 || (r - n).abs() > 1e-9 * n {
-        return Err(RunError::Setup(format!(
+        return Err(RunError::Settings(format!(
             "solver.output_dt = {output_dt:e} s is not a whole multiple of engine.dt = {dt:e} s \
              (ratio {r}): the engine backend samples at its own steps; choose an output step \
              that is a multiple of the engine step"
@@ -191,7 +183,7 @@ pub struct EngineWorld {
     locked: Vec<bool>,
     springs: Vec<HookSpring>,
     contacts: Vec<HookContact>,
-    laws: Vec<Box<dyn ContactLaw>>,
+    laws: Vec<Arc<dyn ContactLaw>>,
     slip: Slip,
     pretension: f64,
     /// Resultant force and moment about the centre on each body from the hook, at the current
@@ -211,42 +203,38 @@ pub struct EngineWorld {
 }
 
 impl EngineWorld {
-    /// The world of `model` with the paper's contact law at every contact.
+    /// The world of `model`, each contact with its own law (`Contact::law`; the paper's law
+    /// takes the model's friction).
     pub fn new(model: &Model, settings: &EngineSettings) -> Result<EngineWorld, RunError> {
         let laws = model
             .contacts
             .iter()
-            .map(|c| {
-                Box::new(CompliantContact {
-                    spring: c.spring,
-                    friction: model.friction,
-                }) as Box<dyn ContactLaw>
-            })
+            .map(|c| c.law_with(model.friction))
             .collect();
         Self::with_laws(model, settings, laws)
     }
 
-    /// The world of `model` with one contact law per contact (in model order).
+    /// The world of `model` with these contact laws instead, one per contact (in model order).
     pub fn with_laws(
         model: &Model,
         settings: &EngineSettings,
-        laws: Vec<Box<dyn ContactLaw>>,
+        laws: Vec<Arc<dyn ContactLaw>>,
     ) -> Result<EngineWorld, RunError> {
         if laws.len() != model.contacts.len() {
-            return Err(RunError::Setup(format!(
+            return Err(RunError::Settings(format!(
                 "{} contact laws for {} contacts",
                 laws.len(),
                 model.contacts.len()
             )));
         }
         if !(settings.dt > 0.0 && settings.dt.is_finite()) {
-            return Err(RunError::Setup(format!(
+            return Err(RunError::Settings(format!(
                 "engine.dt must be positive and finite (got {})",
                 settings.dt
             )));
         }
         if settings.springs == SpringMode::Force && settings.substeps != 1 {
-            return Err(RunError::Setup(format!(
+            return Err(RunError::Settings(format!(
                 "engine.substeps = {} with springs = \"force\": hand-applied forces are held \
                  over the substeps, which is not symplectic and gains energy; substeps apply \
                  to springs = \"joint\" only (use 1 and a smaller engine.dt instead)",
@@ -492,7 +480,14 @@ impl EngineWorld {
                 Slip::Centre => v.x,
                 Slip::ContactPoint => v.x - rb.angvel() * r.y,
             };
-            let (n, t) = self.laws[j].forces(l, v_disc.x - vx);
+            // The contact point's velocity along the face normal (the disc moves along x).
+            let dl_dt = c.normal * (v.y + rb.angvel() * r.x);
+            let kin = ContactKinematics {
+                l,
+                dl_dt,
+                v_slip: v_disc.x - vx,
+            };
+            let (n, t) = self.laws[j].forces(&kin);
             let f = Vector::new(t, c.normal * n);
             let ld = &mut self.loads[c.body];
             ld[0] += f.x;
@@ -505,7 +500,7 @@ impl EngineWorld {
         self.fresh = true;
         let finite = self.loads.iter().flatten().all(|x| x.is_finite());
         if !finite {
-            return Err(self.diverged("non-finite force from the hook"));
+            return Err(self.diverged(Diverged::NonFinite));
         }
         Ok(())
     }
@@ -540,14 +535,14 @@ impl EngineWorld {
             d.set_translation(Vector::new(p.x - shift * p.x.signum(), p.y), true);
         }
         if !self.world.quarantine().is_empty() {
-            return Err(self.diverged("rapier quarantined a body with non-finite state"));
+            return Err(self.diverged(Diverged::Quarantined));
         }
         for (b, &h) in self.bodies.iter().enumerate() {
             let rb = &self.world.bodies[h];
             let p = rb.translation();
             let v = rb.linvel();
             if !(p.x + p.y + v.x + v.y + rb.angvel()).is_finite() {
-                return Err(self.diverged("non-finite state"));
+                return Err(self.diverged(Diverged::NonFinite));
             }
             // Unwrap the angle (the change per step is far below pi).
             let a = rb.rotation().angle();
@@ -563,14 +558,10 @@ impl EngineWorld {
         self.evaluate()
     }
 
-    fn diverged(&self, reason: &str) -> RunError {
+    fn diverged(&self, reason: Diverged) -> RunError {
         let mut y = vec![0.0; BODY_DOF * self.bodies.len()];
         self.raw_state(&mut y);
-        RunError::Diverged {
-            t: self.time(),
-            reason: reason.to_string(),
-            state: crate::ode::describe_state(&self.model, &y),
-        }
+        RunError::diverged(&self.model, self.time(), reason, &y)
     }
 
     /// Engine time: steps times dt.

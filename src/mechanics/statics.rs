@@ -3,13 +3,64 @@
 
 use crate::laws::Friction;
 use crate::mechanics::System;
-use crate::model::{Model, Start, BODY_DOF, MAX_BODIES, MAX_CONTACTS};
+use crate::model::{Model, Start, BODY_DOF};
+use crate::text::readable;
 use nalgebra::{DMatrix, DVector};
 
-/// An equilibrium that Newton's method could not reach.
-#[derive(Debug, Clone, thiserror::Error)]
-#[error("static equilibrium not found: {0}")]
-pub struct EquilibriumError(pub String);
+/// An equilibrium that could not be found, with what was seen on the way.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EquilibriumError {
+    /// Newton's method stalled with this residual (relative to the pretension).
+    #[error("static equilibrium not found: residual {} of the pretension after {iterations} Newton iterations", readable(*.residual))]
+    Residual { residual: f64, iterations: usize },
+    /// The stiffness matrix was singular at a Newton iteration.
+    #[error("static equilibrium not found: singular stiffness matrix at iteration {iteration}")]
+    Singular { iteration: usize },
+    /// No set of engaged hard contacts is consistent with its own equilibrium.
+    #[error("static equilibrium not found: no consistent set of engaged hard contacts ({}): the equilibrium sits at a contact switch; use the smooth switch or start = \"reference\"", .changes.iter().map(|c| c.to_string()).collect::<Vec<_>>().join("; "))]
+    ActiveSet { changes: Vec<ActiveSetChange> },
+    /// Held as plain springs, some contacts would have to pull: no rest position on the disc.
+    #[error("{cause}; held as plain springs, the contacts balance only if {}: a contact cannot pull, so the pad has no rest position on the disc here", .pulls.iter().map(|(c, f)| format!("contact `{c}` pulls with {} N", readable(*f))).collect::<Vec<_>>().join(" and "))]
+    ContactsPull {
+        cause: Box<EquilibriumError>,
+        /// Contact name and the pull (N) it would need.
+        pulls: Vec<(String, f64)>,
+    },
+    /// Direct Newton failed, and so did continuation in mu from the frictionless state.
+    #[error("{direct}; continuation from mu = 0 reached mu = {} and failed at mu = {}: {cause}", readable(*.reached), readable(*.failed_at))]
+    Continuation {
+        direct: Box<EquilibriumError>,
+        reached: f64,
+        failed_at: f64,
+        cause: Box<EquilibriumError>,
+    },
+}
+
+/// One change of the hard-contact active set that made it inconsistent.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ActiveSetChange {
+    /// Engaged, the contact would pull with this force (N).
+    Pulls { contact: String, force: f64 },
+    /// Released, the contact would penetrate by this depth (m).
+    Penetrates { contact: String, depth: f64 },
+}
+
+impl std::fmt::Display for ActiveSetChange {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ActiveSetChange::Pulls { contact, force } => write!(
+                f,
+                "engaged, contact `{contact}` would pull with {} N",
+                readable(*force)
+            ),
+            ActiveSetChange::Penetrates { contact, depth } => write!(
+                f,
+                "released, contact `{contact}` would penetrate by {} m",
+                readable(*depth)
+            ),
+        }
+    }
+}
 
 /// Result of an equilibrium solve: the state (at rest) and the largest force or moment
 /// residual relative to the pretension (moments divided by the body's half diagonal).
@@ -43,7 +94,7 @@ fn residual(
     scale: &[f64],
     engaged: &[bool],
 ) -> DVector<f64> {
-    let mut q = [0.0; 3 * MAX_BODIES];
+    let mut q = vec![0.0; 3 * sys.model().bodies.len()];
     sys.loads(y, engaged, &mut q);
     DVector::from_iterator(
         coords.len(),
@@ -73,34 +124,33 @@ pub fn equilibrium_from(
 ) -> Result<Equilibrium, EquilibriumError> {
     let sys = System::with_friction(model, friction);
     let nc = model.contacts.len();
-    let mut engaged = [true; MAX_CONTACTS];
+    let mut engaged = vec![true; nc];
     let tol = 1e-9 * model.pretension;
-    let mut seen: Vec<[bool; MAX_CONTACTS]> = Vec::new();
-    let mut why = String::new();
+    let mut seen: Vec<Vec<bool>> = Vec::new();
+    let mut changes = Vec::new();
+    let mut gaps = vec![None; nc];
+    let mut held = vec![0.0; nc];
     for _pass in 0..=2 * nc {
-        seen.push(engaged);
+        seen.push(engaged.clone());
         let eq = newton(&sys, &engaged, start).map_err(|e| diagnose(model, friction, start, e))?;
-        let mut l = [0.0; MAX_CONTACTS];
-        sys.contact_lengths(&eq.state, &mut l);
+        sys.contact_gaps(&eq.state, &mut gaps);
+        // The normal force each contact would carry engaged (k (L - l) for the paper's law).
+        sys.contact_forces(&eq.state, &vec![true; nc], &mut held);
         let mut consistent = true;
         for (j, c) in model.contacts.iter().enumerate() {
-            if c.spring.switch != crate::laws::Switch::Hard {
-                continue;
-            }
-            let elastic = c.spring.k * (c.spring.free_length - l[j]);
-            if engaged[j] && elastic < -tol {
-                why += &format!(
-                    "engaged, contact `{}` would pull with {:.3e} N; ",
-                    c.name, -elastic
-                );
+            let Some(gap) = gaps[j] else { continue };
+            if engaged[j] && held[j] < -tol {
+                changes.push(ActiveSetChange::Pulls {
+                    contact: c.name.clone(),
+                    force: -held[j],
+                });
                 engaged[j] = false;
                 consistent = false;
-            } else if !engaged[j] && elastic > tol {
-                why += &format!(
-                    "released, contact `{}` would penetrate by {:.3e} m; ",
-                    c.name,
-                    elastic / c.spring.k
-                );
+            } else if !engaged[j] && held[j] > tol {
+                changes.push(ActiveSetChange::Penetrates {
+                    contact: c.name.clone(),
+                    depth: -gap,
+                });
                 engaged[j] = true;
                 consistent = false;
             }
@@ -112,13 +162,10 @@ pub fn equilibrium_from(
             break;
         }
     }
-    Err(EquilibriumError(format!(
-        "no consistent set of engaged hard contacts ({}the equilibrium sits at a contact switch: use the smooth switch or start = \"reference\")",
-        why
-    )))
+    Err(EquilibriumError::ActiveSet { changes })
 }
 
-/// Explain a failed solve: if the model with every contact held as a linear spring (no
+/// Explain a failed solve: if the model with every paper contact held as a linear spring (no
 /// switch) has an equilibrium in which some contact pulls, no equilibrium with contact loss
 /// exists (the smooth switch can pull at most about 0.14 k/sigma).
 fn diagnose(
@@ -132,32 +179,27 @@ fn diagnose(
         c.spring.switch = crate::laws::Switch::Hard;
     }
     let sys = System::with_friction(&linear, friction);
-    let Ok(eq) = newton(&sys, &[true; MAX_CONTACTS], start) else {
+    let nc = model.contacts.len();
+    let all = vec![true; nc];
+    let Ok(eq) = newton(&sys, &all, start) else {
         return e;
     };
-    let mut l = [0.0; MAX_CONTACTS];
-    sys.contact_lengths(&eq.state, &mut l);
-    let pulls: Vec<String> = linear
+    let mut n = vec![0.0; nc];
+    sys.contact_forces(&eq.state, &all, &mut n);
+    let pulls: Vec<(String, f64)> = linear
         .contacts
         .iter()
         .enumerate()
-        .filter(|(j, c)| c.spring.k * (c.spring.free_length - l[*j]) < 0.0)
-        .map(|(j, c)| {
-            format!(
-                "contact `{}` pulls with {:.3e} N",
-                c.name,
-                c.spring.k * (l[j] - c.spring.free_length)
-            )
-        })
+        .filter(|&(j, _)| n[j] < 0.0)
+        .map(|(j, c)| (c.name.clone(), -n[j]))
         .collect();
     if pulls.is_empty() {
         return e;
     }
-    EquilibriumError(format!(
-        "{}; held as plain springs, the contacts balance only if {}: a contact cannot pull, so the pad has no rest position on the disc here",
-        e.0,
-        pulls.join(" and ")
-    ))
+    EquilibriumError::ContactsPull {
+        cause: Box::new(e),
+        pulls,
+    }
 }
 
 /// Newton's method from `start` with the hard contacts frozen at `engaged`.
@@ -196,9 +238,10 @@ fn newton(sys: &System, engaged: &[bool], start: &[f64]) -> Result<Equilibrium, 
                 / (2.0 * h);
             jac.set_column(c, &d);
         }
-        let dx = jac.lu().solve(&(-&r)).ok_or_else(|| {
-            EquilibriumError(format!("singular stiffness matrix at iteration {it}"))
-        })?;
+        let dx = jac
+            .lu()
+            .solve(&(-&r))
+            .ok_or(EquilibriumError::Singular { iteration: it })?;
         // Backtrack if the full Newton step makes the residual worse (contact switching);
         // stop when no step improves it (the round-off floor, about 1e-13 P0).
         let mut lambda = 1.0;
@@ -223,9 +266,10 @@ fn newton(sys: &System, engaged: &[bool], start: &[f64]) -> Result<Equilibrium, 
     }
     let res = norm(&r);
     if !(res < 1e-9) {
-        return Err(EquilibriumError(format!(
-            "residual {res:.3e} of the pretension after {it} Newton iterations"
-        )));
+        return Err(EquilibriumError::Residual {
+            residual: res,
+            iterations: it,
+        });
     }
     Ok(Equilibrium {
         state: y,

@@ -1,17 +1,23 @@
 //! The equations of motion (paper eq. 4) as a first-order system on the model's state:
 //! closed-form kinematics of each body, forces from `laws`, accelerations by Newton-Euler.
 
-use crate::laws::Friction;
-use crate::model::{Anchor, Model, Slip, BODY_DOF, MAX_BODIES, MAX_CONTACTS};
+use crate::laws::{ContactKinematics, Friction};
+use crate::model::{Anchor, Contact, Law, Model, Slip, BODY_DOF};
 use nalgebra::Vector2;
+
+/// Body counts up to this keep their frames in a stack array (the paper's pad, the prior
+/// particle, the bundled caliper); larger models use a heap buffer per evaluation.
+const FAST_BODIES: usize = 3;
 
 /// The model's right-hand side, with per-body constants precomputed.
 #[derive(Clone, Debug)]
 pub struct System<'m> {
     model: &'m Model,
-    inv_mass: [f64; MAX_BODIES],
-    inv_inertia: [f64; MAX_BODIES],
+    inv_mass: Vec<f64>,
+    inv_inertia: Vec<f64>,
     friction: Friction,
+    /// False with friction switched off: a custom contact law's tangential force is dropped.
+    slide: bool,
 }
 
 /// Pose of one body: centre, cos and sin of its angle, and the velocities friction needs.
@@ -22,6 +28,7 @@ struct Frame {
     c: f64,
     s: f64,
     vx: f64,
+    vy: f64,
     w: f64,
 }
 
@@ -36,6 +43,7 @@ impl Frame {
             c,
             s,
             vx: y[o + 3],
+            vy: y[o + 4],
             w: y[o + 5],
         }
     }
@@ -58,24 +66,25 @@ impl<'m> System<'m> {
         Self::with_friction(model, model.friction)
     }
 
-    /// The system of `model` with another friction law (e.g. off, for frictionless statics).
+    /// The system of `model` with another friction law for the paper's contacts (e.g. off,
+    /// for frictionless statics; a custom law keeps its own friction unless it is off).
     pub fn with_friction(model: &'m Model, friction: Friction) -> Self {
-        assert!(model.bodies.len() <= MAX_BODIES && model.contacts.len() <= MAX_CONTACTS);
-        let mut inv_mass = [0.0; MAX_BODIES];
-        let mut inv_inertia = [0.0; MAX_BODIES];
-        for (b, body) in model.bodies.iter().enumerate() {
-            inv_mass[b] = 1.0 / body.mass;
-            inv_inertia[b] = if body.locked_rotation {
-                0.0
-            } else {
-                1.0 / body.inertia
-            };
-        }
         System {
             model,
-            inv_mass,
-            inv_inertia,
+            inv_mass: model.bodies.iter().map(|b| 1.0 / b.mass).collect(),
+            inv_inertia: model
+                .bodies
+                .iter()
+                .map(|b| {
+                    if b.locked_rotation {
+                        0.0
+                    } else {
+                        1.0 / b.inertia
+                    }
+                })
+                .collect(),
             friction,
+            slide: !friction.is_off(),
         }
     }
 
@@ -84,49 +93,94 @@ impl<'m> System<'m> {
         self.model
     }
 
-    /// Every body's frame at state `y` (one sin_cos per body, however many points it holds).
-    #[inline]
-    fn frames(&self, y: &[f64]) -> [Frame; MAX_BODIES] {
-        let mut fr = [Frame::default(); MAX_BODIES];
-        for (b, f) in fr.iter_mut().enumerate().take(self.model.bodies.len()) {
-            *f = Frame::at(y, b);
+    /// Every body's frame at state `y` (one sin_cos per body, however many points it holds),
+    /// handed to `f`: on the stack up to [`FAST_BODIES`] bodies.
+    #[inline(always)]
+    fn with_frames<R>(&self, y: &[f64], f: impl FnOnce(&[Frame]) -> R) -> R {
+        let nb = self.model.bodies.len();
+        if nb <= FAST_BODIES {
+            let mut fr = [Frame::default(); FAST_BODIES];
+            for (b, fb) in fr.iter_mut().enumerate().take(nb) {
+                *fb = Frame::at(y, b);
+            }
+            f(&fr[..nb])
+        } else {
+            let fr: Vec<Frame> = (0..nb).map(|b| Frame::at(y, b)).collect();
+            f(&fr)
         }
-        fr
+    }
+
+    /// Contact `ct`'s lever arm and (normal, tangential) force on its body with frame `f`,
+    /// hard switches frozen at `engaged`: the one place every consumer evaluates a contact.
+    #[inline(always)]
+    fn contact(&self, ct: &Contact, f: &Frame, engaged: bool) -> (Vector2<f64>, f64, f64) {
+        let m = self.model;
+        let (p, r) = f.point(ct.point);
+        let l = ct.face.length(p.y);
+        let vx = match m.slip {
+            Slip::Centre => f.vx,
+            Slip::ContactPoint => f.vx - f.w * r.y,
+        };
+        match &ct.law {
+            Law::Paper => {
+                let n = ct.spring.normal_force_frozen(l, engaged);
+                (r, n, self.friction.mu(m.disc_speed - vx) * n)
+            }
+            Law::Custom(law) => {
+                let kin = ContactKinematics {
+                    l,
+                    dl_dt: ct.face.normal * (f.vy + f.w * r.x),
+                    v_slip: m.disc_speed - vx,
+                };
+                let (n, t) = law.0.forces_frozen(&kin, engaged);
+                (r, n, if self.slide { t } else { 0.0 })
+            }
+        }
     }
 
     /// Spring length of each contact at state `y`.
     #[inline]
     pub fn contact_lengths(&self, y: &[f64], out: &mut [f64]) {
-        let fr = self.frames(y);
-        for (j, ct) in self.model.contacts.iter().enumerate() {
-            let (p, _) = fr[ct.body].point(ct.point);
-            out[j] = ct.face.length(p.y);
-        }
+        self.with_frames(y, |fr| {
+            for (j, ct) in self.model.contacts.iter().enumerate() {
+                let (p, _) = fr[ct.body].point(ct.point);
+                out[j] = ct.face.length(p.y);
+            }
+        })
+    }
+
+    /// Event gap of each contact's law at state `y` (`None`: no jump, no events).
+    pub fn contact_gaps(&self, y: &[f64], out: &mut [Option<f64>]) {
+        self.with_frames(y, |fr| {
+            for (j, ct) in self.model.contacts.iter().enumerate() {
+                let (p, _) = fr[ct.body].point(ct.point);
+                out[j] = ct.gap(ct.face.length(p.y));
+            }
+        })
     }
 
     /// Normal force of each contact at state `y` (N), hard switches frozen at `engaged`.
     #[inline]
     pub fn contact_forces(&self, y: &[f64], engaged: &[bool], out: &mut [f64]) {
-        let fr = self.frames(y);
-        for (j, ct) in self.model.contacts.iter().enumerate() {
-            let (p, _) = fr[ct.body].point(ct.point);
-            out[j] = ct
-                .spring
-                .normal_force_frozen(ct.face.length(p.y), engaged[j]);
-        }
+        self.with_frames(y, |fr| {
+            for (j, ct) in self.model.contacts.iter().enumerate() {
+                out[j] = self.contact(ct, &fr[ct.body], engaged[j]).1;
+            }
+        })
     }
 
     /// Generalised forces (Fx, Fy, moment) on every body at state `y`, written into `out`
-    /// (3 per body). Hard switches are frozen at `engaged` (see `laws::ContactSpring`).
+    /// (3 per body). Hard switches are frozen at `engaged` (see `laws::ContactLaw`).
+    #[inline]
     pub fn loads(&self, y: &[f64], engaged: &[bool], out: &mut [f64]) {
+        self.with_frames(y, |fr| self.assemble(fr, engaged, out))
+    }
+
+    /// Load assembly on the frames `fr`.
+    #[inline(always)]
+    fn assemble(&self, fr: &[Frame], engaged: &[bool], out: &mut [f64]) {
         let m = self.model;
-        let nb = m.bodies.len();
-        // Built in place (not through `frames`): 38.7 vs 43.8 ns per RHS in one bench run each.
-        let mut fr = [Frame::default(); MAX_BODIES];
-        for (b, f) in fr.iter_mut().enumerate().take(nb) {
-            *f = Frame::at(y, b);
-        }
-        out[..3 * nb].fill(0.0);
+        out[..3 * fr.len()].fill(0.0);
         // Support springs (paper eq. 2), reaction on the anchoring body if any.
         for s in &m.springs {
             let (p, r) = fr[s.body].point(s.point);
@@ -151,16 +205,8 @@ impl<'m> System<'m> {
         }
         // Contact springs (eqs. 5, 6) and friction (eq. 3) at the contact points.
         for (j, ct) in m.contacts.iter().enumerate() {
-            let f = &fr[ct.body];
-            let (p, r) = f.point(ct.point);
-            let n = ct
-                .spring
-                .normal_force_frozen(ct.face.length(p.y), engaged[j]);
-            let vx = match m.slip {
-                Slip::Centre => f.vx,
-                Slip::ContactPoint => f.vx - f.w * r.y,
-            };
-            let force = Vector2::new(self.friction.mu(m.disc_speed - vx) * n, ct.face.normal * n);
+            let (r, n, t) = self.contact(ct, &fr[ct.body], engaged[j]);
+            let force = Vector2::new(t, ct.face.normal * n);
             let o = 3 * ct.body;
             out[o] += force.x;
             out[o + 1] += force.y;
@@ -172,9 +218,20 @@ impl<'m> System<'m> {
     #[inline]
     pub fn derivative(&self, y: &[f64], engaged: &[bool], dy: &mut [f64]) {
         let nb = self.model.bodies.len();
-        let mut q = [0.0; 3 * MAX_BODIES];
-        self.loads(y, engaged, &mut q);
-        for b in 0..nb {
+        if nb <= FAST_BODIES {
+            let mut q = [0.0; 3 * FAST_BODIES];
+            self.loads(y, engaged, &mut q);
+            self.accelerate(y, &q, dy);
+        } else {
+            let mut q = vec![0.0; 3 * nb];
+            self.loads(y, engaged, &mut q);
+            self.accelerate(y, &q, dy);
+        }
+    }
+
+    #[inline(always)]
+    fn accelerate(&self, y: &[f64], q: &[f64], dy: &mut [f64]) {
+        for b in 0..self.model.bodies.len() {
             let o = BODY_DOF * b;
             dy[o] = y[o + 3];
             dy[o + 1] = y[o + 4];

@@ -8,71 +8,90 @@ mod integrator;
 use crate::mechanics::System;
 pub use integrator::{Dopri5, Options, Rk4, Stats, StepError, Stepper};
 
-use crate::model::{BODY_DOF, MAX_BODIES, MAX_CONTACTS};
-use crate::run::{Backend, Observer, RunError, RunStats, Sampler};
-use crate::scene::Scene;
-use crate::settings::Method;
+use crate::model::{Model, BODY_DOF, MAX_BODIES};
+use crate::run::{Backend, Diverged, Observer, RunError, RunStats, Sampler};
+use crate::settings::{Method, Settings};
 use nalgebra::SVector;
 
-/// Run `scene` on the ODE backend, feeding every output sample to `obs`.
-pub fn run(scene: &Scene, obs: &mut dyn Observer) -> Result<RunStats, RunError> {
-    let y0 = crate::mechanics::statics::initial_state(&scene.model)
-        .map_err(|e| RunError::Setup(e.to_string()))?;
-    match scene.model.bodies.len() {
-        1 => run_n::<{ BODY_DOF }>(scene, &y0, obs),
-        2 => run_n::<{ 2 * BODY_DOF }>(scene, &y0, obs),
-        3 => run_n::<{ 3 * BODY_DOF }>(scene, &y0, obs),
-        n => Err(RunError::Setup(format!(
-            "{n} bodies: the ODE backend handles 1 to {MAX_BODIES}"
-        ))),
+/// Run `model` from the state `y0` (6 per body) on the ODE backend with `settings`, feeding
+/// every output sample to `obs`.
+///
+/// The state is a fixed-size vector, one instantiation per body count from 1 to
+/// [`MAX_BODIES`], so every model integrates on the stack with no allocation per step.
+pub fn run(
+    model: &Model,
+    settings: &Settings,
+    y0: &[f64],
+    obs: &mut dyn Observer,
+) -> Result<RunStats, RunError> {
+    if y0.len() != model.state_len() {
+        return Err(RunError::Settings(format!(
+            "initial state of {} components for {} bodies (6 each)",
+            y0.len(),
+            model.bodies.len()
+        )));
     }
+    macro_rules! by_bodies {
+        ($($n:literal),*) => {
+            match model.bodies.len() {
+                $($n => run_n::<{ $n * BODY_DOF }>(model, settings, y0, obs),)*
+                n => Err(RunError::Settings(format!(
+                    "{n} bodies: the ODE backend handles 1 to {MAX_BODIES}"
+                ))),
+            }
+        };
+    }
+    by_bodies!(1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16)
 }
 
-/// Hard-switch contact state: which contacts are engaged, decided by the sign of their gap.
-fn engaged_at(sys: &System, y: &[f64], engaged: &mut [bool; MAX_CONTACTS]) {
-    let mut l = [0.0; MAX_CONTACTS];
-    sys.contact_lengths(y, &mut l);
-    for (j, c) in sys.model().contacts.iter().enumerate() {
-        engaged[j] = c.spring.gap(l[j]) < 0.0;
+/// Hard-switch contact state: which contacts are engaged, decided by the sign of their gap
+/// (a contact whose law has no jump counts as engaged; its `engaged` flag is unused).
+fn engaged_at(sys: &System, y: &[f64], gaps: &mut [Option<f64>], engaged: &mut [bool]) {
+    sys.contact_gaps(y, gaps);
+    for (e, g) in engaged.iter_mut().zip(gaps.iter()) {
+        *e = g.is_none_or(|g| g < 0.0);
     }
 }
 
 fn run_n<const N: usize>(
-    scene: &Scene,
+    model: &Model,
+    settings: &Settings,
     y0: &[f64],
     obs: &mut dyn Observer,
 ) -> Result<RunStats, RunError> {
-    let model = &scene.model;
+    let solver = &settings.solver;
     let sys = System::new(model);
     let y0 = SVector::<f64, N>::from_column_slice(y0);
     let opts = Options {
-        rtol: scene.solver.rtol,
-        atol: scene.solver.atol,
-        max_steps: scene.solver.max_steps,
+        rtol: solver.rtol,
+        atol: solver.atol,
+        max_steps: solver.max_steps,
         ..Options::default()
     };
     let started = std::time::Instant::now();
-    let mut engaged = [true; MAX_CONTACTS];
-    engaged_at(&sys, y0.as_slice(), &mut engaged);
-    let hard = model.has_hard_contacts();
-    let mut sampler = Sampler::new(scene.t_end, scene.solver.output_dt);
-    let stats = match scene.solver.method {
+    let nc = model.contacts.len();
+    let mut ev = Events {
+        engaged: vec![true; nc],
+        gaps: vec![None; nc],
+        hard: model.has_hard_contacts(),
+    };
+    engaged_at(&sys, y0.as_slice(), &mut ev.gaps, &mut ev.engaged);
+    let mut sampler = Sampler::new(settings.t_end, solver.output_dt);
+    let stats = match solver.method {
         Method::Dopri5 => drive(
             &sys,
             Dopri5::new(0.0, y0, opts),
-            &mut engaged,
-            hard,
+            &mut ev,
             &mut sampler,
-            scene.t_end,
+            settings.t_end,
             obs,
         )?,
         Method::Rk4 => drive(
             &sys,
-            Rk4::new(0.0, y0, scene.solver.dt, opts),
-            &mut engaged,
-            hard,
+            Rk4::new(0.0, y0, solver.dt, opts),
+            &mut ev,
             &mut sampler,
-            scene.t_end,
+            settings.t_end,
             obs,
         )?,
     };
@@ -85,13 +104,27 @@ fn run_n<const N: usize>(
     })
 }
 
+/// The hard contacts' event state during a run.
+struct Events {
+    /// Which contacts are engaged (frozen for the RHS within a step).
+    engaged: Vec<bool>,
+    /// Scratch for the contacts' gaps.
+    gaps: Vec<Option<f64>>,
+    /// Whether any contact has a jump to locate.
+    hard: bool,
+}
+
 /// Gap of contact `j` (l - L) on the stepper's dense output at time `t`.
-fn gap_at<const N: usize, S: Stepper<N>>(sys: &System, st: &S, j: usize, t: f64) -> f64 {
+fn gap_at<const N: usize, S: Stepper<N>>(
+    sys: &System,
+    st: &S,
+    j: usize,
+    t: f64,
+    gaps: &mut [Option<f64>],
+) -> f64 {
     let y = st.dense(t);
-    let c = &sys.model().contacts[j];
-    let mut l = [0.0; MAX_CONTACTS];
-    sys.contact_lengths(y.as_slice(), &mut l);
-    c.spring.gap(l[j])
+    sys.contact_gaps(y.as_slice(), gaps);
+    gaps[j].expect("events only for contacts with a gap")
 }
 
 /// Points per step at which a hard contact's gap is checked on the dense output (the end
@@ -109,10 +142,11 @@ fn locate<const N: usize, S: Stepper<N>>(
     st: &S,
     j: usize,
     engaged: bool,
+    gaps: &mut [Option<f64>],
 ) -> Option<f64> {
     // Normalise so that "after" the event g > 0.
     let sgn = if engaged { 1.0 } else { -1.0 };
-    let g = |t: f64| sgn * gap_at(sys, st, j, t);
+    let mut g = |t: f64| sgn * gap_at(sys, st, j, t, gaps);
     let (t0, t1) = (st.t_prev(), st.t());
     let mut a = t0;
     let mut ga = g(a);
@@ -166,63 +200,58 @@ fn locate<const N: usize, S: Stepper<N>>(
 fn drive<const N: usize, S: Stepper<N>>(
     sys: &System,
     mut st: S,
-    engaged: &mut [bool; MAX_CONTACTS],
-    hard: bool,
+    ev: &mut Events,
     sampler: &mut Sampler,
     t_end: f64,
     obs: &mut dyn Observer,
 ) -> Result<Stats, RunError> {
     let model = sys.model();
     let nc = model.contacts.len();
-    let mut forces = [0.0; MAX_CONTACTS];
+    let mut forces = vec![0.0; nc];
+    let mut frozen = vec![true; nc];
     let p0 = model.pretension;
     let mut emit = |t: f64,
                     y: &SVector<f64, N>,
-                    engaged: &[bool; MAX_CONTACTS],
+                    engaged: &[bool],
                     obs: &mut dyn Observer|
      -> Result<(), RunError> {
         sys.contact_forces(y.as_slice(), engaged, &mut forces);
-        for f in forces.iter_mut().take(nc) {
+        for f in forces.iter_mut() {
             *f /= p0;
         }
-        obs.sample(t, y.as_slice(), &forces[..nc])
-            .map_err(RunError::Output)
+        Ok(obs.sample(t, y.as_slice(), &forces)?)
     };
     // The first sample is the initial state.
     if sampler.next_time().is_some_and(|t| t <= 0.0) {
         let y = *st.y();
-        emit(0.0, &y, engaged, obs)?;
+        emit(0.0, &y, &ev.engaged, obs)?;
         sampler.advance();
     }
     while st.t() < t_end {
-        let frozen = *engaged;
+        frozen.copy_from_slice(&ev.engaged);
+        let frozen = &frozen[..];
         let mut f = |_t: f64, y: &SVector<f64, N>| {
             let mut dy = SVector::<f64, N>::zeros();
-            sys.derivative(y.as_slice(), &frozen, dy.as_mut_slice());
+            sys.derivative(y.as_slice(), frozen, dy.as_mut_slice());
             dy
         };
         st.step(&mut f, t_end).map_err(|e| {
-            let t = match &e {
-                StepError::StepSizeUnderflow { t, .. }
-                | StepError::TooManySteps { t, .. }
-                | StepError::NonFinite { t } => *t,
+            let (t, reason) = match e {
+                StepError::StepSizeUnderflow { t, h } => (t, Diverged::StepSizeUnderflow { h }),
+                StepError::TooManySteps { t, steps } => {
+                    (t, Diverged::TooManySteps { max_steps: steps })
+                }
+                StepError::NonFinite { t } => (t, Diverged::NonFinite),
             };
-            let mut reason = e.to_string();
-            if let Some(hint) = sticking_hint(model, st.y().as_slice()) {
-                reason = format!("{reason} ({hint})");
-            }
-            RunError::Diverged {
-                t,
-                reason,
-                state: describe_state(model, st.y().as_slice()),
-            }
+            let reason = sticking(model, st.y().as_slice(), reason);
+            RunError::diverged(model, t, reason, st.y().as_slice())
         })?;
         // A hard contact whose gap crossed to the other side: stop the step at the crossing.
         let mut event: Option<(f64, usize)> = None;
-        if hard {
+        if ev.hard {
             for (j, c) in model.contacts.iter().enumerate() {
-                if c.spring.switch == crate::laws::Switch::Hard {
-                    if let Some(te) = locate(sys, &st, j, engaged[j]) {
+                if c.gap(c.spring.free_length).is_some() {
+                    if let Some(te) = locate(sys, &st, j, ev.engaged[j], &mut ev.gaps) {
                         if event.is_none_or(|(t0, _)| te < t0) {
                             event = Some((te, j));
                         }
@@ -236,45 +265,34 @@ fn drive<const N: usize, S: Stepper<N>>(
                 break;
             }
             let y = if ts == st.t() { *st.y() } else { st.dense(ts) };
-            emit(ts, &y, engaged, obs)?;
+            emit(ts, &y, &ev.engaged, obs)?;
             sampler.advance();
         }
         if let Some((te, _)) = event {
             let y = st.dense(te);
             // Re-decide every hard contact at the event point (simultaneous events included).
-            engaged_at(sys, y.as_slice(), engaged);
+            engaged_at(sys, y.as_slice(), &mut ev.gaps, &mut ev.engaged);
             st.restart(te, y);
         }
     }
     Ok(st.stats())
 }
 
-/// Why a run may have stalled: a body sliding at the disc speed, where Coulomb's sign(Vrel)
-/// switches at every step (the paper's model has no stick phase).
-fn sticking_hint(model: &crate::model::Model, y: &[f64]) -> Option<String> {
+/// A stalled run's reason, explained when a body slides at the disc speed under Coulomb
+/// friction, where sign(Vrel) switches at every step (the paper's model has no stick phase).
+fn sticking(model: &Model, y: &[f64], cause: Diverged) -> Diverged {
     let v = model.disc_speed;
     let stuck = model
         .contacts
         .iter()
-        .find(|c| (v - y[BODY_DOF * c.body + 3]).abs() <= 1e-6 * v.abs().max(1e-3))?;
-    matches!(model.friction, crate::laws::Friction::Coulomb { .. }).then(|| {
-        format!(
-            "body `{}` slides at the disc speed: it sticks, and Coulomb friction's sign(Vrel) chatters; \
-             friction law = \"regularised\" with v_regularise models sticking",
-            model.bodies[stuck.body].name
-        )
-    })
-}
-
-/// A readable dump of a state, for divergence messages.
-pub(crate) fn describe_state(model: &crate::model::Model, y: &[f64]) -> String {
-    let mut s = String::new();
-    for (b, body) in model.bodies.iter().enumerate() {
-        let o = BODY_DOF * b;
-        s.push_str(&format!(
-            "{}: x = {:e} m, y = {:e} m, theta = {:e} rad, vx = {:e} m/s, vy = {:e} m/s, omega = {:e} rad/s; ",
-            body.name, y[o], y[o + 1], y[o + 2], y[o + 3], y[o + 4], y[o + 5]
-        ));
+        .find(|c| (v - y[BODY_DOF * c.body + 3]).abs() <= 1e-6 * v.abs().max(1e-3));
+    match stuck {
+        Some(c) if matches!(model.friction, crate::laws::Friction::Coulomb { .. }) => {
+            Diverged::Sticking {
+                body: model.bodies[c.body].name.clone(),
+                cause: Box::new(cause),
+            }
+        }
+        _ => cause,
     }
-    s.trim_end_matches("; ").to_string()
 }
