@@ -3,11 +3,13 @@
 
 use nalgebra::Vector2;
 use squeal::analysis::{table, Statistics};
-use squeal::laws::{ContactSpring, Friction, Switch};
+use squeal::laws::{ContactKinematics, ContactLaw, ContactSpring, Friction, Switch};
 use squeal::mechanics::System;
-use squeal::model::{Anchor, Body, Initial, Model, Slip, Spring, Start};
+use squeal::model::{
+    Anchor, Body, Contact, CustomLaw, Face, Initial, Law, Model, Slip, Spring, Start,
+};
 use squeal::settings::Method;
-use squeal::{Backend, Observer, Scene};
+use squeal::{Backend, Observer, Scene, Simulation};
 use std::path::Path;
 
 /// Records every sample (tests only: a run normally streams).
@@ -667,4 +669,209 @@ fn loose_tolerances_start_and_finish() {
             l.mean
         );
     }
+}
+
+// ---------------------------------------------------------------- a custom contact law
+
+/// A contact that stiffens with compression d = L - l: N = k d + k3 d^3 while in contact, zero
+/// once off (a hard switch, so the ODE locates its events), friction mu(v) N.
+#[derive(Debug)]
+struct Stiffening {
+    k: f64,
+    k3: f64,
+    free_length: f64,
+    friction: Friction,
+}
+
+impl ContactLaw for Stiffening {
+    fn forces(&self, c: &ContactKinematics) -> (f64, f64) {
+        self.forces_frozen(c, c.l < self.free_length)
+    }
+    fn gap(&self, l: f64) -> Option<f64> {
+        Some(l - self.free_length)
+    }
+    fn forces_frozen(&self, c: &ContactKinematics, engaged: bool) -> (f64, f64) {
+        let d = self.free_length - c.l;
+        let n = if engaged {
+            self.k * d + self.k3 * d * d * d
+        } else {
+            0.0
+        };
+        (n, self.friction.mu(c.v_slip) * n)
+    }
+}
+
+/// Numbers of the particle on one contact (SI): contact k, k3, L; vertical support ks, L1,
+/// compressed by 0.02 m + (the contact's compression); horizontal support k2, unstretched at
+/// the stiffening law's equilibrium; mass.
+const PK: f64 = 1.0e7;
+const PK3: f64 = 1.0e15;
+const PL: f64 = 0.005;
+const PKS: f64 = 1.0e5;
+const PL1: f64 = 0.05;
+const PK2: f64 = 1.0e5;
+const PM: f64 = 0.5;
+/// Compression at which k d = k3 d^3 (= 1000 N each): the stiffening law's equilibrium.
+const PD: f64 = 1.0e-4;
+
+/// A particle pressed onto the disc by a vertical support spring (anchor above it), held in x
+/// by a horizontal one, on one contact with the paper's law or (`stiffening`) the cubic one.
+fn particle_on_one_contact(stiffening: bool) -> Model {
+    let y_eq = PL - PD;
+    // Support length at y_eq: L1 - 0.02, so ks 0.02 = 2000 N = k PD + k3 PD^3.
+    let ya = y_eq + PL1 - 0.02;
+    let spring = ContactSpring {
+        k: PK,
+        free_length: PL,
+        switch: Switch::Hard,
+    };
+    let law = if stiffening {
+        Law::Custom(CustomLaw::new(Stiffening {
+            k: PK,
+            k3: PK3,
+            free_length: PL,
+            friction: Friction::Coulomb { mu: 0.3 },
+        }))
+    } else {
+        Law::Paper
+    };
+    Model {
+        name: "particle".into(),
+        bodies: vec![Body {
+            name: "mass".into(),
+            mass: PM,
+            inertia: 1.0,
+            half_width: 0.01,
+            half_height: 0.01,
+            locked_rotation: true,
+            reference: [0.0, PL - 1.5e-4, 0.0],
+        }],
+        springs: vec![
+            Spring {
+                name: "ks".into(),
+                body: 0,
+                point: Vector2::zeros(),
+                anchor: Anchor::Ground(Vector2::new(0.0, ya)),
+                k: PKS,
+                free_length: PL1,
+            },
+            Spring {
+                name: "k2".into(),
+                body: 0,
+                point: Vector2::zeros(),
+                anchor: Anchor::Ground(Vector2::new(0.05, y_eq)),
+                k: PK2,
+                free_length: 0.05,
+            },
+        ],
+        contacts: vec![Contact {
+            name: "contact".into(),
+            body: 0,
+            point: Vector2::zeros(),
+            face: Face {
+                level: 0.0,
+                normal: 1.0,
+            },
+            spring,
+            law,
+        }],
+        disc_speed: 1.0,
+        friction: Friction::Coulomb { mu: 0.3 },
+        slip: Slip::Centre,
+        pretension: 2000.0,
+        initial: Initial {
+            start: Start::FrictionlessEquilibrium,
+            perturbation: [0.0; 6],
+        },
+    }
+}
+
+#[test]
+fn a_custom_contact_law_moves_the_static_equilibrium_as_its_force_law_predicts() {
+    use squeal::mechanics::statics::equilibrium;
+    // Hand calculation, frictionless: ks (c - d) = N(d), with c = 0.02 + PD the support's
+    // compression plus the contact's at the stiffening equilibrium. Cubic law: d = PD exactly
+    // (ks 0.02 = 2000 = k PD + k3 PD^3); paper's linear law: d = ks c / (ks + k).
+    let cubic = particle_on_one_contact(true);
+    let eq = equilibrium(&cubic, cubic.friction.off()).unwrap();
+    let d = PL - eq.state[1];
+    println!("cubic law: d = {d:e} m (hand: {PD:e})");
+    assert!((d - PD).abs() < 1e-12, "d = {d:e}");
+    assert!(eq.state[0].abs() < 1e-12, "no friction, no x offset");
+    let linear = particle_on_one_contact(false);
+    let eq = equilibrium(&linear, linear.friction.off()).unwrap();
+    let d_lin = PL - eq.state[1];
+    let hand = PKS * (0.02 + PD) / (PKS + PK);
+    println!("paper law: d = {d_lin:e} m (hand: {hand:e})");
+    // The horizontal spring tilts by PD - d at this equilibrium: a 2e-12 m effect.
+    assert!((d_lin - hand).abs() < 1e-11, "d = {d_lin:e}");
+    // The linear law sits twice as deep: the stiffening law really is what the statics see.
+    assert!(d_lin > 1.9 * d);
+}
+
+#[test]
+fn stability_linearises_a_custom_contact_law() {
+    use squeal::analysis::stability::{eigenvalues, linearise};
+    // Vertical stiffness at the frictionless equilibrium: support ks plus the law's slope
+    // dN/dd = k + 3 k3 d^2 (the horizontal spring carries no tension there).
+    for (stiffening, slope) in [(true, PK + 3.0 * PK3 * PD * PD), (false, PK)] {
+        let m = particle_on_one_contact(stiffening);
+        let lin = linearise(&m, m.friction.off()).unwrap();
+        let w_max = eigenvalues(&lin.matrix)
+            .unwrap()
+            .iter()
+            .map(|s| s.im)
+            .fold(0.0, f64::max);
+        let want = ((PKS + slope) / PM).sqrt();
+        println!("stiffening {stiffening}: omega {w_max:e} vs hand {want:e}");
+        assert!((w_max - want).abs() < 1e-6 * want, "{w_max} vs {want}");
+    }
+}
+
+/// Case 3 with the stiffening law at both contacts (half as stiff again at the pretension).
+fn case3_stiffening() -> (Model, squeal::Settings) {
+    let s = paper("case3", &[]);
+    let mut m = s.model.clone();
+    for c in &mut m.contacts {
+        let d0 = m.pretension / c.spring.k;
+        c.law = Law::Custom(CustomLaw::new(Stiffening {
+            k: c.spring.k,
+            k3: 0.5 * c.spring.k / (d0 * d0),
+            free_length: c.spring.free_length,
+            friction: m.friction,
+        }));
+    }
+    (m, squeal::simulation::scene_settings(&s))
+}
+
+#[test]
+fn a_custom_contact_law_gives_the_same_history_on_both_backends() {
+    let (m, set) = case3_stiffening();
+    let mut ode = Recorder::default();
+    Simulation::new(&m)
+        .settings(set.clone())
+        .run(Backend::Ode, &mut ode)
+        .unwrap();
+    let mut eng = Recorder::default();
+    Simulation::new(&m)
+        .settings(set.clone())
+        .run(Backend::Engine, &mut eng)
+        .unwrap();
+    let paper_run = record(&paper("case3", &[]));
+    let diff = |a: &Recorder, b: &Recorder| {
+        assert_eq!(a.t.len(), b.t.len());
+        a.f.iter()
+            .zip(&b.f)
+            .flat_map(|(x, y)| x.iter().zip(y).map(|(p, q)| (p - q).abs()))
+            .fold(0.0, f64::max)
+    };
+    let backends = diff(&ode, &eng);
+    let law = diff(&ode, &paper_run);
+    println!(
+        "stiffening case 3: max |ode - engine| = {backends:e}, max |stiffening - paper| = {law:e}"
+    );
+    // The engine's agreement at its default step, as for the paper's law.
+    assert!(backends < 5e-3, "{backends:e}");
+    // The law changes the history far more than the backends differ: both really use it.
+    assert!(law > 100.0 * backends, "{law:e} vs {backends:e}");
 }
