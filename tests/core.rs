@@ -12,83 +12,27 @@ use squeal::settings::Method;
 use squeal::{Backend, Observer, Scene, Simulation};
 use std::path::Path;
 
-/// Records every sample (tests only: a run normally streams).
-#[derive(Default)]
-struct Recorder {
-    t: Vec<f64>,
-    y: Vec<Vec<f64>>,
-    f: Vec<Vec<f64>>,
-}
+mod common;
 
-impl Observer for Recorder {
-    fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> std::io::Result<()> {
-        self.t.push(t);
-        self.y.push(state.to_vec());
-        self.f.push(forces.to_vec());
-        Ok(())
-    }
-}
+use common::{paper, record_scene as record, Recorder};
 
-fn paper(name: &str, overrides: &[(&str, f64)]) -> Scene {
-    let path = format!("{}/scenes/paper/{name}.toml", env!("CARGO_MANIFEST_DIR"));
-    let src = std::fs::read_to_string(&path).unwrap();
-    let ov: Vec<(String, f64)> = overrides.iter().map(|(k, v)| (k.to_string(), *v)).collect();
-    Scene::parse_with(&src, Path::new(&path), &ov).unwrap()
-}
-
-fn record(scene: &Scene) -> Recorder {
-    let mut r = Recorder::default();
-    squeal::simulate(scene, Backend::Ode, &mut r).unwrap();
-    r
-}
-
-/// A particle on one spring along x: a linear oscillator x'' = -(k/m) x, released at x = A.
-fn oscillator(method: Method, rtol: f64, dt: f64) -> (Scene, f64, f64) {
-    let mut s = paper("case3", &[]);
-    let (k, m, a, l) = (4.0e6, 0.8, 1e-4, 0.05);
-    s.model = Model {
-        name: "oscillator".into(),
-        bodies: vec![Body {
-            name: "mass".into(),
-            mass: m,
-            inertia: 1.0,
-            half_width: 0.01,
-            half_height: 0.01,
-            locked_rotation: true,
-            reference: [0.0, 0.0, 0.0],
-        }],
-        springs: vec![Spring {
-            name: "k".into(),
-            body: 0,
-            point: Vector2::zeros(),
-            anchor: Anchor::Ground(Vector2::new(l, 0.0)),
-            k,
-            free_length: l,
-        }],
-        contacts: vec![],
-        disc_speed: 0.0,
-        friction: Friction::Coulomb { mu: 0.0 },
-        slip: Slip::Centre,
-        pretension: 1.0,
-        initial: Initial {
-            start: Start::Reference,
-            perturbation: [a, 0.0, 0.0, 0.0, 0.0, 0.0],
-        },
-    };
-    s.t_end = 0.01;
-    s.solver.method = method;
-    s.solver.rtol = rtol;
-    s.solver.atol = rtol * 1e-6;
-    s.solver.dt = dt;
-    s.solver.output_dt = 1e-5;
-    (s, (k / m).sqrt(), a)
+/// A particle on one spring along x: a linear oscillator x'' = -(k/m) x, released at x = A,
+/// built in code, with the integration `method` and its tolerance or step.
+fn oscillator(method: Method, rtol: f64, dt: f64) -> (Model, squeal::Settings, f64, f64) {
+    let (k, m, a) = (4.0e6, 0.8, 1e-4);
+    let model = common::oscillator(k, m, Vector2::new(1.0, 0.0), a, true, 1.0);
+    let mut set = common::settings(0.01, 1e-5);
+    set.solver.method = method;
+    set.solver.rtol = rtol;
+    set.solver.atol = rtol * 1e-6;
+    set.solver.dt = dt;
+    (model, set, (k / m).sqrt(), a)
 }
 
 /// Max error of x(t) against A cos(w t), relative to A, and the RHS evaluations used.
 fn oscillator_error(method: Method, rtol: f64, dt: f64) -> (f64, u64) {
-    let (s, w, a) = oscillator(method, rtol, dt);
-    let mut r = Recorder::default();
-    let stats = squeal::simulate(&s, Backend::Ode, &mut r).unwrap();
+    let (model, set, w, a) = oscillator(method, rtol, dt);
+    let (r, stats) = common::record(&model, &set, Backend::Ode);
     let err =
         r.t.iter()
             .zip(&r.y)
@@ -858,13 +802,7 @@ fn a_custom_contact_law_gives_the_same_history_on_both_backends() {
         .run(Backend::Engine, &mut eng)
         .unwrap();
     let paper_run = record(&paper("case3", &[]));
-    let diff = |a: &Recorder, b: &Recorder| {
-        assert_eq!(a.t.len(), b.t.len());
-        a.f.iter()
-            .zip(&b.f)
-            .flat_map(|(x, y)| x.iter().zip(y).map(|(p, q)| (p - q).abs()))
-            .fold(0.0, f64::max)
-    };
+    let diff = common::max_force_difference;
     let backends = diff(&ode, &eng);
     let law = diff(&ode, &paper_run);
     println!(
