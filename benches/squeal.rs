@@ -34,6 +34,46 @@ fn rhs(c: &mut Criterion) {
             })
         });
     }
+    // Sixteen copies of the case-3 pad in one model (16 bodies, 32 contacts): the general
+    // path beyond the stack-framed fast path.
+    let s = paper("case3", &[]);
+    let mut m = s.model.clone();
+    m.bodies.clear();
+    m.springs.clear();
+    m.contacts.clear();
+    for i in 0..16 {
+        let shift = nalgebra::Vector2::new(0.1 * i as f64, 0.0);
+        let mut b = s.model.bodies[0].clone();
+        b.reference[0] += shift.x;
+        m.bodies.push(b);
+        for sp in &s.model.springs {
+            let mut sp = sp.clone();
+            sp.body = i;
+            if let squeal::model::Anchor::Ground(a) = sp.anchor {
+                sp.anchor = squeal::model::Anchor::Ground(a + shift);
+            }
+            m.springs.push(sp);
+        }
+        for c in &s.model.contacts {
+            let mut c = c.clone();
+            c.body = i;
+            m.contacts.push(c);
+        }
+    }
+    let sys = System::new(&m);
+    let mut y = squeal::mechanics::statics::initial_state(&m).unwrap();
+    for b in 0..16 {
+        y[6 * b + 4] = 0.01;
+        y[6 * b + 5] = 0.3;
+    }
+    let engaged = [true; 32];
+    g.bench_function("pad3_x16", |b| {
+        let mut dy = [0.0; 96];
+        b.iter(|| {
+            sys.derivative(black_box(&y), &engaged, &mut dy);
+            black_box(dy[3])
+        })
+    });
     // The floor: only the transcendental work one pad RHS cannot avoid (one sin_cos, two
     // square roots and divisions for the support springs, two tanh for the smooth switches),
     // on the same magnitudes and with the RHS's data dependences, so nothing folds away.

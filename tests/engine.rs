@@ -550,3 +550,47 @@ fn a_fast_disc_never_runs_off_its_colliders() {
     let s = scene("case3", &[("disc.speed", 1.0e7)]);
     check_agreement(&compare(&s, 5e-3).unwrap());
 }
+
+/// No small cap: sixteen case-3 pads side by side on one disc (16 bodies, 32 contacts) run on
+/// both backends, and every pad's history is the single pad's (the pads do not interact).
+#[test]
+fn sixteen_pads_in_one_model_run_as_sixteen_single_pads() {
+    let sc = scene("case3", &[]);
+    let set = common::settings_of(&sc);
+    let many = common::replicate(&sc.model, 16, 0.1);
+    assert_eq!((many.bodies.len(), many.contacts.len()), (16, 32));
+    for (backend, tol) in [(Backend::Ode, 1e-6), (Backend::Engine, 1e-9)] {
+        let (one, _) = common::record(&sc.model, &set, backend);
+        let (all, _) = common::record(&many, &set, backend);
+        assert_eq!(one.t, all.t);
+        let mut worst: f64 = 0.0;
+        for (a, b) in one.f.iter().zip(&all.f) {
+            for (i, pair) in b.chunks(2).enumerate() {
+                for j in 0..2 {
+                    worst = worst.max((pair[j] - a[j]).abs());
+                }
+                assert_eq!(pair.len(), 2, "pad {i}");
+            }
+        }
+        println!("{backend}: 16 pads vs one, max |d N/P0| = {worst:e}");
+        assert!(worst < tol, "{backend}: {worst:e}");
+    }
+}
+
+/// The stability analysis of sixteen independent case-4 pads finds the single pad's growth.
+#[test]
+fn sixteen_pads_have_the_single_pads_growth_rate() {
+    use squeal::analysis::stability::analyse;
+    let sc = scene("case4", &[]);
+    let many = common::replicate(&sc.model, 16, 0.1);
+    let one = analyse(&sc.model, sc.model.friction).unwrap();
+    let all = analyse(&many, many.friction).unwrap();
+    println!(
+        "case 4 growth: one pad {:e}, sixteen {:e} 1/s",
+        one.max_growth_rate, all.max_growth_rate
+    );
+    assert!(one.unstable && all.unstable);
+    assert_eq!(all.modes.len(), 16 * one.modes.len());
+    let d = (all.max_growth_rate - one.max_growth_rate).abs();
+    assert!(d < 1e-6 * one.max_growth_rate.abs().max(1.0), "{d:e}");
+}

@@ -376,6 +376,16 @@ pub enum Mechanism {
     NegativeDamping,
 }
 
+impl std::fmt::Display for Mechanism {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Mechanism::ModeCoupling => "mode coupling",
+            Mechanism::Divergence => "divergence",
+            Mechanism::NegativeDamping => "negative damping",
+        })
+    }
+}
+
 /// The stability of one equilibrium.
 #[derive(Clone, Debug, Serialize)]
 pub struct Analysis {

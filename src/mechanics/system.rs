@@ -2,7 +2,7 @@
 //! closed-form kinematics of each body, forces from `laws`, accelerations by Newton-Euler.
 
 use crate::laws::{ContactKinematics, Friction};
-use crate::model::{Anchor, Contact, Law, Model, Slip, BODY_DOF};
+use crate::model::{Anchor, Contact, Law, Model, Slip, BODY_DOF, MAX_BODIES};
 use nalgebra::Vector2;
 
 /// Body counts up to this keep their frames in a stack array (the paper's pad, the prior
@@ -13,11 +13,13 @@ const FAST_BODIES: usize = 3;
 #[derive(Clone, Debug)]
 pub struct System<'m> {
     model: &'m Model,
-    inv_mass: Vec<f64>,
-    inv_inertia: Vec<f64>,
+    inv_mass: [f64; MAX_BODIES],
+    inv_inertia: [f64; MAX_BODIES],
     friction: Friction,
     /// False with friction switched off: a custom contact law's tangential force is dropped.
     slide: bool,
+    /// Every contact has the paper's law: the load assembly takes the branch-free loop.
+    all_paper: bool,
 }
 
 /// Pose of one body: centre, cos and sin of its angle, and the velocities friction needs.
@@ -28,7 +30,6 @@ struct Frame {
     c: f64,
     s: f64,
     vx: f64,
-    vy: f64,
     w: f64,
 }
 
@@ -43,7 +44,6 @@ impl Frame {
             c,
             s,
             vx: y[o + 3],
-            vy: y[o + 4],
             w: y[o + 5],
         }
     }
@@ -69,22 +69,28 @@ impl<'m> System<'m> {
     /// The system of `model` with another friction law for the paper's contacts (e.g. off,
     /// for frictionless statics; a custom law keeps its own friction unless it is off).
     pub fn with_friction(model: &'m Model, friction: Friction) -> Self {
+        assert!(
+            model.bodies.len() <= MAX_BODIES,
+            "{} bodies: at most {MAX_BODIES}",
+            model.bodies.len()
+        );
+        let mut inv_mass = [0.0; MAX_BODIES];
+        let mut inv_inertia = [0.0; MAX_BODIES];
+        for (b, body) in model.bodies.iter().enumerate() {
+            inv_mass[b] = 1.0 / body.mass;
+            inv_inertia[b] = if body.locked_rotation {
+                0.0
+            } else {
+                1.0 / body.inertia
+            };
+        }
         System {
             model,
-            inv_mass: model.bodies.iter().map(|b| 1.0 / b.mass).collect(),
-            inv_inertia: model
-                .bodies
-                .iter()
-                .map(|b| {
-                    if b.locked_rotation {
-                        0.0
-                    } else {
-                        1.0 / b.inertia
-                    }
-                })
-                .collect(),
+            inv_mass,
+            inv_inertia,
             friction,
             slide: !friction.is_off(),
+            all_paper: model.contacts.iter().all(|c| c.law == Law::Paper),
         }
     }
 
@@ -113,7 +119,13 @@ impl<'m> System<'m> {
     /// Contact `ct`'s lever arm and (normal, tangential) force on its body with frame `f`,
     /// hard switches frozen at `engaged`: the one place every consumer evaluates a contact.
     #[inline(always)]
-    fn contact(&self, ct: &Contact, f: &Frame, engaged: bool) -> (Vector2<f64>, f64, f64) {
+    fn contact(
+        &self,
+        y: &[f64],
+        ct: &Contact,
+        f: &Frame,
+        engaged: bool,
+    ) -> (Vector2<f64>, f64, f64) {
         let m = self.model;
         let (p, r) = f.point(ct.point);
         let l = ct.face.length(p.y);
@@ -129,7 +141,7 @@ impl<'m> System<'m> {
             Law::Custom(law) => {
                 let kin = ContactKinematics {
                     l,
-                    dl_dt: ct.face.normal * (f.vy + f.w * r.x),
+                    dl_dt: ct.face.normal * (y[BODY_DOF * ct.body + 4] + f.w * r.x),
                     v_slip: m.disc_speed - vx,
                 };
                 let (n, t) = law.0.forces_frozen(&kin, engaged);
@@ -164,21 +176,20 @@ impl<'m> System<'m> {
     pub fn contact_forces(&self, y: &[f64], engaged: &[bool], out: &mut [f64]) {
         self.with_frames(y, |fr| {
             for (j, ct) in self.model.contacts.iter().enumerate() {
-                out[j] = self.contact(ct, &fr[ct.body], engaged[j]).1;
+                out[j] = self.contact(y, ct, &fr[ct.body], engaged[j]).1;
             }
         })
     }
 
     /// Generalised forces (Fx, Fy, moment) on every body at state `y`, written into `out`
     /// (3 per body). Hard switches are frozen at `engaged` (see `laws::ContactLaw`).
-    #[inline]
     pub fn loads(&self, y: &[f64], engaged: &[bool], out: &mut [f64]) {
-        self.with_frames(y, |fr| self.assemble(fr, engaged, out))
+        self.with_frames(y, |fr| self.assemble(y, fr, engaged, out))
     }
 
     /// Load assembly on the frames `fr`.
     #[inline(always)]
-    fn assemble(&self, fr: &[Frame], engaged: &[bool], out: &mut [f64]) {
+    fn assemble(&self, y: &[f64], fr: &[Frame], engaged: &[bool], out: &mut [f64]) {
         let m = self.model;
         out[..3 * fr.len()].fill(0.0);
         // Support springs (paper eq. 2), reaction on the anchoring body if any.
@@ -203,9 +214,30 @@ impl<'m> System<'m> {
                 out[o + 2] -= cross(ra, f);
             }
         }
-        // Contact springs (eqs. 5, 6) and friction (eq. 3) at the contact points.
+        // Contact springs (eqs. 5, 6) and friction (eq. 3) at the contact points: the paper's
+        // law inline when every contact has it (no per-contact branch), else through `contact`.
+        if self.all_paper {
+            for (j, ct) in m.contacts.iter().enumerate() {
+                let f = &fr[ct.body];
+                let (p, r) = f.point(ct.point);
+                let n = ct
+                    .spring
+                    .normal_force_frozen(ct.face.length(p.y), engaged[j]);
+                let vx = match m.slip {
+                    Slip::Centre => f.vx,
+                    Slip::ContactPoint => f.vx - f.w * r.y,
+                };
+                let force =
+                    Vector2::new(self.friction.mu(m.disc_speed - vx) * n, ct.face.normal * n);
+                let o = 3 * ct.body;
+                out[o] += force.x;
+                out[o + 1] += force.y;
+                out[o + 2] += cross(r, force);
+            }
+            return;
+        }
         for (j, ct) in m.contacts.iter().enumerate() {
-            let (r, n, t) = self.contact(ct, &fr[ct.body], engaged[j]);
+            let (r, n, t) = self.contact(y, ct, &fr[ct.body], engaged[j]);
             let force = Vector2::new(t, ct.face.normal * n);
             let o = 3 * ct.body;
             out[o] += force.x;
@@ -220,12 +252,65 @@ impl<'m> System<'m> {
         let nb = self.model.bodies.len();
         if nb <= FAST_BODIES {
             let mut q = [0.0; 3 * FAST_BODIES];
-            self.loads(y, engaged, &mut q);
+            if self.all_paper {
+                self.loads_fast(y, engaged, &mut q);
+            } else {
+                self.loads(y, engaged, &mut q);
+            }
             self.accelerate(y, &q, dy);
         } else {
             let mut q = vec![0.0; 3 * nb];
             self.loads(y, engaged, &mut q);
             self.accelerate(y, &q, dy);
+        }
+    }
+
+    /// [`System::loads`] for the fast path (at most [`FAST_BODIES`] bodies, every contact
+    /// with the paper's law): frames built in place on the stack, the law inline.
+    fn loads_fast(&self, y: &[f64], engaged: &[bool], out: &mut [f64]) {
+        let m = self.model;
+        let nb = m.bodies.len();
+        let mut fr = [Frame::default(); FAST_BODIES];
+        for (b, f) in fr.iter_mut().enumerate().take(nb) {
+            *f = Frame::at(y, b);
+        }
+        out[..3 * nb].fill(0.0);
+        for s in &m.springs {
+            let (p, r) = fr[s.body].point(s.point);
+            let (a, ra) = match &s.anchor {
+                Anchor::Ground(a) => (*a, None),
+                Anchor::Body { body, point } => {
+                    let (a, ra) = fr[*body].point(*point);
+                    (a, Some((*body, ra)))
+                }
+            };
+            let f = crate::laws::spring_force(p, a, s.k, s.free_length);
+            let o = 3 * s.body;
+            out[o] += f.x;
+            out[o + 1] += f.y;
+            out[o + 2] += cross(r, f);
+            if let Some((b2, ra)) = ra {
+                let o = 3 * b2;
+                out[o] -= f.x;
+                out[o + 1] -= f.y;
+                out[o + 2] -= cross(ra, f);
+            }
+        }
+        for (j, ct) in m.contacts.iter().enumerate() {
+            let f = &fr[ct.body];
+            let (p, r) = f.point(ct.point);
+            let n = ct
+                .spring
+                .normal_force_frozen(ct.face.length(p.y), engaged[j]);
+            let vx = match m.slip {
+                Slip::Centre => f.vx,
+                Slip::ContactPoint => f.vx - f.w * r.y,
+            };
+            let force = Vector2::new(self.friction.mu(m.disc_speed - vx) * n, ct.face.normal * n);
+            let o = 3 * ct.body;
+            out[o] += force.x;
+            out[o + 1] += force.y;
+            out[o + 2] += cross(r, force);
         }
     }
 

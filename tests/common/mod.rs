@@ -120,3 +120,43 @@ pub fn max_force_difference(a: &Recorder, b: &Recorder) -> f64 {
         .flat_map(|(x, y)| x.iter().zip(y).map(|(p, q)| (p - q).abs()))
         .fold(0.0, f64::max)
 }
+
+/// `n` copies of `model`'s bodies and elements side by side, copy i shifted by `i * dx` along
+/// x (ground anchors with it), all on the same disc: independent pads in one model.
+pub fn replicate(model: &Model, n: usize, dx: f64) -> Model {
+    let mut m = model.clone();
+    m.name = format!("{} x{n}", model.name);
+    m.bodies.clear();
+    m.springs.clear();
+    m.contacts.clear();
+    let nb = model.bodies.len();
+    for i in 0..n {
+        let shift = i as f64 * dx;
+        for b in &model.bodies {
+            let mut b = b.clone();
+            b.name = format!("{}{i}", b.name);
+            b.reference[0] += shift;
+            m.bodies.push(b);
+        }
+        for s in &model.springs {
+            let mut s = s.clone();
+            s.name = format!("{}.{i}", s.name);
+            s.body += i * nb;
+            s.anchor = match s.anchor {
+                Anchor::Ground(a) => Anchor::Ground(a + Vector2::new(shift, 0.0)),
+                Anchor::Body { body, point } => Anchor::Body {
+                    body: body + i * nb,
+                    point,
+                },
+            };
+            m.springs.push(s);
+        }
+        for c in &model.contacts {
+            let mut c = c.clone();
+            c.name = format!("{}.{i}", c.name);
+            c.body += i * nb;
+            m.contacts.push(c);
+        }
+    }
+    m
+}
