@@ -577,20 +577,50 @@ fn sixteen_pads_in_one_model_run_as_sixteen_single_pads() {
     }
 }
 
-/// The stability analysis of sixteen independent case-4 pads finds the single pad's growth.
+/// The stability analysis of sixteen independent case-4 pads (pad i 1 % heavier than pad
+/// i - 1, so no eigenvalue repeats) finds every single pad's modes (the 96 x 96 Jacobian
+/// takes the heap path of the eigenvalue solver).
 #[test]
-fn sixteen_pads_have_the_single_pads_growth_rate() {
+fn sixteen_pads_have_the_single_pads_modes() {
     use squeal::analysis::stability::analyse;
     let sc = scene("case4", &[]);
-    let many = common::replicate(&sc.model, 16, 0.1);
-    let one = analyse(&sc.model, sc.model.friction).unwrap();
+    // All at x = 0 (the pads never touch each other): the shift would cost the Jacobian digits
+    // in the spring vectors, which the growth rate near mode coupling (the square root of a
+    // small discriminant) amplifies.
+    let mut many = common::replicate(&sc.model, 16, 0.0);
+    let mut singles = Vec::new();
+    for i in 0..16 {
+        let mut one = sc.model.clone();
+        one.bodies[0].mass *= 1.0 + 0.01 * i as f64;
+        one.bodies[0].inertia *= 1.0 + 0.01 * i as f64;
+        many.bodies[i].mass = one.bodies[0].mass;
+        many.bodies[i].inertia = one.bodies[0].inertia;
+        singles.push(analyse(&one, one.friction).unwrap());
+    }
     let all = analyse(&many, many.friction).unwrap();
+    let mut want: Vec<_> = singles.iter().flat_map(|a| a.modes.clone()).collect();
+    want.sort_by(|x, y| x.frequency_hz.total_cmp(&y.frequency_hz));
+    assert_eq!(all.modes.len(), want.len());
+    let mut worst: f64 = 0.0;
+    for (a, b) in all.modes.iter().zip(&want) {
+        let scale = b.frequency_hz * std::f64::consts::TAU;
+        worst = worst
+            .max((a.frequency_hz - b.frequency_hz).abs() * std::f64::consts::TAU / scale)
+            .max((a.growth_rate - b.growth_rate).abs() / scale);
+    }
+    let top = singles
+        .iter()
+        .map(|a| a.max_growth_rate)
+        .fold(f64::MIN, f64::max);
     println!(
-        "case 4 growth: one pad {:e}, sixteen {:e} 1/s",
-        one.max_growth_rate, all.max_growth_rate
+        "16 pads: max growth {:e} vs singles {top:e} 1/s; worst mode difference {worst:e} of |s|",
+        all.max_growth_rate
     );
-    assert!(one.unstable && all.unstable);
-    assert_eq!(all.modes.len(), 16 * one.modes.len());
-    let d = (all.max_growth_rate - one.max_growth_rate).abs();
-    assert!(d < 1e-6 * one.max_growth_rate.abs().max(1.0), "{d:e}");
+    assert!(all.unstable);
+    assert!(worst < 1e-10, "{worst:e}");
+    assert!(
+        (all.max_growth_rate - top).abs() < 1e-6 * top,
+        "{} vs {top}",
+        all.max_growth_rate
+    );
 }
