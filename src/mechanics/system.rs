@@ -174,6 +174,16 @@ impl<'m> System<'m> {
     /// Normal force of each contact at state `y` (N), hard switches frozen at `engaged`.
     #[inline]
     pub fn contact_forces(&self, y: &[f64], engaged: &[bool], out: &mut [f64]) {
+        if self.all_paper {
+            return self.with_frames(y, |fr| {
+                for (j, ct) in self.model.contacts.iter().enumerate() {
+                    let (p, _) = fr[ct.body].point(ct.point);
+                    out[j] = ct
+                        .spring
+                        .normal_force_frozen(ct.face.length(p.y), engaged[j]);
+                }
+            });
+        }
         self.with_frames(y, |fr| {
             for (j, ct) in self.model.contacts.iter().enumerate() {
                 out[j] = self.contact(y, ct, &fr[ct.body], engaged[j]).1;
@@ -247,7 +257,7 @@ impl<'m> System<'m> {
     }
 
     /// dy/dt at state `y` (paper eq. 4): velocities, then accelerations.
-    #[inline]
+    #[inline(always)]
     pub fn derivative(&self, y: &[f64], engaged: &[bool], dy: &mut [f64]) {
         let nb = self.model.bodies.len();
         if nb <= FAST_BODIES {
