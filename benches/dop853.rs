@@ -30,7 +30,7 @@ const SAMPLED: f64 = 1e-6;
 struct Forces(Vec<f64>);
 
 impl Observer for Forces {
-    fn sample(&mut self, _t: f64, _y: &[f64], f: &[f64]) -> Result<(), String> {
+    fn sample(&mut self, _t: f64, _y: &[f64], f: &[f64]) -> std::io::Result<()> {
         self.0.extend_from_slice(f);
         Ok(())
     }

@@ -3,90 +3,36 @@
 
 use nalgebra::Vector2;
 use squeal::analysis::{table, Statistics};
-use squeal::laws::{ContactSpring, Friction, Switch};
+use squeal::laws::{ContactKinematics, ContactLaw, ContactSpring, Friction, Switch};
 use squeal::mechanics::System;
-use squeal::model::{Anchor, Body, Initial, Model, Slip, Spring, Start};
+use squeal::model::{
+    Anchor, Body, Contact, CustomLaw, Face, Initial, Law, Model, Slip, Spring, Start,
+};
 use squeal::settings::Method;
-use squeal::{Backend, Observer, Scene};
+use squeal::{Backend, Observer, Scene, Simulation};
 use std::path::Path;
 
-/// Records every sample (tests only: a run normally streams).
-#[derive(Default)]
-struct Recorder {
-    t: Vec<f64>,
-    y: Vec<Vec<f64>>,
-    f: Vec<Vec<f64>>,
-}
+mod common;
 
-impl Observer for Recorder {
-    fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> Result<(), String> {
-        self.t.push(t);
-        self.y.push(state.to_vec());
-        self.f.push(forces.to_vec());
-        Ok(())
-    }
-}
+use common::{paper, record_scene as record, Recorder};
 
-fn paper(name: &str, overrides: &[(&str, f64)]) -> Scene {
-    let path = format!("{}/scenes/paper/{name}.toml", env!("CARGO_MANIFEST_DIR"));
-    let src = std::fs::read_to_string(&path).unwrap();
-    let ov: Vec<(String, f64)> = overrides.iter().map(|(k, v)| (k.to_string(), *v)).collect();
-    Scene::parse_with(&src, Path::new(&path), &ov).unwrap()
-}
-
-fn record(scene: &Scene) -> Recorder {
-    let mut r = Recorder::default();
-    squeal::simulate(scene, Backend::Ode, &mut r).unwrap();
-    r
-}
-
-/// A particle on one spring along x: a linear oscillator x'' = -(k/m) x, released at x = A.
-fn oscillator(method: Method, rtol: f64, dt: f64) -> (Scene, f64, f64) {
-    let mut s = paper("case3", &[]);
-    let (k, m, a, l) = (4.0e6, 0.8, 1e-4, 0.05);
-    s.model = Model {
-        name: "oscillator".into(),
-        bodies: vec![Body {
-            name: "mass".into(),
-            mass: m,
-            inertia: 1.0,
-            half_width: 0.01,
-            half_height: 0.01,
-            locked_rotation: true,
-            reference: [0.0, 0.0, 0.0],
-        }],
-        springs: vec![Spring {
-            name: "k".into(),
-            body: 0,
-            point: Vector2::zeros(),
-            anchor: Anchor::Ground(Vector2::new(l, 0.0)),
-            k,
-            free_length: l,
-        }],
-        contacts: vec![],
-        disc_speed: 0.0,
-        friction: Friction::Coulomb { mu: 0.0 },
-        slip: Slip::Centre,
-        pretension: 1.0,
-        initial: Initial {
-            start: Start::Reference,
-            perturbation: [a, 0.0, 0.0, 0.0, 0.0, 0.0],
-        },
-    };
-    s.t_end = 0.01;
-    s.solver.method = method;
-    s.solver.rtol = rtol;
-    s.solver.atol = rtol * 1e-6;
-    s.solver.dt = dt;
-    s.solver.output_dt = 1e-5;
-    (s, (k / m).sqrt(), a)
+/// A particle on one spring along x: a linear oscillator x'' = -(k/m) x, released at x = A,
+/// built in code, with the integration `method` and its tolerance or step.
+fn oscillator(method: Method, rtol: f64, dt: f64) -> (Model, squeal::Settings, f64, f64) {
+    let (k, m, a) = (4.0e6, 0.8, 1e-4);
+    let model = common::oscillator(k, m, Vector2::new(1.0, 0.0), a, true, 1.0);
+    let mut set = common::settings(0.01, 1e-5);
+    set.solver.method = method;
+    set.solver.rtol = rtol;
+    set.solver.atol = rtol * 1e-6;
+    set.solver.dt = dt;
+    (model, set, (k / m).sqrt(), a)
 }
 
 /// Max error of x(t) against A cos(w t), relative to A, and the RHS evaluations used.
 fn oscillator_error(method: Method, rtol: f64, dt: f64) -> (f64, u64) {
-    let (s, w, a) = oscillator(method, rtol, dt);
-    let mut r = Recorder::default();
-    let stats = squeal::simulate(&s, Backend::Ode, &mut r).unwrap();
+    let (model, set, w, a) = oscillator(method, rtol, dt);
+    let (r, stats) = common::record(&model, &set, Backend::Ode);
     let err =
         r.t.iter()
             .zip(&r.y)
@@ -313,7 +259,7 @@ struct EnergyDrift<'m> {
 }
 
 impl Observer for EnergyDrift<'_> {
-    fn sample(&mut self, _t: f64, y: &[f64], f: &[f64]) -> Result<(), String> {
+    fn sample(&mut self, _t: f64, y: &[f64], f: &[f64]) -> std::io::Result<()> {
         let e = self.sys.energy(y);
         let e0 = *self.e0.get_or_insert(e);
         self.worst = self.worst.max(((e - e0) / e0).abs());
@@ -667,4 +613,203 @@ fn loose_tolerances_start_and_finish() {
             l.mean
         );
     }
+}
+
+// ---------------------------------------------------------------- a custom contact law
+
+/// A contact that stiffens with compression d = L - l: N = k d + k3 d^3 while in contact, zero
+/// once off (a hard switch, so the ODE locates its events), friction mu(v) N.
+#[derive(Debug)]
+struct Stiffening {
+    k: f64,
+    k3: f64,
+    free_length: f64,
+    friction: Friction,
+}
+
+impl ContactLaw for Stiffening {
+    fn forces(&self, c: &ContactKinematics) -> (f64, f64) {
+        self.forces_frozen(c, c.l < self.free_length)
+    }
+    fn gap(&self, l: f64) -> Option<f64> {
+        Some(l - self.free_length)
+    }
+    fn forces_frozen(&self, c: &ContactKinematics, engaged: bool) -> (f64, f64) {
+        let d = self.free_length - c.l;
+        let n = if engaged {
+            self.k * d + self.k3 * d * d * d
+        } else {
+            0.0
+        };
+        (n, self.friction.mu(c.v_slip) * n)
+    }
+}
+
+/// Numbers of the particle on one contact (SI): contact k, k3, L; vertical support ks, L1,
+/// compressed by 0.02 m + (the contact's compression); horizontal support k2, unstretched at
+/// the stiffening law's equilibrium; mass.
+const PK: f64 = 1.0e7;
+const PK3: f64 = 1.0e15;
+const PL: f64 = 0.005;
+const PKS: f64 = 1.0e5;
+const PL1: f64 = 0.05;
+const PK2: f64 = 1.0e5;
+const PM: f64 = 0.5;
+/// Compression at which k d = k3 d^3 (= 1000 N each): the stiffening law's equilibrium.
+const PD: f64 = 1.0e-4;
+
+/// A particle pressed onto the disc by a vertical support spring (anchor above it), held in x
+/// by a horizontal one, on one contact with the paper's law or (`stiffening`) the cubic one.
+fn particle_on_one_contact(stiffening: bool) -> Model {
+    let y_eq = PL - PD;
+    // Support length at y_eq: L1 - 0.02, so ks 0.02 = 2000 N = k PD + k3 PD^3.
+    let ya = y_eq + PL1 - 0.02;
+    let spring = ContactSpring {
+        k: PK,
+        free_length: PL,
+        switch: Switch::Hard,
+    };
+    let law = if stiffening {
+        Law::Custom(CustomLaw::new(Stiffening {
+            k: PK,
+            k3: PK3,
+            free_length: PL,
+            friction: Friction::Coulomb { mu: 0.3 },
+        }))
+    } else {
+        Law::Paper
+    };
+    Model {
+        name: "particle".into(),
+        bodies: vec![Body {
+            name: "mass".into(),
+            mass: PM,
+            inertia: 1.0,
+            half_width: 0.01,
+            half_height: 0.01,
+            locked_rotation: true,
+            reference: [0.0, PL - 1.5e-4, 0.0],
+        }],
+        springs: vec![
+            Spring {
+                name: "ks".into(),
+                body: 0,
+                point: Vector2::zeros(),
+                anchor: Anchor::Ground(Vector2::new(0.0, ya)),
+                k: PKS,
+                free_length: PL1,
+            },
+            Spring {
+                name: "k2".into(),
+                body: 0,
+                point: Vector2::zeros(),
+                anchor: Anchor::Ground(Vector2::new(0.05, y_eq)),
+                k: PK2,
+                free_length: 0.05,
+            },
+        ],
+        contacts: vec![Contact {
+            name: "contact".into(),
+            body: 0,
+            point: Vector2::zeros(),
+            face: Face {
+                level: 0.0,
+                normal: 1.0,
+            },
+            spring,
+            law,
+        }],
+        disc_speed: 1.0,
+        friction: Friction::Coulomb { mu: 0.3 },
+        slip: Slip::Centre,
+        pretension: 2000.0,
+        initial: Initial {
+            start: Start::FrictionlessEquilibrium,
+            perturbation: [0.0; 6],
+        },
+    }
+}
+
+#[test]
+fn a_custom_contact_law_moves_the_static_equilibrium_as_its_force_law_predicts() {
+    use squeal::mechanics::statics::equilibrium;
+    // Hand calculation, frictionless: ks (c - d) = N(d), with c = 0.02 + PD the support's
+    // compression plus the contact's at the stiffening equilibrium. Cubic law: d = PD exactly
+    // (ks 0.02 = 2000 = k PD + k3 PD^3); paper's linear law: d = ks c / (ks + k).
+    let cubic = particle_on_one_contact(true);
+    let eq = equilibrium(&cubic, cubic.friction.off()).unwrap();
+    let d = PL - eq.state[1];
+    println!("cubic law: d = {d:e} m (hand: {PD:e})");
+    assert!((d - PD).abs() < 1e-12, "d = {d:e}");
+    assert!(eq.state[0].abs() < 1e-12, "no friction, no x offset");
+    let linear = particle_on_one_contact(false);
+    let eq = equilibrium(&linear, linear.friction.off()).unwrap();
+    let d_lin = PL - eq.state[1];
+    let hand = PKS * (0.02 + PD) / (PKS + PK);
+    println!("paper law: d = {d_lin:e} m (hand: {hand:e})");
+    // The horizontal spring tilts by PD - d at this equilibrium: a 2e-12 m effect.
+    assert!((d_lin - hand).abs() < 1e-11, "d = {d_lin:e}");
+    // The linear law sits twice as deep: the stiffening law really is what the statics see.
+    assert!(d_lin > 1.9 * d);
+}
+
+#[test]
+fn stability_linearises_a_custom_contact_law() {
+    use squeal::analysis::stability::{eigenvalues, linearise};
+    // Vertical stiffness at the frictionless equilibrium: support ks plus the law's slope
+    // dN/dd = k + 3 k3 d^2 (the horizontal spring carries no tension there).
+    for (stiffening, slope) in [(true, PK + 3.0 * PK3 * PD * PD), (false, PK)] {
+        let m = particle_on_one_contact(stiffening);
+        let lin = linearise(&m, m.friction.off()).unwrap();
+        let w_max = eigenvalues(&lin.matrix)
+            .unwrap()
+            .iter()
+            .map(|s| s.im)
+            .fold(0.0, f64::max);
+        let want = ((PKS + slope) / PM).sqrt();
+        println!("stiffening {stiffening}: omega {w_max:e} vs hand {want:e}");
+        assert!((w_max - want).abs() < 1e-6 * want, "{w_max} vs {want}");
+    }
+}
+
+/// Case 3 with the stiffening law at both contacts (half as stiff again at the pretension).
+fn case3_stiffening() -> (Model, squeal::Settings) {
+    let s = paper("case3", &[]);
+    let mut m = s.model.clone();
+    for c in &mut m.contacts {
+        let d0 = m.pretension / c.spring.k;
+        c.law = Law::Custom(CustomLaw::new(Stiffening {
+            k: c.spring.k,
+            k3: 0.5 * c.spring.k / (d0 * d0),
+            free_length: c.spring.free_length,
+            friction: m.friction,
+        }));
+    }
+    (m, squeal::simulation::scene_settings(&s))
+}
+
+#[test]
+fn a_custom_contact_law_gives_the_same_history_on_both_backends() {
+    let (m, set) = case3_stiffening();
+    let mut ode = Recorder::default();
+    Simulation::new(&m)
+        .settings(set.clone())
+        .run(Backend::Ode, &mut ode)
+        .unwrap();
+    let mut eng = Recorder::default();
+    Simulation::new(&m)
+        .settings(set.clone())
+        .run(Backend::Engine, &mut eng)
+        .unwrap();
+    let paper_run = record(&paper("case3", &[]));
+    let diff = common::max_force_difference;
+    let backends = diff(&ode, &eng);
+    let law = diff(&ode, &paper_run);
+    println!(
+        "stiffening case 3: max |ode - engine| = {backends:e}, max |stiffening - paper| = {law:e}"
+    );
+    // The engine's agreement at its default step, as for the paper's law.
+    assert!(backends < 5e-3, "{backends:e}");
+    // The law changes the history far more than the backends differ: both really use it.
+    assert!(law > 100.0 * backends, "{law:e} vs {backends:e}");
 }

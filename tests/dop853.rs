@@ -245,7 +245,7 @@ fn paper(case: &str, method: &str, rtol: f64, atol: f64) -> Scene {
 struct Forces(Vec<(f64, Vec<f64>)>);
 
 impl Observer for Forces {
-    fn sample(&mut self, t: f64, _state: &[f64], forces: &[f64]) -> Result<(), String> {
+    fn sample(&mut self, t: f64, _state: &[f64], forces: &[f64]) -> std::io::Result<()> {
         self.0.push((t, forces.to_vec()));
         Ok(())
     }

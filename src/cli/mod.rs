@@ -205,7 +205,7 @@ pub enum Failure {
     },
     /// Writing a run's samples failed during the run (exit 1).
     #[error("{0}")]
-    Output(String),
+    Output(std::io::Error),
     /// A plot could not be drawn or written (exit 1).
     #[error(transparent)]
     Plot(#[from] PlotError),
@@ -400,7 +400,7 @@ mod tests {
     fn failures_map_to_the_documented_exit_codes() {
         let io = || std::io::Error::other("disk full");
         let p = PathBuf::from("scene.toml");
-        let setup = || RunError::Setup("no equilibrium".into());
+        let setup = || RunError::Settings("no equilibrium".into());
         let scene_error = || SceneError {
             file: p.clone(),
             line: Some((3, 1)),
@@ -415,7 +415,7 @@ mod tests {
                 },
                 1,
             ),
-            (Failure::Output("cannot write".into()), 1),
+            (Failure::Output(io()), 1),
             (Failure::Scene(scene_error()), 2),
             (Failure::argument("--mu", "bad"), 2),
             (Failure::NothingToSweep, 2),
@@ -459,7 +459,7 @@ mod tests {
         );
         let f = Failure::Run {
             path: "a/b.toml".into(),
-            error: RunError::Setup("no equilibrium".into()),
+            error: RunError::Settings("no equilibrium".into()),
         };
         assert_eq!(f.to_string(), "a/b.toml: no equilibrium");
         assert_eq!(

@@ -72,7 +72,7 @@ pub(super) fn run(
 struct OptObs<'a, O: Observer>(Option<&'a mut O>);
 
 impl<O: Observer> Observer for OptObs<'_, O> {
-    fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> Result<(), String> {
+    fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> std::io::Result<()> {
         match &mut self.0 {
             Some(o) => o.sample(t, state, forces),
             None => Ok(()),

@@ -1,9 +1,13 @@
 //! The equations of motion (paper eq. 4) as a first-order system on the model's state:
 //! closed-form kinematics of each body, forces from `laws`, accelerations by Newton-Euler.
 
-use crate::laws::Friction;
-use crate::model::{Anchor, Model, Slip, BODY_DOF, MAX_BODIES, MAX_CONTACTS};
+use crate::laws::{ContactKinematics, Friction};
+use crate::model::{Anchor, Contact, Law, Model, Slip, BODY_DOF, MAX_BODIES};
 use nalgebra::Vector2;
+
+/// Body counts up to this keep their frames in a stack array (the paper's pad, the prior
+/// particle, the bundled caliper); larger models use a heap buffer per evaluation.
+const FAST_BODIES: usize = 3;
 
 /// The model's right-hand side, with per-body constants precomputed.
 #[derive(Clone, Debug)]
@@ -12,6 +16,10 @@ pub struct System<'m> {
     inv_mass: [f64; MAX_BODIES],
     inv_inertia: [f64; MAX_BODIES],
     friction: Friction,
+    /// False with friction switched off: a custom contact law's tangential force is dropped.
+    slide: bool,
+    /// Every contact has the paper's law: the load assembly takes the branch-free loop.
+    all_paper: bool,
 }
 
 /// Pose of one body: centre, cos and sin of its angle, and the velocities friction needs.
@@ -58,9 +66,14 @@ impl<'m> System<'m> {
         Self::with_friction(model, model.friction)
     }
 
-    /// The system of `model` with another friction law (e.g. off, for frictionless statics).
+    /// The system of `model` with another friction law for the paper's contacts (e.g. off,
+    /// for frictionless statics; a custom law keeps its own friction unless it is off).
     pub fn with_friction(model: &'m Model, friction: Friction) -> Self {
-        assert!(model.bodies.len() <= MAX_BODIES && model.contacts.len() <= MAX_CONTACTS);
+        assert!(
+            model.bodies.len() <= MAX_BODIES,
+            "{} bodies: at most {MAX_BODIES}",
+            model.bodies.len()
+        );
         let mut inv_mass = [0.0; MAX_BODIES];
         let mut inv_inertia = [0.0; MAX_BODIES];
         for (b, body) in model.bodies.iter().enumerate() {
@@ -76,6 +89,8 @@ impl<'m> System<'m> {
             inv_mass,
             inv_inertia,
             friction,
+            slide: !friction.is_off(),
+            all_paper: model.contacts.iter().all(|c| c.law == Law::Paper),
         }
     }
 
@@ -84,49 +99,109 @@ impl<'m> System<'m> {
         self.model
     }
 
-    /// Every body's frame at state `y` (one sin_cos per body, however many points it holds).
-    #[inline]
-    fn frames(&self, y: &[f64]) -> [Frame; MAX_BODIES] {
-        let mut fr = [Frame::default(); MAX_BODIES];
-        for (b, f) in fr.iter_mut().enumerate().take(self.model.bodies.len()) {
-            *f = Frame::at(y, b);
+    /// Every body's frame at state `y` (one sin_cos per body, however many points it holds),
+    /// handed to `f`: on the stack up to [`FAST_BODIES`] bodies.
+    #[inline(always)]
+    fn with_frames<R>(&self, y: &[f64], f: impl FnOnce(&[Frame]) -> R) -> R {
+        let nb = self.model.bodies.len();
+        if nb <= FAST_BODIES {
+            let mut fr = [Frame::default(); FAST_BODIES];
+            for (b, fb) in fr.iter_mut().enumerate().take(nb) {
+                *fb = Frame::at(y, b);
+            }
+            f(&fr[..nb])
+        } else {
+            let fr: Vec<Frame> = (0..nb).map(|b| Frame::at(y, b)).collect();
+            f(&fr)
         }
-        fr
+    }
+
+    /// Contact `ct`'s lever arm and (normal, tangential) force on its body with frame `f`,
+    /// hard switches frozen at `engaged`: the one place every consumer evaluates a contact.
+    #[inline(always)]
+    fn contact(
+        &self,
+        y: &[f64],
+        ct: &Contact,
+        f: &Frame,
+        engaged: bool,
+    ) -> (Vector2<f64>, f64, f64) {
+        let m = self.model;
+        let (p, r) = f.point(ct.point);
+        let l = ct.face.length(p.y);
+        let vx = match m.slip {
+            Slip::Centre => f.vx,
+            Slip::ContactPoint => f.vx - f.w * r.y,
+        };
+        match &ct.law {
+            Law::Paper => {
+                let n = ct.spring.normal_force_frozen(l, engaged);
+                (r, n, self.friction.mu(m.disc_speed - vx) * n)
+            }
+            Law::Custom(law) => {
+                let kin = ContactKinematics {
+                    l,
+                    dl_dt: ct.face.normal * (y[BODY_DOF * ct.body + 4] + f.w * r.x),
+                    v_slip: m.disc_speed - vx,
+                };
+                let (n, t) = law.0.forces_frozen(&kin, engaged);
+                (r, n, if self.slide { t } else { 0.0 })
+            }
+        }
     }
 
     /// Spring length of each contact at state `y`.
     #[inline]
     pub fn contact_lengths(&self, y: &[f64], out: &mut [f64]) {
-        let fr = self.frames(y);
-        for (j, ct) in self.model.contacts.iter().enumerate() {
-            let (p, _) = fr[ct.body].point(ct.point);
-            out[j] = ct.face.length(p.y);
-        }
+        self.with_frames(y, |fr| {
+            for (j, ct) in self.model.contacts.iter().enumerate() {
+                let (p, _) = fr[ct.body].point(ct.point);
+                out[j] = ct.face.length(p.y);
+            }
+        })
+    }
+
+    /// Event gap of each contact's law at state `y` (`None`: no jump, no events).
+    pub fn contact_gaps(&self, y: &[f64], out: &mut [Option<f64>]) {
+        self.with_frames(y, |fr| {
+            for (j, ct) in self.model.contacts.iter().enumerate() {
+                let (p, _) = fr[ct.body].point(ct.point);
+                out[j] = ct.gap(ct.face.length(p.y));
+            }
+        })
     }
 
     /// Normal force of each contact at state `y` (N), hard switches frozen at `engaged`.
     #[inline]
     pub fn contact_forces(&self, y: &[f64], engaged: &[bool], out: &mut [f64]) {
-        let fr = self.frames(y);
-        for (j, ct) in self.model.contacts.iter().enumerate() {
-            let (p, _) = fr[ct.body].point(ct.point);
-            out[j] = ct
-                .spring
-                .normal_force_frozen(ct.face.length(p.y), engaged[j]);
+        if self.all_paper {
+            return self.with_frames(y, |fr| {
+                for (j, ct) in self.model.contacts.iter().enumerate() {
+                    let (p, _) = fr[ct.body].point(ct.point);
+                    out[j] = ct
+                        .spring
+                        .normal_force_frozen(ct.face.length(p.y), engaged[j]);
+                }
+            });
         }
+        self.with_frames(y, |fr| {
+            for (j, ct) in self.model.contacts.iter().enumerate() {
+                out[j] = self.contact(y, ct, &fr[ct.body], engaged[j]).1;
+            }
+        })
     }
 
     /// Generalised forces (Fx, Fy, moment) on every body at state `y`, written into `out`
-    /// (3 per body). Hard switches are frozen at `engaged` (see `laws::ContactSpring`).
+    /// (3 per body). Hard switches are frozen at `engaged` (see `laws::ContactLaw`).
     pub fn loads(&self, y: &[f64], engaged: &[bool], out: &mut [f64]) {
+        self.with_frames(y, |fr| self.assemble(y, fr, engaged, out))
+    }
+
+    /// Load assembly on the frames `fr`.
+    #[inline(always)]
+    fn assemble(&self, y: &[f64], fr: &[Frame], engaged: &[bool], out: &mut [f64]) {
         let m = self.model;
-        let nb = m.bodies.len();
-        // Built in place (not through `frames`): 38.7 vs 43.8 ns per RHS in one bench run each.
-        let mut fr = [Frame::default(); MAX_BODIES];
-        for (b, f) in fr.iter_mut().enumerate().take(nb) {
-            *f = Frame::at(y, b);
-        }
-        out[..3 * nb].fill(0.0);
+        out[..3 * fr.len()].fill(0.0);
         // Support springs (paper eq. 2), reaction on the anchoring body if any.
         for s in &m.springs {
             let (p, r) = fr[s.body].point(s.point);
@@ -149,7 +224,88 @@ impl<'m> System<'m> {
                 out[o + 2] -= cross(ra, f);
             }
         }
-        // Contact springs (eqs. 5, 6) and friction (eq. 3) at the contact points.
+        // Contact springs (eqs. 5, 6) and friction (eq. 3) at the contact points: the paper's
+        // law inline when every contact has it (no per-contact branch), else through `contact`.
+        if self.all_paper {
+            for (j, ct) in m.contacts.iter().enumerate() {
+                let f = &fr[ct.body];
+                let (p, r) = f.point(ct.point);
+                let n = ct
+                    .spring
+                    .normal_force_frozen(ct.face.length(p.y), engaged[j]);
+                let vx = match m.slip {
+                    Slip::Centre => f.vx,
+                    Slip::ContactPoint => f.vx - f.w * r.y,
+                };
+                let force =
+                    Vector2::new(self.friction.mu(m.disc_speed - vx) * n, ct.face.normal * n);
+                let o = 3 * ct.body;
+                out[o] += force.x;
+                out[o + 1] += force.y;
+                out[o + 2] += cross(r, force);
+            }
+            return;
+        }
+        for (j, ct) in m.contacts.iter().enumerate() {
+            let (r, n, t) = self.contact(y, ct, &fr[ct.body], engaged[j]);
+            let force = Vector2::new(t, ct.face.normal * n);
+            let o = 3 * ct.body;
+            out[o] += force.x;
+            out[o + 1] += force.y;
+            out[o + 2] += cross(r, force);
+        }
+    }
+
+    /// dy/dt at state `y` (paper eq. 4): velocities, then accelerations.
+    #[inline(always)]
+    pub fn derivative(&self, y: &[f64], engaged: &[bool], dy: &mut [f64]) {
+        let nb = self.model.bodies.len();
+        if nb <= FAST_BODIES {
+            let mut q = [0.0; 3 * FAST_BODIES];
+            if self.all_paper {
+                self.loads_fast(y, engaged, &mut q);
+            } else {
+                self.loads(y, engaged, &mut q);
+            }
+            self.accelerate(y, &q, dy);
+        } else {
+            let mut q = vec![0.0; 3 * nb];
+            self.loads(y, engaged, &mut q);
+            self.accelerate(y, &q, dy);
+        }
+    }
+
+    /// [`System::loads`] for the fast path (at most [`FAST_BODIES`] bodies, every contact
+    /// with the paper's law): frames built in place on the stack, the law inline.
+    fn loads_fast(&self, y: &[f64], engaged: &[bool], out: &mut [f64]) {
+        let m = self.model;
+        let nb = m.bodies.len();
+        let mut fr = [Frame::default(); FAST_BODIES];
+        for (b, f) in fr.iter_mut().enumerate().take(nb) {
+            *f = Frame::at(y, b);
+        }
+        out[..3 * nb].fill(0.0);
+        for s in &m.springs {
+            let (p, r) = fr[s.body].point(s.point);
+            let (a, ra) = match &s.anchor {
+                Anchor::Ground(a) => (*a, None),
+                Anchor::Body { body, point } => {
+                    let (a, ra) = fr[*body].point(*point);
+                    (a, Some((*body, ra)))
+                }
+            };
+            let f = crate::laws::spring_force(p, a, s.k, s.free_length);
+            let o = 3 * s.body;
+            out[o] += f.x;
+            out[o + 1] += f.y;
+            out[o + 2] += cross(r, f);
+            if let Some((b2, ra)) = ra {
+                let o = 3 * b2;
+                out[o] -= f.x;
+                out[o + 1] -= f.y;
+                out[o + 2] -= cross(ra, f);
+            }
+        }
         for (j, ct) in m.contacts.iter().enumerate() {
             let f = &fr[ct.body];
             let (p, r) = f.point(ct.point);
@@ -168,13 +324,9 @@ impl<'m> System<'m> {
         }
     }
 
-    /// dy/dt at state `y` (paper eq. 4): velocities, then accelerations.
-    #[inline]
-    pub fn derivative(&self, y: &[f64], engaged: &[bool], dy: &mut [f64]) {
-        let nb = self.model.bodies.len();
-        let mut q = [0.0; 3 * MAX_BODIES];
-        self.loads(y, engaged, &mut q);
-        for b in 0..nb {
+    #[inline(always)]
+    fn accelerate(&self, y: &[f64], q: &[f64], dy: &mut [f64]) {
+        for b in 0..self.model.bodies.len() {
             let o = BODY_DOF * b;
             dy[o] = y[o + 3];
             dy[o + 1] = y[o + 4];

@@ -422,6 +422,7 @@ impl ModelBuilder {
                     free_length,
                     switch: c.switch,
                 },
+                law: Default::default(),
             });
         }
         for (i, (b, spec)) in bodies.iter_mut().zip(&self.bodies).enumerate() {
