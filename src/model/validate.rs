@@ -8,10 +8,10 @@ use crate::laws::{spring_force, Friction, Switch};
 use nalgebra::Vector2;
 use std::fmt;
 
-/// Most bodies a model may hold.
-pub const MAX_MODEL_BODIES: usize = 64;
+/// Most bodies a model may hold (the ODE backend has a fixed-size state for each count).
+pub const MAX_MODEL_BODIES: usize = super::MAX_BODIES;
 /// Most contacts a model may hold.
-pub const MAX_MODEL_CONTACTS: usize = 256;
+pub const MAX_MODEL_CONTACTS: usize = super::MAX_CONTACTS;
 /// Most support springs a model may hold.
 pub const MAX_MODEL_SPRINGS: usize = 256;
 
