@@ -2,12 +2,15 @@
 //! `scenes/caliper/twin-caliper.toml` (two calipers on one disc, each with an inner pad on the
 //! top face and an outer pad on the bottom face, joined by a tie bar), no TOML involved.
 //!
-//! Run: `cargo run --release --example build_in_code`. For now it prints the model's bodies,
-//! springs and contacts.
+//! Run: `cargo run --release --example build_in_code`. It prints the model's bodies, springs
+//! and contacts, runs it on both backends (0.01 s, default settings) and prints as its last line
+//! the largest difference of the normalised contact forces between them.
 
+use squeal::analysis::compare::{compare_model, DEFAULT_TOLERANCE};
 use squeal::laws::Friction;
 use squeal::model::builder::{BodySpec, ContactSpec, Corner, DiscFace, ModelBuilder, SpringSpec};
 use squeal::model::{Anchor, Model, ModelError, Start};
+use squeal::settings::Settings;
 
 /// Pad size (m), mass (kg) and inertia (kg m^2): the paper scenes' reference pad.
 const PAD: (f64, f64, f64, f64) = (0.100, 0.0614, 0.80, 7.5276e-4);
@@ -110,5 +113,22 @@ fn main() {
             "  contact {}: {} on the {face} face, k = {:e} N/m",
             c.name, model.bodies[c.body].name, c.spring.k
         );
+    }
+    let settings = Settings {
+        t_end: 0.01,
+        ..Settings::default()
+    };
+    match compare_model(&model, &settings, DEFAULT_TOLERANCE) {
+        Ok((cmp, _, _)) => {
+            println!(
+                "ode: {} steps in {:.3} s; engine: {} steps in {:.3} s",
+                cmp.ode.steps, cmp.ode.wall_s, cmp.engine.steps, cmp.engine.wall_s
+            );
+            println!("max |ode - engine| = {:.3e}", cmp.max_abs);
+        }
+        Err(e) => {
+            eprintln!("build_in_code: {e}");
+            std::process::exit(3);
+        }
     }
 }

@@ -4,8 +4,8 @@
 //!
 //!     cargo run --release --example crossval
 
+use squeal::analysis::compare::compare;
 use squeal::analysis::table::PAPER_SCENES;
-use squeal::engine::compare::compare;
 use squeal::settings::SpringMode;
 use squeal::Scene;
 use std::path::Path;

@@ -2,10 +2,13 @@
 //! ODE backend.
 
 mod common;
+#[allow(dead_code)]
+#[path = "../examples/build_in_code.rs"]
+mod build_in_code;
 
 use common::{paper as scene, scene_path};
 use nalgebra::Vector2;
-use squeal::engine::compare::{compare, Comparison, Recorder};
+use squeal::analysis::compare::{compare, Comparison, Recorder};
 use squeal::engine::EngineWorld;
 use squeal::laws::{CompliantContact, ContactKinematics, ContactLaw};
 use squeal::model::Model;
@@ -541,6 +544,20 @@ fn step_cost() {
 fn engine_agrees_with_ode_on_the_two_pad_caliper() {
     let s = Scene::load(&scene_path("caliper/two-pad.toml")).unwrap();
     check_agreement(&compare(&s, 5e-3).unwrap());
+}
+
+/// The twin caliper (six bodies, eight contacts on both faces), from its scene file and from
+/// the builder in `examples/build_in_code.rs`: the backends agree within 1e-3 of P0.
+#[test]
+fn engine_agrees_with_ode_on_the_twin_caliper_scene_and_built_in_code() {
+    let s = Scene::load(&scene_path("caliper/twin-caliper.toml")).unwrap();
+    assert!(s.model.bodies.len() >= 6 && s.model.contacts.len() >= 8);
+    let c = compare(&s, 5e-3).unwrap();
+    assert!(c.max_abs < 1e-3, "scene: max |ode - engine| = {:e}", c.max_abs);
+    let built = build_in_code::twin_caliper().unwrap();
+    let settings = common::settings_of(&s);
+    let (c, _, _) = squeal::analysis::compare::compare_model(&built, &settings, 5e-3).unwrap();
+    assert!(c.max_abs < 1e-3, "built: max |ode - engine| = {:e}", c.max_abs);
 }
 
 /// Regression: the disc colliders are finite; a disc that travels further than their length

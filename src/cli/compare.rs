@@ -1,7 +1,7 @@
 //! `squeal compare SCENE`: run both backends and compare the normalised contact forces.
 
 use super::{check_engine_sampling, default_out, read_scene, Failure, OutDir};
-use crate::engine::compare::compare_recorded;
+use crate::analysis::compare::compare_recorded;
 use crate::output::write_atomic;
 use crate::report::{figures, text};
 use crate::scene::Scene;

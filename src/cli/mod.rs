@@ -131,7 +131,7 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
         /// Agreement tolerance on N/P0.
-        #[arg(long, default_value_t = crate::engine::compare::DEFAULT_TOLERANCE)]
+        #[arg(long, default_value_t = crate::analysis::compare::DEFAULT_TOLERANCE)]
         tolerance: f64,
         /// Override the scene's engine.springs ("force" or "joint").
         #[arg(long)]

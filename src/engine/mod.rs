@@ -47,8 +47,6 @@
 //! mutable body access needed to set user forces pushes onto a modified-bodies list that the
 //! pipeline drops each step); a test with a counting allocator pins that count.
 
-pub mod compare;
-
 use crate::laws::{ContactKinematics, ContactLaw};
 use crate::model::{Anchor, Model, Slip, BODY_DOF};
 use crate::run::{Backend, Diverged, Observer, RunError, RunStats, Sampler};

@@ -2,9 +2,9 @@
 //! the force spectra, the two backends overlaid, and the eigenvalue loci. The drawing
 //! primitives are in [`crate::report::plot`].
 
+use crate::analysis::compare::Recorder;
 use crate::analysis::spectrum::{amplitude_spectrum, dominant, ForceBuffer};
 use crate::analysis::stability::Loci;
-use crate::engine::compare::Recorder;
 use crate::report::history::History;
 use crate::report::labels::{contact_panel, contact_panels};
 use crate::report::number::num;

@@ -1,8 +1,8 @@
 //! Text for the terminal: the run summary table, the stability print-out and the loci
 //! findings, and the backend comparison table. Numbers go through [`crate::report::number`].
 
+use crate::analysis::compare::Comparison;
 use crate::analysis::stability::{Analysis, Loci};
-use crate::engine::compare::Comparison;
 use crate::output::Summary;
 use crate::report::labels::mechanism;
 use crate::report::number::{fixed, list, num};

@@ -5,6 +5,8 @@
 use crate::model::Model;
 use crate::run::{Backend, Observer, RunError, RunStats};
 use crate::scene::Scene;
+use crate::settings::Settings;
+use crate::simulation::{scene_settings, Simulation};
 use serde::Serialize;
 
 /// Default agreement tolerance on N/P0.
@@ -232,11 +234,23 @@ pub fn compare_recorded(
     scene: &Scene,
     tol: f64,
 ) -> Result<(Comparison, Recorder, Recorder), RunError> {
-    let model = &scene.model;
+    let (mut cmp, ode, eng) = compare_model(&scene.model, &scene_settings(scene), tol)?;
+    cmp.scene_file = scene.path.display().to_string();
+    Ok((cmp, ode, eng))
+}
+
+/// Run `model` with `settings` on both backends and compare the normalised contact forces;
+/// also returns the two recorded series (ODE, engine). `scene_file` is left empty.
+pub fn compare_model(
+    model: &Model,
+    settings: &Settings,
+    tol: f64,
+) -> Result<(Comparison, Recorder, Recorder), RunError> {
+    let sim = Simulation::new(model).settings(settings.clone());
     let mut ode = Recorder::new(model);
-    let ode_stats = crate::simulate(scene, Backend::Ode, &mut ode)?;
+    let ode_stats = sim.run(Backend::Ode, &mut ode)?;
     let mut eng = Recorder::new(model);
-    let eng_stats = crate::simulate(scene, Backend::Engine, &mut eng)?;
+    let eng_stats = sim.run(Backend::Engine, &mut eng)?;
     let contacts = diffs(model, &ode, &eng, tol)?;
     let max_abs = contacts.iter().map(|c| c.max_abs).fold(0.0, f64::max);
     let agree_until = contacts
@@ -244,17 +258,18 @@ pub fn compare_recorded(
         .map(|c| c.agree_until)
         .fold(f64::INFINITY, f64::min);
     let agree = contacts.iter().all(|c| c.max_abs <= tol);
+    let en = &settings.engine;
     let cmp = Comparison {
-        scene: scene.name.clone(),
-        scene_file: scene.path.display().to_string(),
-        t_end: scene.t_end,
-        output_dt: scene.solver.output_dt,
+        scene: model.name.clone(),
+        scene_file: String::new(),
+        t_end: settings.t_end,
+        output_dt: settings.solver.output_dt,
         samples: ode.t.len(),
         tolerance: tol,
-        engine_dt: scene.engine.dt,
-        engine_springs: format!("{:?}", scene.engine.springs).to_lowercase(),
-        engine_substeps: scene.engine.substeps,
-        engine_half_step_start: scene.engine.half_step_start,
+        engine_dt: en.dt,
+        engine_springs: en.springs.to_string(),
+        engine_substeps: en.substeps,
+        engine_half_step_start: en.half_step_start,
         ode: ode_stats,
         engine: eng_stats,
         contacts,
@@ -262,7 +277,7 @@ pub fn compare_recorded(
         agree_until: if agree_until.is_finite() {
             agree_until
         } else {
-            scene.t_end
+            settings.t_end
         },
         agree,
     };
