@@ -1,10 +1,10 @@
 //! The engine backend (rapier2d-f64 with force hooks) against exact solutions and against the
 //! ODE backend.
 
-mod common;
 #[allow(dead_code)]
 #[path = "../examples/build_in_code.rs"]
 mod build_in_code;
+mod common;
 
 use common::{paper as scene, scene_path};
 use nalgebra::Vector2;
@@ -119,7 +119,7 @@ fn amplitude_left(set: &EngineSettings, t_end: f64) -> f64 {
 }
 
 fn check_agreement(c: &Comparison) {
-    print!("{}", c.table());
+    print!("{}", squeal::report::text::comparison(&c));
     for d in &c.contacts {
         assert!(
             d.max_abs < 5e-3,
@@ -443,7 +443,7 @@ fn engine_agrees_with_ode_on_the_prior_model() {
 #[test]
 fn case1_agrees_over_the_first_20_ms() {
     let c = compare(&scene("case1", &[("t_end", 0.03)]), 5e-3).unwrap();
-    print!("{}", c.table());
+    print!("{}", squeal::report::text::comparison(&c));
     assert!(
         c.agree_until >= 0.02,
         "agrees only up to {} s",
@@ -553,11 +553,19 @@ fn engine_agrees_with_ode_on_the_twin_caliper_scene_and_built_in_code() {
     let s = Scene::load(&scene_path("caliper/twin-caliper.toml")).unwrap();
     assert!(s.model.bodies.len() >= 6 && s.model.contacts.len() >= 8);
     let c = compare(&s, 5e-3).unwrap();
-    assert!(c.max_abs < 1e-3, "scene: max |ode - engine| = {:e}", c.max_abs);
+    assert!(
+        c.max_abs < 1e-3,
+        "scene: max |ode - engine| = {:e}",
+        c.max_abs
+    );
     let built = build_in_code::twin_caliper().unwrap();
     let settings = common::settings_of(&s);
     let (c, _, _) = squeal::analysis::compare::compare_model(&built, &settings, 5e-3).unwrap();
-    assert!(c.max_abs < 1e-3, "built: max |ode - engine| = {:e}", c.max_abs);
+    assert!(
+        c.max_abs < 1e-3,
+        "built: max |ode - engine| = {:e}",
+        c.max_abs
+    );
 }
 
 /// Regression: the disc colliders are finite; a disc that travels further than their length

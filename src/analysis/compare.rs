@@ -87,69 +87,11 @@ pub struct Comparison {
 }
 
 impl Comparison {
+    /// compare.json: the comparison as pretty JSON with a trailing newline.
     pub fn to_json(&self) -> String {
         let mut s = serde_json::to_string_pretty(self).expect("comparison serialises");
         s.push('\n');
         s
-    }
-
-    /// A short human-readable table.
-    pub fn table(&self) -> String {
-        use std::fmt::Write;
-        let mut o = String::new();
-        let _ = writeln!(
-            o,
-            "{}: engine (dt {:e} s, springs {}, {} substep(s)) vs ode, {} samples over {} s, tolerance {:e}",
-            self.scene,
-            self.engine_dt,
-            self.engine_springs,
-            self.engine_substeps,
-            self.samples,
-            self.t_end,
-            self.tolerance
-        );
-        let _ = writeln!(
-            o,
-            "wall time: ode {:.3} s ({} steps), engine {:.3} s ({} steps, {:.3} us/step incl. output)",
-            self.ode.wall_s,
-            self.ode.steps,
-            self.engine.wall_s,
-            self.engine.steps,
-            1e6 * self.engine.wall_s / self.engine.steps.max(1) as f64
-        );
-        let _ = writeln!(
-            o,
-            "{:<10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>12}",
-            "contact", "max|d|", "rms", "mean ode", "d mean", "pp ode", "d pp", "agree until"
-        );
-        for c in &self.contacts {
-            let _ = writeln!(
-                o,
-                "{:<10} {:>10.3e} {:>10.3e} {:>10.4} {:>10.2e} {:>10.4} {:>10.2e} {:>11.5}s",
-                c.contact,
-                c.max_abs,
-                c.rms,
-                c.mean_ode,
-                c.mean_diff,
-                c.pp_ode,
-                c.pp_diff,
-                c.agree_until
-            );
-        }
-        if self.agree {
-            let _ = writeln!(
-                o,
-                "the backends agree within {:e} over the whole span",
-                self.tolerance
-            );
-        } else {
-            let _ = writeln!(
-                o,
-                "the backends agree within {:e} up to t = {} s only (of {} s)",
-                self.tolerance, self.agree_until, self.t_end
-            );
-        }
-        o
     }
 }
 
