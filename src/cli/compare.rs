@@ -1,4 +1,5 @@
-//! `squeal compare SCENE`: run both backends and compare the normalised contact forces.
+//! `squeal compare SCENE`: run both backends and compare the normalised contact forces;
+//! exit 4 when they disagree beyond the tolerance, so a script can use it as a check.
 
 use super::{check_engine_sampling, default_out, read_scene, Failure, OutDir};
 use crate::engine::compare::compare_recorded;
@@ -77,5 +78,13 @@ pub(super) fn compare(
         println!("plot: {}", fp.display());
     }
     println!("wrote {}", p.display());
+    if !cmp.agree {
+        return Err(Failure::Disagree {
+            path: path.to_path_buf(),
+            tolerance,
+            agree_until: cmp.agree_until,
+            max_abs: cmp.max_abs,
+        });
+    }
     Ok(())
 }

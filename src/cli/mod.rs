@@ -1,11 +1,13 @@
 //! The `squeal` command line: argument parsing (clap derive), dispatch to one module per
 //! command, and the mapping of failures to exit codes (0 success, 1 I/O, 2 bad input,
-//! 3 simulation failure). Each command checks its arguments, calls the library and hands
+//! 3 simulation failure, 4 `compare`: the backends disagree beyond the tolerance). Each command checks its arguments, calls the library and hands
 //! the results to [`crate::report`] for presentation.
 
 mod check;
 mod compare;
 mod merge;
+mod progress;
+mod report;
 mod run;
 mod stability;
 mod sweep;
@@ -52,6 +54,27 @@ enum Command {
         /// Transient cut of the force spectra, s (samples before it are left out).
         #[arg(long, default_value_t = 0.0)]
         transient: f64,
+        /// Set a numeric scene key for this run: KEY=VALUE (repeatable, the sweep's key
+        /// syntax), e.g. --set friction.mu=0.3 --set contact.k=1.5e7 (both contacts).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+    },
+    /// Write DIR/report.html, one self-contained page: the scene, the run's statistics,
+    /// force histories and spectra, the eigenvalues and an animation of the pad on the disc.
+    Report {
+        /// Scene file (TOML).
+        scene: PathBuf,
+        #[arg(long, default_value_t = Backend::Ode)]
+        backend: Backend,
+        /// Output directory [default: out/<scene file stem>-report].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Transient cut of the force spectra, s.
+        #[arg(long, default_value_t = 0.0)]
+        transient: f64,
+        /// Set a numeric scene key: KEY=VALUE (repeatable), as `run --set`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
     },
     /// Complex eigenvalue analysis about the static equilibrium with friction; writes
     /// DIR/stability.json (and DIR/loci.svg with --mu).
@@ -77,7 +100,9 @@ enum Command {
         /// friction.mu values.
         #[arg(long)]
         mu: Option<String>,
-        /// Any numeric scene key: KEY=FROM:TO:STEP (repeatable), e.g. contact.k[0]=1e7:2e7:5e6.
+        /// Any numeric scene key: KEY=FROM:TO:STEP or KEY=A,B,C (repeatable), e.g.
+        /// contact.k=1e7:2e7:5e6 (both contacts: a paper pad's pretensioned contact lengths
+        /// must stay equal, so k[0] alone needs its free_length[0] to follow).
         #[arg(long = "set", value_name = "KEY=VALUES")]
         set: Vec<String>,
         /// Worker threads [default: all cores].
@@ -209,6 +234,14 @@ pub enum Failure {
     /// A plot could not be drawn or written (exit 1).
     #[error(transparent)]
     Plot(#[from] PlotError),
+    /// `compare`: the backends disagree beyond the tolerance (exit 4).
+    #[error("{}: the backends disagree beyond the tolerance {tolerance:e} (N/P0) after t = {agree_until} s: max |engine - ode| = {max_abs:e}", .path.display())]
+    Disagree {
+        path: PathBuf,
+        tolerance: f64,
+        agree_until: f64,
+        max_abs: f64,
+    },
 }
 
 fn join_sizes(sizes: &[usize]) -> String {
@@ -220,9 +253,10 @@ fn join_sizes(sizes: &[usize]) -> String {
 }
 
 impl Failure {
-    /// The exit code: 1 output, 2 bad input, 3 simulation failure.
+    /// The exit code: 1 output, 2 bad input, 3 simulation failure, 4 backends disagree.
     pub fn code(&self) -> u8 {
         match self {
+            Failure::Disagree { .. } => 4,
             Failure::CreateDir { .. }
             | Failure::OutputDir(_)
             | Failure::Write { .. }
@@ -292,7 +326,15 @@ fn dispatch(cmd: Command) -> Result<(), Failure> {
             no_csv,
             plot,
             transient,
-        } => run::run(&scene, backend, out, no_csv, plot, transient),
+            set,
+        } => run::run(&scene, backend, out, no_csv, plot, transient, &set),
+        Command::Report {
+            scene,
+            backend,
+            out,
+            transient,
+            set,
+        } => report::report(&scene, backend, out, transient, &set),
         Command::Stability { scene, out, mu } => stability::stability(&scene, out, mu.as_deref()),
         Command::Sweep {
             scene,
@@ -380,6 +422,44 @@ fn check_engine_sampling(scene: &crate::Scene, path: &Path) -> Result<(), Failur
             path: path.to_path_buf(),
             error,
         })
+}
+
+/// The scene at `path` with the `--set KEY=VALUE` overrides applied, and the overrides.
+/// The file alone is parsed first, so its own errors keep their line numbers.
+fn load_with_set(
+    path: &Path,
+    set: &[String],
+) -> Result<(crate::Scene, Vec<(String, f64)>), Failure> {
+    let src = read_scene(path)?;
+    let scene = crate::Scene::parse(&src, path)?;
+    if set.is_empty() {
+        return Ok((scene, Vec::new()));
+    }
+    let mut keys: Vec<(String, f64)> = Vec::new();
+    for kv in set {
+        let arg = || format!("--set `{kv}`");
+        let (k, v) = kv
+            .split_once('=')
+            .ok_or_else(|| Failure::argument(arg(), "expected KEY=VALUE"))?;
+        let k = k.trim();
+        if k.is_empty() {
+            return Err(Failure::argument(arg(), "empty key"));
+        }
+        let v: f64 = v.trim().parse().map_err(|_| {
+            Failure::argument(
+                arg(),
+                format!(
+                    "`{}` is not a number (one value per key; a range is for `sweep --set`)",
+                    v.trim()
+                ),
+            )
+        })?;
+        if keys.iter().any(|(q, _)| q == k) {
+            return Err(Failure::argument(arg(), format!("key `{k}` set twice")));
+        }
+        keys.push((k.to_string(), v));
+    }
+    Ok((crate::Scene::parse_with(&src, path, &keys)?, keys))
 }
 
 /// The text of the scene file at `path`, failing as [`crate::Scene::load`] does.

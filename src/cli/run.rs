@@ -1,6 +1,7 @@
 //! `squeal run SCENE`: one run, its time series, summary and (with --plot) figures.
 
-use super::{check_engine_sampling, default_out, Failure, OutDir};
+use super::progress::Progress;
+use super::{check_engine_sampling, default_out, load_with_set, Failure, OutDir};
 use crate::analysis::spectrum::{ForceBuffer, DEFAULT_CAP};
 use crate::analysis::Statistics;
 use crate::output::{write_atomic, CsvWriter, Summary};
@@ -8,7 +9,6 @@ use crate::report::history::History;
 use crate::report::plot::ENVELOPE_BUCKETS;
 use crate::report::{figures, text};
 use crate::run::{Backend, Observer, Sampler};
-use crate::scene::Scene;
 use std::path::{Path, PathBuf};
 
 pub(super) fn run(
@@ -18,8 +18,9 @@ pub(super) fn run(
     no_csv: bool,
     plot: bool,
     transient: f64,
+    set: &[String],
 ) -> Result<(), Failure> {
-    let scene = Scene::load(path)?;
+    let (scene, keys) = load_with_set(path, set)?;
     if backend == Backend::Engine {
         check_engine_sampling(&scene, path)?;
     }
@@ -30,8 +31,12 @@ pub(super) fn run(
     let mut hist = plot.then(|| History::new(&scene.model, samples, ENVELOPE_BUCKETS));
     let csv_path = dir.file("timeseries.csv");
     let run = {
-        let mut obs = (&mut stats, (&mut buf, OptObs(hist.as_mut())));
-        if no_csv {
+        let mut progress = Progress::new(scene.t_end);
+        let mut obs = (
+            &mut stats,
+            (&mut buf, (OptObs(hist.as_mut()), &mut progress)),
+        );
+        let r = if no_csv {
             crate::simulate(&scene, backend, &mut obs)
         } else {
             let shown = dir.dest("timeseries.csv");
@@ -42,13 +47,15 @@ pub(super) fn run(
                 csv.commit().map_err(Failure::write(&shown))?;
             }
             r
-        }
+        };
+        progress.finish();
+        r
     };
     let run = run.map_err(Failure::run(path))?;
     let mut summary = Summary::new(&scene, &stats, &run);
     summary.spectrum = buf.dominant().into_iter().collect();
     let sum_path = dir.file("summary.json");
-    write_atomic(&sum_path, summary.to_json().as_bytes())
+    write_atomic(&sum_path, summary_json(&summary, &keys).as_bytes())
         .map_err(Failure::write(&dir.dest("summary.json")))?;
     let plots = hist.is_some();
     if let Some(h) = hist {
@@ -66,6 +73,33 @@ pub(super) fn run(
     }
     println!("wrote {}", shown.display());
     Ok(())
+}
+
+/// summary.json: the run's summary followed by the `--set` overrides (`"set": {key: value}`,
+/// in the order given; absent without overrides, so the file is unchanged then).
+pub(super) fn summary_json(summary: &crate::output::Summary, keys: &[(String, f64)]) -> String {
+    if keys.is_empty() {
+        return summary.to_json();
+    }
+    #[derive(serde::Serialize)]
+    struct WithSet<'a> {
+        #[serde(flatten)]
+        summary: &'a crate::output::Summary,
+        set: SetMap<'a>,
+    }
+    struct SetMap<'a>(&'a [(String, f64)]);
+    impl serde::Serialize for SetMap<'_> {
+        fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+            s.collect_map(self.0.iter().map(|(k, v)| (k, v)))
+        }
+    }
+    let mut text = serde_json::to_string_pretty(&WithSet {
+        summary,
+        set: SetMap(keys),
+    })
+    .expect("summary serialises");
+    text.push('\n');
+    text
 }
 
 /// An optional observer.

@@ -7,10 +7,13 @@
 //! - [`stability`]: the stability.json report;
 //! - [`plot`]: SVG drawing primitives; [`figures`]: plots assembled from runs and analyses;
 //! - [`history`]: the bounded force envelope kept during a run for plotting;
-//! - [`maps`]: heat maps of sweep metrics.
+//! - [`maps`]: heat maps of sweep metrics;
+//! - [`animation`]: the decimated poses of a run; [`html`]: the self-contained report page.
 
+pub mod animation;
 pub mod figures;
 pub mod history;
+pub mod html;
 pub mod labels;
 pub mod maps;
 pub mod number;
