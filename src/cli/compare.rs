@@ -63,13 +63,7 @@ pub(super) fn compare(
     write_atomic(&dir.file("compare.json"), cmp.to_json().as_bytes())
         .map_err(Failure::write(&dir.dest("compare.json")))?;
     if plot {
-        figures::overlay(
-            &dir.file("compare.svg"),
-            &scene,
-            &cmp.engine_springs,
-            &ode,
-            &eng,
-        )?;
+        figures::overlay(&dir.file("compare.svg"), &scene, &cmp, &ode, &eng)?;
     }
     let (p, fp) = (dir.dest("compare.json"), dir.dest("compare.svg"));
     dir.commit()?;

@@ -4,11 +4,11 @@
 
 use crate::analysis::spectrum::{amplitude_spectrum, dominant, ForceBuffer};
 use crate::analysis::stability::Loci;
-use crate::engine::compare::Recorder;
+use crate::engine::compare::{Comparison, Recorder};
 use crate::report::history::History;
 use crate::report::labels::{contact_panel, contact_panels};
 use crate::report::number::num;
-use crate::report::plot::{self, PlotError, Trace};
+use crate::report::plot::{self, Panel, PlotError, Trace};
 use crate::scene::Scene;
 use std::path::Path;
 
@@ -55,47 +55,77 @@ pub fn spectrum(path: &Path, title: &str, buf: &ForceBuffer) -> Result<(), PlotE
     )
 }
 
-/// Both backends' contact forces overlaid, one panel per contact (`compare --plot`).
+/// Both backends' contact forces overlaid, one panel per contact, each followed by a panel
+/// of their difference engine - ode with the tolerance band (`compare --plot`).
 pub fn overlay(
     path: &Path,
     scene: &Scene,
-    springs: &str,
+    cmp: &Comparison,
     ode: &Recorder,
     engine: &Recorder,
 ) -> Result<(), PlotError> {
-    let panels = contact_panels(scene);
-    let traces: Vec<_> = (0..panels.len())
-        .flat_map(|j| {
-            [("ode", ode), ("engine", engine)].map(|(label, r)| Trace {
+    let n = ode.t.len().min(engine.t.len());
+    let diffs: Vec<Vec<f64>> = (0..scene.model.contacts.len())
+        .map(|j| {
+            (0..n)
+                .map(|k| engine.forces[j][k] - ode.forces[j][k])
+                .collect()
+        })
+        .collect();
+    let mut panels = Vec::new();
+    let mut traces = Vec::new();
+    for (j, p) in contact_panels(scene).into_iter().enumerate() {
+        let sym = p.y_label.trim_end_matches(" (-)").to_string();
+        panels.push(Panel {
+            height: 260,
+            ..p.clone()
+        });
+        panels.push(Panel {
+            caption: format!("{}: difference engine - ode", p.caption),
+            y_label: format!("d {sym} (-)"),
+            height: 190,
+            marks: vec![
+                (
+                    format!("tolerance +-{}", num(cmp.tolerance, 3)),
+                    cmp.tolerance,
+                ),
+                (String::new(), -cmp.tolerance),
+            ],
+        });
+        for (label, r) in [("ode", ode), ("engine", engine)] {
+            traces.push(Trace {
                 label,
                 t: &r.t,
                 y: &r.forces[j],
-                panel: j,
-            })
-        })
-        .collect();
+                panel: 2 * j,
+            });
+        }
+        traces.push(Trace {
+            label: "engine - ode",
+            t: &ode.t[..n],
+            y: &diffs[j],
+            panel: 2 * j + 1,
+        });
+    }
     let title = format!(
-        "{}: ode vs engine (dt {} s, springs {springs})",
+        "{}: ode vs engine (dt {} s, springs {}); max |d| {}",
         scene.name,
-        num(scene.engine.dt, 6)
+        num(scene.engine.dt, 6),
+        cmp.engine_springs,
+        num(cmp.max_abs, 3)
     );
     plot::time_histories(path, &title, &panels, &traces)
 }
 
-/// Eigenvalue loci against mu of the points that have an equilibrium, with the critical mu.
+/// Eigenvalue loci against mu with a zoom on the coupling modes, the critical mu and the
+/// fold marked.
 pub fn loci(path: &Path, scene: &Scene, l: &Loci) -> Result<(), PlotError> {
-    let pts: Vec<_> = l
-        .points
-        .iter()
-        .filter_map(|p| p.modes.clone().map(|m| (p.mu, m)))
-        .collect();
     plot::loci(
         path,
         &format!(
             "{}: eigenvalue loci against mu (linearised, ode model)",
             scene.name
         ),
-        &pts,
-        l.onset.as_ref().map(|o| o.critical_mu),
+        l,
     )
 }

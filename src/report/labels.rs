@@ -19,10 +19,7 @@ pub fn contact_panel(scene: &Scene, j: usize) -> Panel {
         (_, "trailing") => ("trailing edge (C4)".to_string(), "N4".to_string()),
         _ => (format!("contact {name}"), format!("N({name})")),
     };
-    Panel {
-        caption: format!("({letter}) {cap}"),
-        y_label: format!("{sym} / P0 (-)"),
-    }
+    Panel::new(format!("({letter}) {cap}"), format!("{sym} / P0 (-)"))
 }
 
 /// Every contact's panel, in model order.

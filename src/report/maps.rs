@@ -2,8 +2,9 @@
 //! SVG per metric.
 
 use crate::analysis::sweep::{default_metrics, metric, Output};
+use crate::report::heat::{heat_map, Cell, FailureClass, Scale};
 use crate::report::labels::{file_safe, label_of, short_key};
-use crate::report::plot::{heat_map, PlotError};
+use crate::report::plot::PlotError;
 use std::path::{Path, PathBuf};
 
 /// Why a heat map could not be written.
@@ -36,8 +37,8 @@ pub fn map_metrics(out: &Output, extra: &[String]) -> Vec<String> {
     m
 }
 
-/// Heat maps `dir/map-METRIC.svg` of `metrics` over the sweep's two varying keys (failed
-/// points grey).
+/// Heat maps `dir/map-METRIC.svg` of `metrics` over the sweep's two varying keys: growth
+/// rates on a diverging scale centred on zero, failed points coloured by failure class.
 pub fn write_maps(dir: &Path, out: &Output, metrics: &[String]) -> Result<Maps, MapError> {
     let axes = &out.manifest.grid.axes;
     let varying: Vec<usize> = (0..axes.len())
@@ -54,18 +55,29 @@ pub fn write_maps(dir: &Path, out: &Output, metrics: &[String]) -> Result<Maps, 
     let mut files = Vec::new();
     for m in metrics {
         let v = metric(cols, &out.rows, m).ok_or_else(|| MapError::UnknownMetric(m.clone()))?;
-        let grid: Vec<Vec<Option<f64>>> = (0..axes[kx].values.len())
+        let cell = |i: usize| -> Cell {
+            v[i].ok_or_else(|| {
+                let error = out.rows[i].cells.last().map_or("", |c| c.as_str());
+                FailureClass::of(failure_part(error, m))
+            })
+        };
+        let grid: Vec<Vec<Cell>> = (0..axes[kx].values.len())
             .map(|ix| {
                 (0..axes[ky].values.len())
-                    .map(|iy| v[ix * sx + iy * sy])
+                    .map(|iy| cell(ix * sx + iy * sy))
                     .collect()
             })
             .collect();
+        let scale = if m.contains("growth") {
+            Scale::Diverging
+        } else {
+            Scale::Sequential
+        };
         let p = dir.join(format!("map-{}.svg", file_safe(m)));
         heat_map(
             &p,
             &format!(
-                "{} over {} x {} [{}; grey: failed]",
+                "{} over {} x {} [{}]",
                 label_of(m),
                 short_key(&axes[kx].key),
                 short_key(&axes[ky].key),
@@ -75,8 +87,27 @@ pub fn write_maps(dir: &Path, out: &Output, metrics: &[String]) -> Result<Maps, 
             (&label_of(&axes[ky].key), &axes[ky].values),
             &label_of(m),
             &grid,
+            scale,
         )?;
         files.push(p);
     }
     Ok(Maps::Written(files))
+}
+
+/// The part of a sweep row's `error` cell ("scene: ...; run: ...; stability: ...") that
+/// explains the missing value of metric `m`: the stability's for the growth rate, else the
+/// run's (a scene failure explains every metric).
+fn failure_part<'a>(error: &'a str, m: &str) -> &'a str {
+    if error.starts_with("scene:") {
+        return error;
+    }
+    let tag = if m.contains("growth") {
+        "stability: "
+    } else {
+        "run: "
+    };
+    match error.find(tag) {
+        Some(i) => &error[i..],
+        None => error,
+    }
 }

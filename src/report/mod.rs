@@ -5,16 +5,20 @@
 //! - [`labels`]: panel captions, axis labels, display names;
 //! - [`text`]: terminal tables and findings;
 //! - [`stability`]: the stability.json report;
-//! - [`plot`]: SVG drawing primitives; [`figures`]: plots assembled from runs and analyses;
+//! - [`plot`]: SVG drawing primitives, [`axes`]: ticks, [`heat`]: heat maps and colour
+//!   scales, [`loci_plot`]: the loci figure; [`figures`]: plots assembled from runs and analyses;
 //! - [`history`]: the bounded force envelope kept during a run for plotting;
 //! - [`maps`]: heat maps of sweep metrics;
 //! - [`animation`]: the decimated poses of a run; [`html`]: the self-contained report page.
 
 pub mod animation;
+pub mod axes;
 pub mod figures;
+pub mod heat;
 pub mod history;
 pub mod html;
 pub mod labels;
+pub mod loci_plot;
 pub mod maps;
 pub mod number;
 pub mod plot;

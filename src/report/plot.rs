@@ -16,9 +16,13 @@ use plotters::prelude::*;
 use std::path::Path;
 use std::sync::Once;
 
+use crate::report::axes;
+pub use crate::report::heat::{heat_map, viridis, FailureClass};
+pub use crate::report::loci_plot::loci;
+
 /// The embedded font.
 static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
-const FAMILY: &str = "sans-serif";
+pub(crate) const FAMILY: &str = "sans-serif";
 /// Buckets of the min/max envelope of a plotted series.
 pub const ENVELOPE_BUCKETS: usize = 1500;
 
@@ -50,7 +54,7 @@ pub const PALETTE: [RGBColor; 7] = [
     RGBColor(0, 0, 0),
 ];
 
-fn render<F>(path: &Path, size: (u32, u32), draw: F) -> Result<(), PlotError>
+pub(crate) fn render<F>(path: &Path, size: (u32, u32), draw: F) -> Result<(), PlotError>
 where
     F: FnOnce(&DrawingArea<SVGBackend, Shift>) -> Result<(), String>,
 {
@@ -69,7 +73,7 @@ where
     crate::output::write_atomic(path, svg.as_bytes()).map_err(|e| err(e.to_string()))
 }
 
-fn e2s<E: std::fmt::Display>(e: E) -> String {
+pub(crate) fn e2s<E: std::fmt::Display>(e: E) -> String {
     e.to_string()
 }
 
@@ -101,7 +105,7 @@ pub fn envelope(t: &[f64], y: &[f64], buckets: usize) -> Vec<(f64, f64)> {
     out
 }
 
-fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
+pub(crate) fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for v in vals.filter(|v| v.is_finite()) {
         lo = lo.min(v);
@@ -115,6 +119,110 @@ fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
     }
     let pad = 0.06 * (hi - lo);
     (lo - pad, hi + pad)
+}
+
+/// A line style: colour and dash pattern (dash, gap in px; `None`: solid).
+#[derive(Clone, Copy, Debug)]
+pub struct Style {
+    pub colour: RGBColor,
+    pub dash: Option<(u32, u32)>,
+}
+
+/// The style of the `i`-th series of a panel: one colour per series, solid then dashed.
+pub fn style(i: usize) -> Style {
+    const DASHES: [Option<(u32, u32)>; 3] = [None, Some((7, 4)), Some((2, 3))];
+    Style {
+        colour: PALETTE[i % PALETTE.len()],
+        dash: DASHES[i % DASHES.len()],
+    }
+}
+
+/// Width of the legend strip right of a panel, px.
+pub(crate) const LEGEND_WIDTH: u32 = 190;
+
+/// A legend drawn beside the data (never over it): a line sample and a label per entry.
+pub(crate) fn legend(
+    area: &DrawingArea<SVGBackend, Shift>,
+    entries: &[(String, Style)],
+) -> Result<(), String> {
+    for (k, (label, st)) in entries.iter().enumerate() {
+        let y = 40 + 22 * k as i32;
+        let c = st.colour;
+        match st.dash {
+            None => area
+                .draw(&PathElement::new(vec![(6, y), (36, y)], c.stroke_width(2)))
+                .map_err(e2s)?,
+            Some((d, g)) => {
+                let mut x = 6;
+                while x < 36 {
+                    let e = (x + d as i32).min(36);
+                    area.draw(&PathElement::new(vec![(x, y), (e, y)], c.stroke_width(2)))
+                        .map_err(e2s)?;
+                    x = e + g as i32;
+                }
+            }
+        }
+        area.draw(&Text::new(label.clone(), (42, y - 7), (FAMILY, 13)))
+            .map_err(e2s)?;
+    }
+    Ok(())
+}
+
+/// A linear f64 axis with given ticks, labelled with [`axes::label`].
+#[derive(Clone, Debug)]
+pub struct Ticked {
+    lo: f64,
+    hi: f64,
+    ticks: Vec<f64>,
+    step: f64,
+}
+
+impl plotters::coord::ranged1d::Ranged for Ticked {
+    type ValueType = f64;
+    type FormatOption = plotters::coord::ranged1d::NoDefaultFormatting;
+
+    fn range(&self) -> std::ops::Range<f64> {
+        self.lo..self.hi
+    }
+
+    fn map(&self, v: &f64, limit: (i32, i32)) -> i32 {
+        let u = (v - self.lo) / (self.hi - self.lo);
+        limit.0 + (u * (limit.1 - limit.0) as f64 + 1e-3).floor() as i32
+    }
+
+    fn key_points<H: plotters::coord::ranged1d::KeyPointHint>(&self, hint: H) -> Vec<f64> {
+        if hint.weight().allow_light_points() {
+            Vec::new()
+        } else {
+            self.ticks.clone()
+        }
+    }
+}
+
+impl plotters::coord::ranged1d::ValueFormatter<f64> for Ticked {
+    fn format_ext(&self, v: &f64) -> String {
+        axes::label(*v, self.step)
+    }
+}
+
+/// `lo..hi` with round ticks; with `end`, the last tick at `hi`.
+pub(crate) fn keyed(lo: f64, hi: f64, end: bool) -> Ticked {
+    Ticked {
+        lo,
+        hi,
+        ticks: axes::ticks(lo, hi, end),
+        step: axes::step(lo, hi),
+    }
+}
+
+/// `lo..hi` with the given ticks and labels (the caller's formatter).
+pub(crate) fn with_ticks(lo: f64, hi: f64, ticks: Vec<f64>) -> Ticked {
+    Ticked {
+        lo,
+        hi,
+        ticks,
+        step: axes::step(lo, hi),
+    }
 }
 
 /// One series of a time-history plot.
@@ -136,35 +244,70 @@ pub struct Panel {
     pub caption: String,
     /// Y axis description with units, e.g. "N3 / P0 (-)".
     pub y_label: String,
+    /// Height, px.
+    pub height: u32,
+    /// Horizontal reference lines: (label, value) pairs drawn dotted in grey.
+    pub marks: Vec<(String, f64)>,
+}
+
+impl Panel {
+    /// A panel of the default height without reference lines.
+    pub fn new(caption: impl Into<String>, y_label: impl Into<String>) -> Panel {
+        Panel {
+            caption: caption.into(),
+            y_label: y_label.into(),
+            height: 300,
+            marks: Vec::new(),
+        }
+    }
 }
 
 /// Stacked time-history panels (the layout of the paper's figures 2-5); each panel
-/// overlays every trace whose `panel` is its index, with a legend when it holds more than
-/// one. Time is shown in ms. `compare --plot` overlays two backends with this.
+/// overlays every trace whose `panel` is its index, each in its own colour and dash (the
+/// same trace label keeps its style in every panel), with a legend beside the data when it
+/// holds more than one. Time is shown in ms, with a tick at the span's end.
 pub fn time_histories(
     path: &Path,
     title: &str,
     panels: &[Panel],
     traces: &[Trace],
 ) -> Result<(), PlotError> {
-    let h = 60 + 300 * panels.len() as u32;
-    render(path, (1000, h), |root| {
+    let h = 60 + panels.iter().map(|p| p.height).sum::<u32>();
+    let legends = panels.iter().enumerate().any(|(p, _)| {
+        traces.iter().filter(|s| s.panel == p).count() > 1 || !panels[p].marks.is_empty()
+    });
+    let width = 1000 + if legends { LEGEND_WIDTH } else { 0 };
+    let mut labels: Vec<&str> = Vec::new();
+    for t in traces {
+        if !labels.contains(&t.label) {
+            labels.push(t.label);
+        }
+    }
+    let style_of = |label: &str| style(labels.iter().position(|l| *l == label).unwrap_or(0));
+    render(path, (width, h), |root| {
         let root = root.titled(title, (FAMILY, 22)).map_err(e2s)?;
-        let areas = root.split_evenly((panels.len().max(1), 1));
-        let t_all = range(traces.iter().flat_map(|s| s.t.iter().map(|t| t * 1e3)));
-        let t_range = (
-            traces
-                .iter()
-                .flat_map(|s| s.t.first())
-                .fold(f64::INFINITY, |a, &b| a.min(b * 1e3))
-                .min(t_all.1),
-            traces
-                .iter()
-                .flat_map(|s| s.t.last())
-                .fold(f64::NEG_INFINITY, |a, &b| a.max(b * 1e3))
-                .max(t_all.0),
-        );
-        for (p, (panel, area)) in panels.iter().zip(areas).enumerate() {
+        let t0 = traces
+            .iter()
+            .flat_map(|s| s.t.first())
+            .fold(f64::INFINITY, |a, &b| a.min(b * 1e3));
+        let t1 = traces
+            .iter()
+            .flat_map(|s| s.t.last())
+            .fold(f64::NEG_INFINITY, |a, &b| a.max(b * 1e3));
+        let (t0, t1) = if t0.is_finite() && t1 > t0 {
+            (t0, t1)
+        } else {
+            (0.0, 1.0)
+        };
+        let mut rest = root;
+        for (p, panel) in panels.iter().enumerate() {
+            let (area, below) = rest.split_vertically(panel.height);
+            rest = below;
+            let (area, strip) = if legends {
+                area.split_horizontally(1000)
+            } else {
+                (area.clone(), area.clone())
+            };
             let mine: Vec<(usize, Vec<(f64, f64)>)> = traces
                 .iter()
                 .enumerate()
@@ -179,13 +322,17 @@ pub fn time_histories(
                     )
                 })
                 .collect();
-            let y = range(mine.iter().flat_map(|(_, v)| v.iter().map(|p| p.1)));
+            let y = range(
+                mine.iter()
+                    .flat_map(|(_, v)| v.iter().map(|p| p.1))
+                    .chain(panel.marks.iter().map(|m| m.1)),
+            );
             let mut chart = ChartBuilder::on(&area)
                 .margin(12)
                 .caption(&panel.caption, (FAMILY, 17))
                 .x_label_area_size(42)
                 .y_label_area_size(70)
-                .build_cartesian_2d(t_range.0..t_range.1, y.0..y.1)
+                .build_cartesian_2d(keyed(t0, t1, true), keyed(y.0, y.1, false))
                 .map_err(e2s)?;
             chart
                 .configure_mesh()
@@ -196,26 +343,38 @@ pub fn time_histories(
                 .light_line_style(WHITE.mix(0.0))
                 .draw()
                 .map_err(e2s)?;
+            let mut entries = Vec::new();
             for (i, pts) in &mine {
-                let c = PALETTE[*i % PALETTE.len()];
-                chart
-                    .draw_series(LineSeries::new(pts.iter().copied(), c.stroke_width(1)))
-                    .map_err(e2s)?
-                    .label(traces[*i].label)
-                    // A filled swatch, not a line: every <polyline> of a colour is a series.
-                    .legend(move |(x, y)| {
-                        Rectangle::new([(x, y - 2), (x + 20, y + 2)], c.filled())
-                    });
+                let st = style_of(traces[*i].label);
+                let line = st.colour.stroke_width(1);
+                match st.dash {
+                    None => chart.draw_series(LineSeries::new(pts.iter().copied(), line)),
+                    Some((d, g)) => {
+                        chart.draw_series(DashedLineSeries::new(pts.iter().copied(), d, g, line))
+                    }
+                }
+                .map_err(e2s)?;
+                entries.push((traces[*i].label.to_string(), st));
             }
-            if mine.len() > 1 {
+            for (k, (label, v)) in panel.marks.iter().enumerate() {
+                let st = Style {
+                    colour: RGBColor(120, 120, 120),
+                    dash: Some((2, 4)),
+                };
                 chart
-                    .configure_series_labels()
-                    .label_font((FAMILY, 13))
-                    .border_style(BLACK)
-                    .background_style(WHITE.mix(0.85))
-                    .position(SeriesLabelPosition::UpperRight)
-                    .draw()
+                    .draw_series(DashedLineSeries::new(
+                        [(t0, *v), (t1, *v)],
+                        2,
+                        4,
+                        st.colour.stroke_width(1),
+                    ))
                     .map_err(e2s)?;
+                if k == 0 {
+                    entries.push((label.clone(), st));
+                }
+            }
+            if legends && entries.len() > 1 {
+                legend(&strip, &entries)?;
             }
         }
         Ok(())
@@ -247,15 +406,15 @@ pub fn spectra(
             let top = pts.iter().map(|p| p.1).fold(0.0, f64::max);
             let top = if top > 0.0 { top * 1.1 } else { 1.0 };
             let caption = match dom {
-                Some(d) => format!("{cap}: dominant {d:.1} Hz"),
-                None => format!("{cap}: constant"),
+                Some(d) => format!("{cap}: dominant {} Hz", crate::report::number::fixed(*d, 1)),
+                None => format!("{cap}: no oscillation"),
             };
             let mut chart = ChartBuilder::on(&area)
                 .margin(12)
                 .caption(caption, (FAMILY, 17))
                 .x_label_area_size(42)
                 .y_label_area_size(70)
-                .build_cartesian_2d(0.0..f_max, 0.0..top)
+                .build_cartesian_2d(keyed(0.0, f_max, false), keyed(0.0, top, false))
                 .map_err(e2s)?;
             chart
                 .configure_mesh()
@@ -280,219 +439,6 @@ pub fn spectra(
                     .map_err(e2s)?;
             }
         }
-        Ok(())
-    })
-}
-
-/// Eigenvalue loci against mu: frequencies (Hz) and growth rates (1/s) of every mode at
-/// each mu, as points coloured by mode rank (by frequency); a vertical line at the
-/// critical mu when given.
-pub fn loci(
-    path: &Path,
-    title: &str,
-    points: &[(f64, Vec<crate::analysis::stability::Mode>)],
-    critical_mu: Option<f64>,
-) -> Result<(), PlotError> {
-    render(path, (1000, 760), |root| {
-        let root = root.titled(title, (FAMILY, 22)).map_err(e2s)?;
-        let areas = root.split_evenly((2, 1));
-        let mu = range(points.iter().map(|p| p.0));
-        let mu = if points.len() > 1 {
-            (points[0].0, points[points.len() - 1].0)
-        } else {
-            mu
-        };
-        for (k, area) in areas.iter().enumerate() {
-            let get = |m: &crate::analysis::stability::Mode| {
-                if k == 0 {
-                    m.frequency_hz
-                } else {
-                    m.growth_rate
-                }
-            };
-            let y = range(points.iter().flat_map(|p| p.1.iter().map(get)));
-            let (cap, desc) = if k == 0 {
-                ("(a) modal frequencies", "frequency (Hz)")
-            } else {
-                ("(b) growth rates (real parts)", "growth rate (1/s)")
-            };
-            let mut chart = ChartBuilder::on(area)
-                .margin(12)
-                .caption(cap, (FAMILY, 17))
-                .x_label_area_size(42)
-                .y_label_area_size(80)
-                .build_cartesian_2d(mu.0..mu.1, y.0..y.1)
-                .map_err(e2s)?;
-            chart
-                .configure_mesh()
-                .x_desc("friction coefficient mu (-)")
-                .y_desc(desc)
-                .label_style((FAMILY, 13))
-                .axis_desc_style((FAMILY, 15))
-                .light_line_style(WHITE.mix(0.0))
-                .draw()
-                .map_err(e2s)?;
-            let nmodes = points.iter().map(|p| p.1.len()).max().unwrap_or(0);
-            for r in 0..nmodes {
-                let c = PALETTE[r % PALETTE.len()];
-                chart
-                    .draw_series(
-                        points
-                            .iter()
-                            .filter_map(|p| p.1.get(r).map(|m| (p.0, get(m))))
-                            .map(|xy| Circle::new(xy, 2, c.filled())),
-                    )
-                    .map_err(e2s)?
-                    .label(format!("mode {}", r + 1))
-                    .legend(move |(x, y)| Circle::new((x + 10, y), 3, c.filled()));
-            }
-            if let Some(m) = critical_mu {
-                chart
-                    .draw_series(LineSeries::new(
-                        vec![(m, y.0), (m, y.1)],
-                        RED.stroke_width(1),
-                    ))
-                    .map_err(e2s)?
-                    .label(format!("critical mu = {m:.4}"))
-                    .legend(move |(x, y)| {
-                        Rectangle::new([(x, y - 1), (x + 20, y + 1)], RED.filled())
-                    });
-            }
-            chart
-                .configure_series_labels()
-                .label_font((FAMILY, 13))
-                .border_style(BLACK)
-                .background_style(WHITE.mix(0.85))
-                .position(SeriesLabelPosition::UpperLeft)
-                .draw()
-                .map_err(e2s)?;
-        }
-        Ok(())
-    })
-}
-
-/// Viridis colour map (five anchors, linear between them), `u` in [0, 1].
-pub fn viridis(u: f64) -> RGBColor {
-    const A: [(f64, f64, f64); 5] = [
-        (68.0, 1.0, 84.0),
-        (59.0, 82.0, 139.0),
-        (33.0, 145.0, 140.0),
-        (94.0, 201.0, 98.0),
-        (253.0, 231.0, 37.0),
-    ];
-    let u = if u.is_finite() {
-        u.clamp(0.0, 1.0)
-    } else {
-        0.0
-    } * 4.0;
-    let i = (u.floor() as usize).min(3);
-    let f = u - i as f64;
-    let mix = |a: f64, b: f64| (a + f * (b - a)).round() as u8;
-    RGBColor(
-        mix(A[i].0, A[i + 1].0),
-        mix(A[i].1, A[i + 1].1),
-        mix(A[i].2, A[i + 1].2),
-    )
-}
-
-/// Cell edges around sorted centres (midpoints, the ends extended by half a step).
-fn edges(c: &[f64]) -> Vec<f64> {
-    let n = c.len();
-    if n == 1 {
-        return vec![c[0] - 0.5, c[0] + 0.5];
-    }
-    let mut e = Vec::with_capacity(n + 1);
-    e.push(c[0] - 0.5 * (c[1] - c[0]));
-    for k in 0..n - 1 {
-        e.push(0.5 * (c[k] + c[k + 1]));
-    }
-    e.push(c[n - 1] + 0.5 * (c[n - 1] - c[n - 2]));
-    e
-}
-
-/// A heat map of `values[ix][iy]` (None: failed point, drawn grey) over the grid
-/// `xs` x `ys`, with a colour bar labelled `metric`.
-pub fn heat_map(
-    path: &Path,
-    title: &str,
-    (x_label, xs): (&str, &[f64]),
-    (y_label, ys): (&str, &[f64]),
-    metric: &str,
-    values: &[Vec<Option<f64>>],
-) -> Result<(), PlotError> {
-    render(path, (860, 680), |root| {
-        let root = root.titled(title, (FAMILY, 20)).map_err(e2s)?;
-        let (main, bar) = root.split_horizontally(690);
-        let (vmin, vmax) = {
-            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-            for v in values.iter().flatten().flatten() {
-                lo = lo.min(*v);
-                hi = hi.max(*v);
-            }
-            if !lo.is_finite() {
-                (0.0, 1.0)
-            } else if hi - lo < 1e-300 {
-                (lo - 0.5, hi + 0.5)
-            } else {
-                (lo, hi)
-            }
-        };
-        let (ex, ey) = (edges(xs), edges(ys));
-        let mut chart = ChartBuilder::on(&main)
-            .margin(14)
-            .x_label_area_size(46)
-            .y_label_area_size(64)
-            .build_cartesian_2d(ex[0]..ex[ex.len() - 1], ey[0]..ey[ey.len() - 1])
-            .map_err(e2s)?;
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .x_desc(x_label)
-            .y_desc(y_label)
-            .label_style((FAMILY, 13))
-            .axis_desc_style((FAMILY, 15))
-            .draw()
-            .map_err(e2s)?;
-        let mut cells = Vec::new();
-        for (i, col) in values.iter().enumerate() {
-            for (j, v) in col.iter().enumerate() {
-                let c = match v {
-                    Some(v) => viridis((v - vmin) / (vmax - vmin)),
-                    None => RGBColor(170, 170, 170),
-                };
-                cells.push(Rectangle::new(
-                    [(ex[i], ey[j]), (ex[i + 1], ey[j + 1])],
-                    c.filled(),
-                ));
-            }
-        }
-        chart.draw_series(cells).map_err(e2s)?;
-        let mut cb = ChartBuilder::on(&bar)
-            .margin_top(14)
-            .margin_bottom(60)
-            .margin_left(8)
-            .margin_right(4)
-            .right_y_label_area_size(105)
-            .build_cartesian_2d(0.0..1.0, vmin..vmax)
-            .map_err(e2s)?;
-        cb.configure_mesh()
-            .disable_mesh()
-            .disable_x_axis()
-            .y_desc(metric)
-            .label_style((FAMILY, 12))
-            .axis_desc_style((FAMILY, 13))
-            .draw()
-            .map_err(e2s)?;
-        let steps = 100;
-        cb.draw_series((0..steps).map(|k| {
-            let a = vmin + (vmax - vmin) * k as f64 / steps as f64;
-            let b = vmin + (vmax - vmin) * (k + 1) as f64 / steps as f64;
-            Rectangle::new(
-                [(0.0, a), (1.0, b)],
-                viridis((k as f64 + 0.5) / steps as f64).filled(),
-            )
-        }))
-        .map_err(e2s)?;
         Ok(())
     })
 }
