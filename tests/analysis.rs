@@ -414,4 +414,3 @@ fn assert_svg(p: &Path) -> String {
     assert!(text.contains("<text"), "{}: no text (font)", p.display());
     text
 }
-
