@@ -126,6 +126,9 @@ fn fd_jacobian(
     a
 }
 
+/// Bisections locating the end of the continued equilibrium branch when it fails.
+const FOLD_BISECTIONS: usize = 30;
+
 /// Steps of the fallback continuation in mu (see [`friction_equilibrium`]).
 pub const CONTINUATION_STEPS: usize = 64;
 
@@ -151,10 +154,28 @@ pub fn friction_equilibrium(
         match statics::equilibrium_from(model, Friction::Coulomb { mu: m }, &eq.state) {
             Ok(e) => eq = e,
             Err(e) => {
-                let reached = mu * (k - 1) as f64 / CONTINUATION_STEPS as f64;
+                // Bisect between the last mu reached and the failing step, so the message
+                // names where the equilibrium branch ends (a fold) rather than a grid step.
+                let (mut lo, mut hi, mut at) = (
+                    mu * (k - 1) as f64 / CONTINUATION_STEPS as f64,
+                    m,
+                    eq.state.clone(),
+                );
+                for _ in 0..FOLD_BISECTIONS {
+                    let mid = 0.5 * (lo + hi);
+                    match statics::equilibrium_from(model, Friction::Coulomb { mu: mid }, &at) {
+                        Ok(e) => {
+                            lo = mid;
+                            at = e.state;
+                        }
+                        Err(_) => hi = mid,
+                    }
+                }
                 return Err(statics::EquilibriumError(format!(
-                    "{}; continuation from mu = 0 reached mu = {reached:.4} and failed at mu = {m:.4}: {}",
-                    direct.0, e.0
+                    "{}; continuation from mu = 0 followed the equilibrium up to mu = {lo:.6} and found none beyond (a fold, at {:.2}% of the scene's mu = {mu}): {}",
+                    direct.0,
+                    100.0 * lo / mu,
+                    e.0
                 ))
                 .into());
             }
