@@ -502,3 +502,137 @@ fn compare_overrides_are_validated_as_scene_keys() {
         assert!(!out.exists(), "{args:?} wrote {out:?}");
     }
 }
+
+// ---------------------------------------------------------------------------------------
+// Issue 11: run --set, compare's exit 4, errors once on stderr, the continuation message.
+
+/// summary.json of `squeal run SCENE --no-csv` with `extra` arguments, as JSON.
+fn summary_of(scene: &Path, out: &Path, extra: &[&str]) -> serde_json::Value {
+    let o = Command::new(BIN)
+        .arg("run")
+        .arg(scene)
+        .args(["--no-csv", "--out"])
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn run_set_gives_the_summary_of_the_edited_scene() {
+    let d = scratch("run-set");
+    let edited_scene = d.join("mu03.toml");
+    std::fs::write(&edited_scene, edited("mu = 0.39", "mu = 0.3")).unwrap();
+    let case3 = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper/case3.toml");
+    let mut a = summary_of(&edited_scene, &d.join("a"), &[]);
+    let mut b = summary_of(
+        &case3,
+        &d.join("b"),
+        &["--set", "friction.mu=0.3", "--set", "t_end=0.01"],
+    );
+    // The overrides are recorded, in the order given.
+    let set = b
+        .as_object_mut()
+        .unwrap()
+        .remove("set")
+        .expect("no `set` in summary.json");
+    assert_eq!(set, serde_json::json!({"friction.mu": 0.3, "t_end": 0.01}));
+    assert_eq!(
+        serde_json::to_string(&set).unwrap(),
+        r#"{"friction.mu":0.3,"t_end":0.01}"#
+    );
+    assert!(a.get("set").is_none());
+    for v in [&mut a, &mut b] {
+        let o = v.as_object_mut().unwrap();
+        o.remove("wall_s");
+        o.remove("scene_file");
+    }
+    assert_eq!(a, b, "run --set differs from the edited scene");
+    // The run differs from the unedited scene's: the key took effect.
+    let c = summary_of(&case3, &d.join("c"), &[]);
+    assert_ne!(a["contacts"], c["contacts"]);
+    // A bad --set is bad input naming the key or the value.
+    for (arg, says) in [
+        ("friction.mu", "expected KEY=VALUE"),
+        ("friction.mu=0.1:0.2:0.05", "one value per key"),
+        ("friction.nu=0.3", "friction.nu"),
+    ] {
+        let o = Command::new(BIN)
+            .arg("run")
+            .arg(&case3)
+            .args(["--no-csv", "--out"])
+            .arg(d.join("bad"))
+            .args(["--set", arg])
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "--set {arg}");
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(e.contains(says), "--set {arg}: {e}");
+        assert!(!d.join("bad").join("summary.json").exists());
+    }
+}
+
+#[test]
+fn compare_exits_4_when_the_backends_disagree() {
+    let d = scratch("compare-4");
+    let case2 = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper/case2.toml");
+    let o = Command::new(BIN)
+        .arg("compare")
+        .arg(&case2)
+        .args(["--springs", "joint", "--out"])
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(4),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let out = String::from_utf8_lossy(&o.stdout);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        out.contains("only"),
+        "the table says how long they agree: {out}"
+    );
+    assert_eq!(err.lines().count(), 1, "one error line: {err}");
+    assert!(err.contains("disagree beyond the tolerance"), "{err}");
+    // The comparison is still written, for a look at where they part.
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("compare.json")).unwrap()).unwrap();
+    assert_eq!(j["agree"], false);
+    // Agreeing backends exit 0.
+    let o = Command::new(BIN)
+        .arg("compare")
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper/case3.toml"))
+        .arg("--out")
+        .arg(d.join("agree"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0));
+}
+
+#[test]
+fn stability_continuation_names_the_fold_once_on_stderr() {
+    let d = scratch("stability-fold");
+    let o = Command::new(BIN)
+        .arg("stability")
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper/case1.toml"))
+        .arg("--out")
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(3));
+    assert!(
+        o.stdout.is_empty(),
+        "stdout: {}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    // The --mu loci put the fold at 0.0027213; the message says the continuation got there.
+    assert!(err.contains("up to mu = 0.002721"), "{err}");
+    assert!(!err.contains("reached mu = 0.0000"), "{err}");
+}
