@@ -16,6 +16,7 @@ mod table;
 use crate::analysis::stability::StabilityError;
 use crate::analysis::table::TableError;
 use crate::report::maps::MapError;
+use crate::report::number::num;
 use crate::report::plot::PlotError;
 use crate::run::{Backend, RunError};
 use crate::scene::SceneError;
@@ -235,7 +236,13 @@ pub enum Failure {
     #[error(transparent)]
     Plot(#[from] PlotError),
     /// `compare`: the backends disagree beyond the tolerance (exit 4).
-    #[error("{}: the backends disagree beyond the tolerance {tolerance:e} (N/P0) after t = {agree_until} s: max |engine - ode| = {max_abs:e}", .path.display())]
+    #[error(
+        "{}: the backends disagree beyond the tolerance {} (N/P0) after t = {} s: max |engine - ode| = {}",
+        .path.display(),
+        num(*.tolerance, 3),
+        num(*.agree_until, 6),
+        num(*.max_abs, 3)
+    )]
     Disagree {
         path: PathBuf,
         tolerance: f64,
