@@ -29,28 +29,36 @@ fn chromium() -> String {
     );
 }
 
+/// report.html of `scenes/paper/CASE.toml` in a fresh directory.
+fn write_report(case: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("squeal-browser-{}-{case}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = Command::new(env!("CARGO_BIN_EXE_squeal"))
+        .args(["report", &format!("scenes/paper/{case}.toml"), "--out"])
+        .arg(&dir)
+        .output()
+        .expect("squeal runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    dir.join("report.html")
+}
+
 /// report.html of case 3, written once for all tests of this file.
 fn report() -> &'static Path {
-    static DIR: OnceLock<PathBuf> = OnceLock::new();
-    DIR.get_or_init(|| {
-        let dir = std::env::temp_dir().join(format!("squeal-browser-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        let out = Command::new(env!("CARGO_BIN_EXE_squeal"))
-            .args(["report", "scenes/paper/case3.toml", "--out"])
-            .arg(&dir)
-            .output()
-            .expect("squeal runs");
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        dir.join("report.html")
-    })
+    static PAGE: OnceLock<PathBuf> = OnceLock::new();
+    PAGE.get_or_init(|| write_report("case3"))
 }
 
 /// Headless Chromium on `page` with a fresh profile, no network and `extra` arguments.
 fn headless(extra: &[String], page: &Path) -> std::process::Output {
+    headless_url(extra, page, "")
+}
+
+/// As [`headless`], with `fragment` (e.g. `#frame=10`) after the file URL.
+fn headless_url(extra: &[String], page: &Path, fragment: &str) -> std::process::Output {
     let profile = tempdir("profile");
     let out = Command::new(chromium())
         .args([
@@ -66,7 +74,10 @@ fn headless(extra: &[String], page: &Path) -> std::process::Output {
         ])
         .arg(format!("--user-data-dir={}", profile.display()))
         .args(extra)
-        .arg(format!("file://{}", page.canonicalize().unwrap().display()))
+        .arg(format!(
+            "file://{}{fragment}",
+            page.canonicalize().unwrap().display()
+        ))
         .output()
         .expect("chromium starts");
     let _ = std::fs::remove_dir_all(&profile);
@@ -114,24 +125,90 @@ fn the_page_loads_without_script_errors_and_the_animation_advances() {
     assert!(frame >= 29, "the frame counter stands at {frame}");
 }
 
-#[test]
-fn a_screenshot_shows_the_pad() {
-    let shot = tempdir("shot").join("report.png");
-    headless(
+/// A screenshot of `page` (with `fragment`), 1100 x 800, as RGB(A) pixels and channels.
+fn screenshot(page: &Path, fragment: &str) -> (Vec<u8>, usize) {
+    let dir = tempdir("shot");
+    let shot = dir.join("report.png");
+    headless_url(
         &[
             "--virtual-time-budget=1000".into(),
             "--window-size=1100,800".into(),
             format!("--screenshot={}", shot.display()),
         ],
-        report(),
+        page,
+        fragment,
     );
     let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&shot).unwrap()));
     let mut reader = decoder.read_info().unwrap();
     let mut buf = vec![0; reader.output_buffer_size()];
     let info = reader.next_frame(&mut buf).unwrap();
-    let channels = info.color_type.samples();
-    assert!(channels >= 3, "{:?}", info.color_type);
-    let px: Vec<&[u8]> = buf[..info.buffer_size()].chunks(channels).collect();
+    buf.truncate(info.buffer_size());
+    let _ = std::fs::remove_dir_all(dir);
+    (buf, info.color_type.samples())
+}
+
+/// Pixels within `tol` of colour `c` in each channel.
+fn count(buf: &[u8], channels: usize, c: [u8; 3], tol: i32) -> usize {
+    buf.chunks(channels)
+        .filter(|p| (0..3).all(|i| (p[i] as i32 - c[i] as i32).abs() <= tol))
+        .count()
+}
+
+#[test]
+fn contact_loss_is_drawn_in_red_and_contact_in_green() {
+    let (green, red) = ([0, 158, 115], [213, 94, 0]);
+    // Case 3 keeps both edges on the disc (paper Fig. 4): green only.
+    let (c3, ch) = screenshot(report(), "#frame=2500");
+    assert!(
+        count(&c3, ch, green, 4) > 100,
+        "no contact spring drawn green"
+    );
+    assert_eq!(
+        count(&c3, ch, red, 4),
+        0,
+        "case 3 drawn with a lost contact"
+    );
+    // Case 1 hammers: at frame 3900 (0.148 s) both edges are off the disc: red only.
+    let page = write_report("case1");
+    let (c1, ch) = screenshot(&page, "#frame=3900");
+    assert!(count(&c1, ch, red, 4) > 100, "lost contacts not drawn red");
+    assert_eq!(
+        count(&c1, ch, green, 4),
+        0,
+        "a contact drawn touching at frame 3900"
+    );
+    let _ = std::fs::remove_dir_all(page.parent().unwrap());
+}
+
+#[test]
+fn the_error_check_sees_a_failing_script() {
+    // The same page with a broken script appended: the check above would catch it.
+    let dir = tempdir("broken");
+    let page = dir.join("report.html");
+    let html = std::fs::read_to_string(report()).unwrap();
+    let broken = html.replace(
+        "</body>",
+        "<script>no_such_function_in_the_page();</script>\n</body>",
+    );
+    std::fs::write(&page, broken).unwrap();
+    let out = headless(
+        &["--virtual-time-budget=500".into(), "--dump-dom".into()],
+        &page,
+    );
+    let dom = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        element_text(&dom, "errors").contains("no_such_function_in_the_page"),
+        "{}",
+        element_text(&dom, "errors")
+    );
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn a_screenshot_shows_the_pad() {
+    let (buf, channels) = screenshot(report(), "");
+    assert!(channels >= 3);
+    let px: Vec<&[u8]> = buf.chunks(channels).collect();
     let near =
         |p: &[u8], c: [u8; 3], tol: i32| (0..3).all(|i| (p[i] as i32 - c[i] as i32).abs() <= tol);
     let white = px.iter().filter(|p| near(p, [255, 255, 255], 3)).count();
@@ -151,5 +228,4 @@ fn a_screenshot_shows_the_pad() {
         disc > 5_000,
         "the disc is not drawn: {disc} pixels of its colour"
     );
-    let _ = std::fs::remove_dir_all(shot.parent().unwrap());
 }

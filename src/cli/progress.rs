@@ -62,7 +62,7 @@ impl Observer for Progress {
     fn sample(&mut self, t: f64, _state: &[f64], _forces: &[f64]) -> Result<(), String> {
         self.k += 1;
         let Some(b) = &self.bar else { return Ok(()) };
-        if self.k % CHECK_EVERY != 0 {
+        if !self.k.is_multiple_of(CHECK_EVERY) {
             return Ok(());
         }
         if !self.shown && self.start.elapsed() >= SHOW_AFTER {

@@ -89,7 +89,7 @@
       ctx.fillStyle = ctx.strokeStyle;
       ctx.beginPath(); ctx.arc(b[0], b[1], 4, 0, 2 * Math.PI); ctx.fill();
       ctx.font = "13px sans-serif";
-      ctx.fillText(c.name + " N/P0 = " + n.toFixed(3), a[0] + 6, a[1] + (c.normal > 0 ? 18 : -10));
+      ctx.fillText(c.name + " N/P0 = " + (Math.abs(n) < 5e-4 ? 0 : n).toFixed(3), a[0] + 6, a[1] + (c.normal > 0 ? 18 : -10));
     });
     // Bodies.
     D.bodies.forEach(function (bd, i) {
@@ -123,5 +123,14 @@
   }
   play.addEventListener("click", function () { setPlaying(timer === null); });
   slider.addEventListener("input", function () { current = parseInt(slider.value, 10); draw(current); });
-  if (nf > 0) { draw(0); setPlaying(true); }
+  // A link to a moment: report.html#frame=N opens paused at frame N.
+  var m = /frame=(\d+)/.exec(window.location.hash);
+  if (nf > 0 && m) {
+    current = Math.min(parseInt(m[1], 10), nf - 1);
+    draw(current);
+    setPlaying(false);
+  } else if (nf > 0) {
+    draw(0);
+    setPlaying(true);
+  }
 })();

@@ -158,7 +158,7 @@ impl Observer for Frames {
         if self.k == 0 {
             self.rest = state.to_vec();
         }
-        if self.k % self.stride == 0 {
+        if self.k.is_multiple_of(self.stride) {
             self.t.push(t);
             for (b, r) in state.chunks(BODY_DOF).zip(self.rest.chunks(BODY_DOF)) {
                 self.dq.extend([b[0] - r[0], b[1] - r[1], b[2] - r[2]]);

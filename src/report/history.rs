@@ -72,7 +72,7 @@ impl Observer for History {
             });
         }
         self.k += 1;
-        if self.k % self.bucket == 0 {
+        if self.k.is_multiple_of(self.bucket) {
             self.flush();
         }
         Ok(())

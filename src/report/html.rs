@@ -122,16 +122,21 @@ pub fn page(c: &Content) -> String {
 fn animation(o: &mut String, c: &Content) {
     let f = &c.frames;
     let frames = f["t"].as_array().map_or(0, |t| t.len());
+    let factor = f["exaggeration"].as_f64().unwrap_or(1.0);
+    let scale = if factor > 1.0 {
+        format!("drawn <b>exaggerated {} times</b>", num(factor, 6))
+    } else {
+        "drawn to scale (not exaggerated: they are large enough)".to_string()
+    };
     let _ = writeln!(
         o,
-        "<h2>The pad on the disc</h2>\n<p>Displacements from the start state are drawn <b>exaggerated {} times</b>; \
+        "<h2>The pad on the disc</h2>\n<p>Displacements from the start state are {scale}; \
 springs in blue, contact springs green while in contact and red (dashed) once contact is lost (N/P0 at or below {}). \
-{frames} frames, every {} output sample(s) of the run.</p>\n\
+{frames} frames, every {} output sample(s) of the run; <code>#frame=N</code> after the file name opens the page paused at frame N.</p>\n\
 <canvas id=\"pad-canvas\" width=\"960\" height=\"420\"></canvas>\n\
 <div><button id=\"play\">pause</button> <input id=\"time-slider\" type=\"range\" min=\"0\" max=\"0\" value=\"0\" style=\"width:60%\"> \
 speed <select id=\"speed\"><option value=\"1\">1 frame/tick</option><option value=\"4\">4</option><option value=\"16\">16</option><option value=\"64\">64</option></select> \
 frame <span id=\"frame\">0</span>, drawn <span id=\"frames-drawn\">0</span></div>",
-        num(f["exaggeration"].as_f64().unwrap_or(1.0), 6),
         num(f["threshold"].as_f64().unwrap_or(0.0), 3),
         f["stride"],
     );
