@@ -636,3 +636,51 @@ fn stability_continuation_names_the_fold_once_on_stderr() {
     assert!(err.contains("up to mu = 0.002721"), "{err}");
     assert!(!err.contains("reached mu = 0.0000"), "{err}");
 }
+
+/// `squeal report case3 | head -1` and `squeal stability case4 --mu ... | head -1` end
+/// quietly: no panic, nothing on stderr, and the page is complete.
+#[test]
+fn report_and_stability_into_a_closed_pipe_end_quietly() {
+    use std::io::{BufRead, BufReader};
+    use std::os::unix::process::ExitStatusExt;
+    let d = scratch("pipe-report");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for (args, first_line) in [
+        (vec!["report", "scenes/paper/case3.toml"], "Case 3"),
+        (
+            vec!["stability", "scenes/paper/case4.toml", "--mu", "0:0.3:0.05"],
+            "Case 4",
+        ),
+    ] {
+        let out = d.join(args[0]);
+        let mut child = Command::new(BIN)
+            .current_dir(root)
+            .args(&args)
+            .arg("--out")
+            .arg(&out)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut first = String::new();
+        BufReader::new(child.stdout.take().unwrap())
+            .read_line(&mut first)
+            .unwrap();
+        let o = child.wait_with_output().unwrap();
+        assert!(first.starts_with(first_line), "{first}");
+        assert!(
+            o.stderr.is_empty(),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(
+            o.status.success() || o.status.signal() == Some(libc::SIGPIPE),
+            "{:?}",
+            o.status
+        );
+        if args[0] == "report" {
+            let page = std::fs::read_to_string(out.join("report.html")).unwrap();
+            assert!(page.trim_end().ends_with("</html>"));
+        }
+    }
+}
