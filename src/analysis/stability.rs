@@ -124,6 +124,9 @@ fn fd_jacobian(
     a
 }
 
+/// Bisections locating the end of the continued equilibrium branch when it fails.
+const FOLD_BISECTIONS: usize = 30;
+
 /// Steps of the fallback continuation in mu (see [`friction_equilibrium`]).
 pub const CONTINUATION_STEPS: usize = 64;
 
@@ -149,11 +152,28 @@ pub fn friction_equilibrium(
         match statics::equilibrium_from(model, Friction::Coulomb { mu: m }, &eq.state) {
             Ok(e) => eq = e,
             Err(e) => {
-                let reached = mu * (k - 1) as f64 / CONTINUATION_STEPS as f64;
+                // Bisect between the last mu reached and the failing step, so the message
+                // names where the equilibrium branch ends (a fold) rather than a grid step.
+                let (mut lo, mut hi, mut at) = (
+                    mu * (k - 1) as f64 / CONTINUATION_STEPS as f64,
+                    m,
+                    eq.state.clone(),
+                );
+                for _ in 0..FOLD_BISECTIONS {
+                    let mid = 0.5 * (lo + hi);
+                    match statics::equilibrium_from(model, Friction::Coulomb { mu: mid }, &at) {
+                        Ok(e) => {
+                            lo = mid;
+                            at = e.state;
+                        }
+                        Err(_) => hi = mid,
+                    }
+                }
                 return Err(statics::EquilibriumError::Continuation {
                     direct: Box::new(direct),
-                    reached,
-                    failed_at: m,
+                    reached: lo,
+                    failed_at: hi,
+                    target: mu,
                     cause: Box::new(e),
                 }
                 .into());

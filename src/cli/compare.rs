@@ -1,4 +1,5 @@
-//! `squeal compare SCENE`: run both backends and compare the normalised contact forces.
+//! `squeal compare SCENE`: run both backends and compare the normalised contact forces;
+//! exit 4 when they disagree beyond the tolerance, so a script can use it as a check.
 
 use super::{check_engine_sampling, default_out, read_scene, Failure, OutDir};
 use crate::analysis::compare::compare_recorded;
@@ -62,13 +63,7 @@ pub(super) fn compare(
     write_atomic(&dir.file("compare.json"), cmp.to_json().as_bytes())
         .map_err(Failure::write(&dir.dest("compare.json")))?;
     if plot {
-        figures::overlay(
-            &dir.file("compare.svg"),
-            &scene,
-            &cmp.engine_springs,
-            &ode,
-            &eng,
-        )?;
+        figures::overlay(&dir.file("compare.svg"), &scene, &cmp, &ode, &eng)?;
     }
     let (p, fp) = (dir.dest("compare.json"), dir.dest("compare.svg"));
     dir.commit()?;
@@ -77,5 +72,13 @@ pub(super) fn compare(
         println!("plot: {}", fp.display());
     }
     println!("wrote {}", p.display());
+    if !cmp.agree {
+        return Err(Failure::Disagree {
+            path: path.to_path_buf(),
+            tolerance,
+            agree_until: cmp.agree_until,
+            max_abs: cmp.max_abs,
+        });
+    }
     Ok(())
 }

@@ -26,12 +26,14 @@ pub enum EquilibriumError {
         /// Contact name and the pull (N) it would need.
         pulls: Vec<(String, f64)>,
     },
-    /// Direct Newton failed, and so did continuation in mu from the frictionless state.
-    #[error("{direct}; continuation from mu = 0 reached mu = {} and failed at mu = {}: {cause}", readable(*.reached), readable(*.failed_at))]
+    /// Direct Newton failed, and so did continuation in mu from the frictionless state: the
+    /// equilibrium branch ends (a fold) between `reached` and `failed_at`, short of `target`.
+    #[error("{direct}; continuation from mu = 0 followed the equilibrium up to mu = {} and found none beyond (a fold, at {}% of the scene's mu = {}): {cause}", readable(*.reached), readable(100.0 * *.reached / *.target), readable(*.target))]
     Continuation {
         direct: Box<EquilibriumError>,
         reached: f64,
         failed_at: f64,
+        target: f64,
         cause: Box<EquilibriumError>,
     },
 }
