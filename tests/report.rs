@@ -187,10 +187,7 @@ fn loci_zoom_on_both_coupling_modes_and_mark_critical_mu_and_fold() {
     assert!(hi - lo < 30.0, "{lo}..{hi}");
     let mu_c = on["critical_mu"].as_f64().unwrap();
     assert!(has_text(&l, |t| t
-        == format!(
-            "critical mu = {}",
-            squeal::report::number::num(mu_c, 6)
-        )));
+        == format!("critical mu = {}", squeal::text::num(mu_c, 6))));
     assert!(
         has_text(&l, |t| t == "friction coefficient mu (-)")
             && has_text(&l, |t| t == "frequency (Hz)")

@@ -478,13 +478,13 @@ fn describe_uses_display_names_and_readable_numbers() {
         ] {
             assert!(!d.contains(debug), "{rel}: `{debug}` in\n{d}");
         }
-        assert!(d.contains("smooth switch (sigma = 1e6 1/m)"), "{d}");
+        assert!(d.contains("smooth (sigma = 1e6 1/m) switch"), "{d}");
     }
     let d = Scene::load(&scene_path("scenes/paper/case3.toml"))
         .unwrap()
         .describe();
     assert!(
-        d.contains("Coulomb friction mu = 0.39") && d.contains("3-DOF pad"),
+        d.contains("Coulomb, mu = 0.39 friction") && d.contains("3-DOF pad"),
         "{d}"
     );
     assert!(d.contains("start at the frictionless equilibrium"), "{d}");

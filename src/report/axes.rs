@@ -1,7 +1,7 @@
 //! Axis ticks for the plots: round steps (1, 2, 5 x 10^k), labels with just the precision
 //! the step needs (`1300`, not `1300.0`), and a tick at the end of a time span.
 
-use crate::report::number::num;
+use crate::text::num;
 
 /// About this many ticks per axis.
 const TARGET_TICKS: f64 = 6.0;

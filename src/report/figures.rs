@@ -7,9 +7,9 @@ use crate::analysis::spectrum::{amplitude_spectrum, dominant, ForceBuffer};
 use crate::analysis::stability::Loci;
 use crate::report::history::History;
 use crate::report::labels::{contact_panel, contact_panels};
-use crate::report::number::num;
 use crate::report::plot::{self, Panel, PlotError, Trace};
 use crate::scene::Scene;
+use crate::text::num;
 use std::path::Path;
 
 /// The lowest upper frequency of a spectrum plot, Hz (raised to 3x the dominant peak).

@@ -226,13 +226,13 @@ pub fn heat_map(
         let bstep = axes::step(vmin, vmax);
         let bar_label = |u: &f64| match scale {
             Scale::Sequential => axes::label(*u, bstep),
-            Scale::Diverging => crate::report::number::num(sym.from_unit(*u), 2),
+            Scale::Diverging => crate::text::num(sym.from_unit(*u), 2),
         };
         let desc = match scale {
             Scale::Sequential => metric.to_string(),
             Scale::Diverging => format!(
                 "{metric}: blue stable, red unstable (symmetric log, linear within +-{})",
-                crate::report::number::num(sym.c, 2)
+                crate::text::num(sym.c, 2)
             ),
         };
         let mut cb = ChartBuilder::on(&bar)

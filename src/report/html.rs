@@ -5,7 +5,7 @@
 use crate::analysis::stability::Analysis;
 use crate::output::Summary;
 use crate::report::labels::mechanism;
-use crate::report::number::{fixed, num};
+use crate::text::{fixed, num};
 use std::fmt::Write;
 
 /// The page's script (inline).

@@ -3,10 +3,10 @@
 //! friction equilibrium is lost) marked in every panel.
 
 use crate::analysis::stability::{Loci, Mode};
-use crate::report::number::num;
 use crate::report::plot::{
     e2s, keyed, legend, range, render, PlotError, Style, FAMILY, LEGEND_WIDTH, PALETTE,
 };
+use crate::text::num;
 use plotters::prelude::*;
 use std::path::Path;
 

@@ -20,7 +20,6 @@ pub mod html;
 pub mod labels;
 pub mod loci_plot;
 pub mod maps;
-pub mod number;
 pub mod plot;
 pub mod stability;
 pub mod text;

@@ -406,7 +406,7 @@ pub fn spectra(
             let top = pts.iter().map(|p| p.1).fold(0.0, f64::max);
             let top = if top > 0.0 { top * 1.1 } else { 1.0 };
             let caption = match dom {
-                Some(d) => format!("{cap}: dominant {} Hz", crate::report::number::fixed(*d, 1)),
+                Some(d) => format!("{cap}: dominant {} Hz", crate::text::fixed(*d, 1)),
                 None => format!("{cap}: no oscillation"),
             };
             let mut chart = ChartBuilder::on(&area)

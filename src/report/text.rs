@@ -5,7 +5,7 @@ use crate::analysis::compare::Comparison;
 use crate::analysis::stability::{Analysis, Loci};
 use crate::output::Summary;
 use crate::report::labels::mechanism;
-use crate::report::number::{fixed, list, num};
+use crate::text::{fixed, list, num};
 use std::fmt::Write;
 
 /// A short table of a run's summary: cost, then mean/pp/min/max/in-contact per contact

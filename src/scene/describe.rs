@@ -2,73 +2,18 @@
 //! (display names, never Rust Debug output).
 
 use super::Scene;
-use crate::laws::{Friction, Switch};
 use crate::model::Anchor;
 use crate::settings::{Method, SpringMode};
 use std::fmt::Write;
 
-/// `x` with at most six significant digits: plain when of ordinary size, else `1.5e7`;
-/// no trailing zeros, no `-0`.
+/// `x` with at most six significant digits (plain when of ordinary size, else `1.5e7`).
 pub fn readable(x: f64) -> String {
-    if x == 0.0 {
-        return "0".into();
-    }
-    if !x.is_finite() {
-        return format!("{x}");
-    }
-    let trim = |s: &str| -> String {
-        if s.contains('.') {
-            s.trim_end_matches('0').trim_end_matches('.').to_string()
-        } else {
-            s.to_string()
-        }
-    };
-    let a = x.abs();
-    if (1e-3..1e6).contains(&a) {
-        let decimals = (5 - a.log10().floor() as i32).max(0) as usize;
-        trim(&format!("{x:.decimals$}"))
-    } else {
-        let s = format!("{x:.5e}");
-        let (m, e) = s
-            .split_once('e')
-            .expect("scientific format has an exponent");
-        format!("{}e{e}", trim(m))
-    }
+    crate::text::num(x, 6)
 }
 
 /// A point `(x, y)` in readable numbers.
 fn point(x: f64, y: f64) -> String {
     format!("({}, {})", readable(x), readable(y))
-}
-
-/// The friction law in words.
-pub fn friction_text(f: &Friction) -> String {
-    match *f {
-        Friction::Coulomb { mu } => format!("Coulomb friction mu = {}", readable(mu)),
-        Friction::Stribeck {
-            mu_static,
-            mu_kinetic,
-            v_stribeck,
-        } => format!(
-            "Stribeck friction mu_static = {}, mu_kinetic = {}, v_stribeck = {} m/s",
-            readable(mu_static),
-            readable(mu_kinetic),
-            readable(v_stribeck)
-        ),
-        Friction::Regularised { mu, v_reg } => format!(
-            "regularised Coulomb friction mu = {}, v_regularise = {} m/s",
-            readable(mu),
-            readable(v_reg)
-        ),
-    }
-}
-
-/// The contact switch in words.
-pub fn switch_text(s: &Switch) -> String {
-    match *s {
-        Switch::Hard => "hard switch".into(),
-        Switch::Smooth { sigma } => format!("smooth switch (sigma = {} 1/m)", readable(sigma)),
-    }
 }
 
 /// One paragraph: the model's elements, then its loading and both backends' settings.
@@ -121,11 +66,11 @@ pub(super) fn describe(sc: &Scene) -> String {
     for c in &m.contacts {
         let _ = writeln!(
             s,
-            "  contact {}: k = {} N/m, L = {} m, {}, at {} of {}, disc {} face y = {} m",
+            "  contact {}: k = {} N/m, L = {} m, {} switch, at {} of {}, disc {} face y = {} m",
             c.name,
             r(c.spring.k),
             r(c.spring.free_length),
-            switch_text(&c.spring.switch),
+            c.spring.switch,
             point(c.point.x, c.point.y),
             m.bodies[c.body].name,
             if c.face.normal > 0.0 { "top" } else { "bottom" },
@@ -134,10 +79,10 @@ pub(super) fn describe(sc: &Scene) -> String {
     }
     let _ = writeln!(
         s,
-        "  pretension P0 = {} N, disc speed V = {} m/s, {} (slip measured at {}), start at {}",
+        "  pretension P0 = {} N, disc speed V = {} m/s, {} friction (slip measured at {}), start at {}",
         r(m.pretension),
         r(m.disc_speed),
-        friction_text(&m.friction),
+        m.friction,
         m.slip,
         m.initial.start
     );

@@ -22,7 +22,7 @@ use std::fmt;
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
-pub use describe::{friction_text, readable, switch_text};
+pub use describe::readable;
 pub use schema::ModelKind;
 
 /// A scene that could not be read, parsed or validated.
