@@ -239,7 +239,7 @@ pub struct PaperParams {
     pub initial: Initial,
 }
 
-/// Unit vectors of the support springs from pad corner to anchor (MODEL.md): e1 from +x
+/// Unit vectors of the support springs from pad corner to anchor (docs/model.md): e1 from +x
 /// counter-clockwise by a1, e2 mirrored about the y axis (from -x clockwise by a2).
 pub fn support_directions(a1_deg: f64, a2_deg: f64) -> [Vector2<f64>; 2] {
     let (a1, a2) = (a1_deg.to_radians(), a2_deg.to_radians());

@@ -328,7 +328,7 @@ fn paper_params(
             ));
         }
     }
-    // Both contacts rest on one flat disc: L3 - P0/k3 must equal L4 - P0/k4 (MODEL.md).
+    // Both contacts rest on one flat disc: L3 - P0/k3 must equal L4 - P0/k4 (docs/model.md).
     let gap = |j: usize| contact_l[j] - p0 / contact_k[j];
     if kind == ModelKind::Pad3 && (gap(0) - gap(1)).abs() > 1e-12 * contact_l[0].max(contact_l[1]) {
         return Err(ck.err(
