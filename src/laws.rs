@@ -19,6 +19,25 @@ pub fn spring_force(p: Vector2<f64>, a: Vector2<f64>, k: f64, free_length: f64) 
     d * (-k * (l - free_length) / l)
 }
 
+/// Kelvin-Voigt spring-dashpot force on the free end `p` of a spring anchored at `a`, with
+/// `v` the velocity of `p` relative to `a`: `-(k (l - L) + c dl/dt) e`, `dl/dt = e . v`.
+///
+/// With `c = 0` the result is bit-for-bit [`spring_force`] (the dashpot term adds an exact 0).
+#[inline]
+pub fn spring_damper_force(
+    p: Vector2<f64>,
+    a: Vector2<f64>,
+    v: Vector2<f64>,
+    k: f64,
+    c: f64,
+    free_length: f64,
+) -> Vector2<f64> {
+    let d = p - a;
+    let l = d.norm();
+    let dl_dt = d.dot(&v) / l;
+    d * ((-k * (l - free_length) - c * dl_dt) / l)
+}
+
 /// Elastic potential energy of a spring of length `l` (for energy checks).
 #[inline]
 pub fn spring_energy(l: f64, k: f64, free_length: f64) -> f64 {
@@ -34,19 +53,31 @@ pub enum Switch {
     Smooth { sigma: f64 },
 }
 
-/// A compliant contact spring of stiffness `k` and free length `free_length` (paper eqs. 2, 5, 6).
+/// A compliant contact spring of stiffness `k` and free length `free_length` (paper eqs. 2, 5, 6)
+/// with a parallel dashpot `c` (N s/m; 0 for the paper's contact).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ContactSpring {
     pub k: f64,
     pub free_length: f64,
     pub switch: Switch,
+    /// Dashpot coefficient, N s/m: `N = h(l - L) (k (L - l) - c dl/dt)`.
+    pub c: f64,
 }
 
 impl ContactSpring {
-    /// Normal force (N, pushing the pad off the disc) at spring length `l`.
+    /// Normal force (N, pushing the pad off the disc) at spring length `l`, at rest
+    /// (`dl/dt = 0`, e.g. for statics).
     #[inline]
     pub fn normal_force(&self, l: f64) -> f64 {
-        let elastic = self.k * (self.free_length - l);
+        self.normal_force_at(l, 0.0)
+    }
+
+    /// Normal force at length `l` and rate `dl_dt`: `h(l - L) (k (L - l) - c dl/dt)`. With the
+    /// smooth switch a fast-separating dashpot can make it briefly negative (a pull), as the
+    /// smooth spring's tail already can.
+    #[inline]
+    pub fn normal_force_at(&self, l: f64, dl_dt: f64) -> f64 {
+        let elastic = self.k * (self.free_length - l) - self.c * dl_dt;
         match self.switch {
             Switch::Hard => {
                 if l < self.free_length {
@@ -66,16 +97,32 @@ impl ContactSpring {
     /// For the smooth switch `engaged` is ignored.
     #[inline]
     pub fn normal_force_frozen(&self, l: f64, engaged: bool) -> f64 {
+        self.normal_force_frozen_at(l, 0.0, engaged)
+    }
+
+    /// [`ContactSpring::normal_force_frozen`] at rate `dl_dt` (the dashpot term included).
+    #[inline]
+    pub fn normal_force_frozen_at(&self, l: f64, dl_dt: f64, engaged: bool) -> f64 {
         match self.switch {
             Switch::Hard => {
                 if engaged {
-                    self.k * (self.free_length - l)
+                    self.k * (self.free_length - l) - self.c * dl_dt
                 } else {
                     0.0
                 }
             }
-            Switch::Smooth { .. } => self.normal_force(l),
+            Switch::Smooth { .. } => self.normal_force_at(l, dl_dt),
         }
+    }
+
+    /// Power dissipated by the dashpot (W, >= 0 where the switch is engaged) at rate `dl_dt`.
+    #[inline]
+    pub fn dashpot_power(&self, l: f64, dl_dt: f64) -> f64 {
+        let h = match self.switch {
+            Switch::Hard => f64::from(u8::from(l < self.free_length)),
+            Switch::Smooth { sigma } => 0.5 * (1.0 - (sigma * (l - self.free_length)).tanh()),
+        };
+        h * self.c * dl_dt * dl_dt
     }
 
     /// Gap function whose sign change is a hard-switch contact event (`l - L`; < 0 engaged).
@@ -200,7 +247,7 @@ pub struct CompliantContact {
 impl ContactLaw for CompliantContact {
     #[inline]
     fn forces(&self, k: &ContactKinematics) -> (f64, f64) {
-        let n = self.spring.normal_force(k.l);
+        let n = self.spring.normal_force_at(k.l, k.dl_dt);
         (n, self.friction.mu(k.v_slip) * n)
     }
 
@@ -211,7 +258,7 @@ impl ContactLaw for CompliantContact {
 
     #[inline]
     fn forces_frozen(&self, k: &ContactKinematics, engaged: bool) -> (f64, f64) {
-        let n = self.spring.normal_force_frozen(k.l, engaged);
+        let n = self.spring.normal_force_frozen_at(k.l, k.dl_dt, engaged);
         (n, self.friction.mu(k.v_slip) * n)
     }
 }
@@ -268,6 +315,7 @@ mod tests {
             k: 1e7,
             free_length: 5e-3,
             switch: Switch::Hard,
+            c: 0.0,
         };
         let smooth = ContactSpring {
             switch: Switch::Smooth { sigma: 1e6 },
@@ -280,6 +328,26 @@ mod tests {
         );
         assert_eq!(hard.normal_force(5e-3 + 1e-6), 0.0);
         assert!((hard.normal_force_frozen(5e-3 + 1e-6, true) + 10.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn dashpots_oppose_the_rate_and_vanish_at_zero_c() {
+        let (p, a) = (Vector2::new(0.3, 0.4), Vector2::zeros());
+        let v = Vector2::new(3.0, 4.0); // dl/dt = 5 along e = (0.6, 0.8)
+        let f0 = spring_force(p, a, 10.0, 0.4);
+        assert_eq!(spring_damper_force(p, a, v, 10.0, 0.0, 0.4), f0);
+        let f = spring_damper_force(p, a, v, 10.0, 2.0, 0.4);
+        assert!((f - f0 - Vector2::new(-6.0, -8.0)).norm() < 1e-12);
+        let s = ContactSpring {
+            k: 1e7,
+            free_length: 5e-3,
+            switch: Switch::Hard,
+            c: 40.0,
+        };
+        let l = 5e-3 - 1e-4;
+        assert!((s.normal_force_at(l, 0.5) - (1e3 - 20.0)).abs() < 1e-9);
+        assert_eq!(s.normal_force_at(5e-3 + 1e-6, -1.0), 0.0);
+        assert!((s.dashpot_power(l, 0.5) - 10.0).abs() < 1e-12);
     }
 
     #[test]

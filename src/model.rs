@@ -59,6 +59,8 @@ pub struct Spring {
     pub anchor: Anchor,
     pub k: f64,
     pub free_length: f64,
+    /// Parallel dashpot, N s/m (Kelvin-Voigt; 0: the paper's undamped spring).
+    pub c: f64,
 }
 
 /// Which face of the disc a contact presses on.
@@ -228,9 +230,13 @@ pub struct PaperParams {
     /// k1, k2 and their free lengths L1, L2.
     pub support_k: [f64; 2],
     pub support_free_length: [f64; 2],
+    /// Dashpots parallel to k1, k2 (N s/m).
+    pub support_c: [f64; 2],
     /// k3 (leading), k4 (trailing) and L3, L4; the prior model uses the first of each.
     pub contact_k: [f64; 2],
     pub contact_free_length: [f64; 2],
+    /// Dashpots parallel to the contact springs (N s/m).
+    pub contact_c: [f64; 2],
     pub pretension: f64,
     pub switch: Switch,
     pub friction: Friction,
@@ -287,6 +293,7 @@ impl Model {
                     anchor: Anchor::Ground(c + e[i] * p.support_free_length[i]),
                     k: p.support_k[i],
                     free_length: p.support_free_length[i],
+                    c: p.support_c[i],
                 }
             })
             .collect();
@@ -308,6 +315,7 @@ impl Model {
                     k: p.contact_k[j],
                     free_length: p.contact_free_length[j],
                     switch: p.switch,
+                    c: p.contact_c[j],
                 },
                 law: Law::Paper,
             })
@@ -350,6 +358,7 @@ impl Model {
                 anchor: Anchor::Ground(origin + e[i] * p.support_free_length[i]),
                 k: p.support_k[i],
                 free_length: p.support_free_length[i],
+                c: p.support_c[i],
             })
             .collect();
         let contacts = vec![Contact {
@@ -364,6 +373,7 @@ impl Model {
                 k: p.contact_k[0],
                 free_length: p.contact_free_length[0],
                 switch: p.switch,
+                c: p.contact_c[0],
             },
             law: Law::Paper,
         }];

@@ -446,6 +446,7 @@ fn contact_spring_laws_are_those_of_the_paper() {
         k: 1e7,
         free_length: 5e-3,
         switch: Switch::Smooth { sigma: 1e6 },
+        c: 0.0,
     };
     let l = 4.95e-3;
     assert!((c.normal_force(l) - 1e7 * 5e-5 * (1.0 - (1e6f64 * -5e-5).tanh()) / 2.0).abs() < 1e-9);
@@ -668,6 +669,7 @@ fn particle_on_one_contact(stiffening: bool) -> Model {
         k: PK,
         free_length: PL,
         switch: Switch::Hard,
+        c: 0.0,
     };
     let law = if stiffening {
         Law::Custom(CustomLaw::new(Stiffening {
@@ -698,6 +700,7 @@ fn particle_on_one_contact(stiffening: bool) -> Model {
                 anchor: Anchor::Ground(Vector2::new(0.0, ya)),
                 k: PKS,
                 free_length: PL1,
+                c: 0.0,
             },
             Spring {
                 name: "k2".into(),
@@ -706,6 +709,7 @@ fn particle_on_one_contact(stiffening: bool) -> Model {
                 anchor: Anchor::Ground(Vector2::new(0.05, y_eq)),
                 k: PK2,
                 free_length: 0.05,
+                c: 0.0,
             },
         ],
         contacts: vec![Contact {

@@ -153,6 +153,8 @@ struct HookSpring {
     anchor_point: Vector,
     k: f64,
     free_length: f64,
+    /// Parallel dashpot, N s/m.
+    c: f64,
 }
 
 /// A compliant contact realised by the force hook.
@@ -331,10 +333,11 @@ impl EngineWorld {
                     anchor_point,
                     k: s.k,
                     free_length: s.free_length,
+                    c: s.c,
                 }),
                 SpringMode::Joint => {
                     let holder = anchor_body.map_or(ground, |b| bodies[b]);
-                    let joint = SpringJointBuilder::new(s.free_length, s.k, 0.0)
+                    let joint = SpringJointBuilder::new(s.free_length, s.k, s.c)
                         .spring_model(MotorModel::ForceBased)
                         .local_anchor1(anchor_point)
                         .local_anchor2(v2(s.point))
@@ -437,18 +440,32 @@ impl EngineWorld {
         let bodies = &self.world.bodies;
         let centre = |b: usize| bodies[self.bodies[b]].translation();
         let pose = |b: usize| *bodies[self.bodies[b]].position();
+        // Velocity of world point `p` of body `b` from rapier's stored (half-step) velocities.
+        let point_velocity = |b: usize, p: Vector| {
+            let rb = &bodies[self.bodies[b]];
+            let (v, w, r) = (rb.linvel(), rb.angvel(), p - rb.translation());
+            nalgebra::Vector2::new(v.x - w * r.y, v.y + w * r.x)
+        };
         for s in &self.springs {
             let p = pose(s.body).transform_point(s.point);
-            let a = match s.anchor_body {
-                None => bodies[self.ground]
-                    .position()
-                    .transform_point(s.anchor_point),
-                Some(ab) => pose(ab).transform_point(s.anchor_point),
+            let (a, va) = match s.anchor_body {
+                None => (
+                    bodies[self.ground]
+                        .position()
+                        .transform_point(s.anchor_point),
+                    nalgebra::Vector2::zeros(),
+                ),
+                Some(ab) => {
+                    let a = pose(ab).transform_point(s.anchor_point);
+                    (a, point_velocity(ab, a))
+                }
             };
-            let f = crate::laws::spring_force(
+            let f = crate::laws::spring_damper_force(
                 nalgebra::Vector2::new(p.x, p.y),
                 nalgebra::Vector2::new(a.x, a.y),
+                point_velocity(s.body, p) - va,
                 s.k,
+                s.c,
                 s.free_length,
             );
             let f = Vector::new(f.x, f.y);

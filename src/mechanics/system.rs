@@ -2,7 +2,7 @@
 //! closed-form kinematics of each body, forces from `laws`, accelerations by Newton-Euler.
 
 use crate::laws::{ContactKinematics, Friction};
-use crate::model::{Anchor, Contact, Law, Model, Slip, BODY_DOF, MAX_BODIES};
+use crate::model::{Anchor, Contact, Law, Model, Slip, Spring, BODY_DOF, MAX_BODIES};
 use nalgebra::Vector2;
 
 /// Body counts up to this keep their frames in a stack array (the paper's pad, the prior
@@ -30,6 +30,7 @@ struct Frame {
     c: f64,
     s: f64,
     vx: f64,
+    vy: f64,
     w: f64,
 }
 
@@ -44,6 +45,7 @@ impl Frame {
             c,
             s,
             vx: y[o + 3],
+            vy: y[o + 4],
             w: y[o + 5],
         }
     }
@@ -53,6 +55,32 @@ impl Frame {
         let r = Vector2::new(self.c * p.x - self.s * p.y, self.s * p.x + self.c * p.y);
         (Vector2::new(self.x + r.x, self.y + r.y), r)
     }
+    /// Velocity of the body point with lever arm `r`: `v + omega x r`.
+    #[inline]
+    fn velocity(&self, r: Vector2<f64>) -> Vector2<f64> {
+        Vector2::new(self.vx - self.w * r.y, self.vy + self.w * r.x)
+    }
+}
+
+/// Support spring `s`'s force on its body (Kelvin-Voigt: Hooke plus dashpot), the body's
+/// lever arm, and the anchoring body with its lever arm if any.
+#[inline(always)]
+fn support(
+    s: &Spring,
+    fr: &[Frame],
+) -> (Vector2<f64>, Vector2<f64>, Option<(usize, Vector2<f64>)>) {
+    let f = &fr[s.body];
+    let (p, r) = f.point(s.point);
+    let (a, va, ra) = match &s.anchor {
+        Anchor::Ground(a) => (*a, Vector2::zeros(), None),
+        Anchor::Body { body, point } => {
+            let fa = &fr[*body];
+            let (a, ra) = fa.point(*point);
+            (a, fa.velocity(ra), Some((*body, ra)))
+        }
+    };
+    let force = crate::laws::spring_damper_force(p, a, f.velocity(r) - va, s.k, s.c, s.free_length);
+    (force, r, ra)
 }
 
 #[inline]
@@ -119,13 +147,7 @@ impl<'m> System<'m> {
     /// Contact `ct`'s lever arm and (normal, tangential) force on its body with frame `f`,
     /// hard switches frozen at `engaged`: the one place every consumer evaluates a contact.
     #[inline(always)]
-    fn contact(
-        &self,
-        y: &[f64],
-        ct: &Contact,
-        f: &Frame,
-        engaged: bool,
-    ) -> (Vector2<f64>, f64, f64) {
+    fn contact(&self, ct: &Contact, f: &Frame, engaged: bool) -> (Vector2<f64>, f64, f64) {
         let m = self.model;
         let (p, r) = f.point(ct.point);
         let l = ct.face.length(p.y);
@@ -133,15 +155,16 @@ impl<'m> System<'m> {
             Slip::Centre => f.vx,
             Slip::ContactPoint => f.vx - f.w * r.y,
         };
+        let dl_dt = ct.face.normal * (f.vy + f.w * r.x);
         match &ct.law {
             Law::Paper => {
-                let n = ct.spring.normal_force_frozen(l, engaged);
+                let n = ct.spring.normal_force_frozen_at(l, dl_dt, engaged);
                 (r, n, self.friction.mu(m.disc_speed - vx) * n)
             }
             Law::Custom(law) => {
                 let kin = ContactKinematics {
                     l,
-                    dl_dt: ct.face.normal * (y[BODY_DOF * ct.body + 4] + f.w * r.x),
+                    dl_dt,
                     v_slip: m.disc_speed - vx,
                 };
                 let (n, t) = law.0.forces_frozen(&kin, engaged);
@@ -177,16 +200,18 @@ impl<'m> System<'m> {
         if self.all_paper {
             return self.with_frames(y, |fr| {
                 for (j, ct) in self.model.contacts.iter().enumerate() {
-                    let (p, _) = fr[ct.body].point(ct.point);
-                    out[j] = ct
-                        .spring
-                        .normal_force_frozen(ct.face.length(p.y), engaged[j]);
+                    let f = &fr[ct.body];
+                    let (p, r) = f.point(ct.point);
+                    let dl_dt = ct.face.normal * (f.vy + f.w * r.x);
+                    out[j] =
+                        ct.spring
+                            .normal_force_frozen_at(ct.face.length(p.y), dl_dt, engaged[j]);
                 }
             });
         }
         self.with_frames(y, |fr| {
             for (j, ct) in self.model.contacts.iter().enumerate() {
-                out[j] = self.contact(y, ct, &fr[ct.body], engaged[j]).1;
+                out[j] = self.contact(ct, &fr[ct.body], engaged[j]).1;
             }
         })
     }
@@ -194,25 +219,17 @@ impl<'m> System<'m> {
     /// Generalised forces (Fx, Fy, moment) on every body at state `y`, written into `out`
     /// (3 per body). Hard switches are frozen at `engaged` (see `laws::ContactLaw`).
     pub fn loads(&self, y: &[f64], engaged: &[bool], out: &mut [f64]) {
-        self.with_frames(y, |fr| self.assemble(y, fr, engaged, out))
+        self.with_frames(y, |fr| self.assemble(fr, engaged, out))
     }
 
     /// Load assembly on the frames `fr`.
     #[inline(always)]
-    fn assemble(&self, y: &[f64], fr: &[Frame], engaged: &[bool], out: &mut [f64]) {
+    fn assemble(&self, fr: &[Frame], engaged: &[bool], out: &mut [f64]) {
         let m = self.model;
         out[..3 * fr.len()].fill(0.0);
         // Support springs (paper eq. 2), reaction on the anchoring body if any.
         for s in &m.springs {
-            let (p, r) = fr[s.body].point(s.point);
-            let (a, ra) = match &s.anchor {
-                Anchor::Ground(a) => (*a, None),
-                Anchor::Body { body, point } => {
-                    let (a, ra) = fr[*body].point(*point);
-                    (a, Some((*body, ra)))
-                }
-            };
-            let f = crate::laws::spring_force(p, a, s.k, s.free_length);
+            let (f, r, ra) = support(s, &fr[..]);
             let o = 3 * s.body;
             out[o] += f.x;
             out[o + 1] += f.y;
@@ -230,9 +247,10 @@ impl<'m> System<'m> {
             for (j, ct) in m.contacts.iter().enumerate() {
                 let f = &fr[ct.body];
                 let (p, r) = f.point(ct.point);
+                let dl_dt = ct.face.normal * (f.vy + f.w * r.x);
                 let n = ct
                     .spring
-                    .normal_force_frozen(ct.face.length(p.y), engaged[j]);
+                    .normal_force_frozen_at(ct.face.length(p.y), dl_dt, engaged[j]);
                 let vx = match m.slip {
                     Slip::Centre => f.vx,
                     Slip::ContactPoint => f.vx - f.w * r.y,
@@ -247,7 +265,7 @@ impl<'m> System<'m> {
             return;
         }
         for (j, ct) in m.contacts.iter().enumerate() {
-            let (r, n, t) = self.contact(y, ct, &fr[ct.body], engaged[j]);
+            let (r, n, t) = self.contact(ct, &fr[ct.body], engaged[j]);
             let force = Vector2::new(t, ct.face.normal * n);
             let o = 3 * ct.body;
             out[o] += force.x;
@@ -286,15 +304,7 @@ impl<'m> System<'m> {
         }
         out[..3 * nb].fill(0.0);
         for s in &m.springs {
-            let (p, r) = fr[s.body].point(s.point);
-            let (a, ra) = match &s.anchor {
-                Anchor::Ground(a) => (*a, None),
-                Anchor::Body { body, point } => {
-                    let (a, ra) = fr[*body].point(*point);
-                    (a, Some((*body, ra)))
-                }
-            };
-            let f = crate::laws::spring_force(p, a, s.k, s.free_length);
+            let (f, r, ra) = support(s, &fr[..]);
             let o = 3 * s.body;
             out[o] += f.x;
             out[o + 1] += f.y;
@@ -309,9 +319,10 @@ impl<'m> System<'m> {
         for (j, ct) in m.contacts.iter().enumerate() {
             let f = &fr[ct.body];
             let (p, r) = f.point(ct.point);
+            let dl_dt = ct.face.normal * (f.vy + f.w * r.x);
             let n = ct
                 .spring
-                .normal_force_frozen(ct.face.length(p.y), engaged[j]);
+                .normal_force_frozen_at(ct.face.length(p.y), dl_dt, engaged[j]);
             let vx = match m.slip {
                 Slip::Centre => f.vx,
                 Slip::ContactPoint => f.vx - f.w * r.y,

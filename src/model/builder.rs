@@ -20,7 +20,7 @@
 //! assert_eq!(model.contacts.len(), 2);
 //! ```
 
-use super::validate::{self, finite, positive, Element, ModelError};
+use super::validate::{self, finite, non_negative, positive, Element, ModelError};
 use super::{world_point, Anchor, Body, Contact, Face, Initial, Model, Slip, Spring, Start};
 use crate::laws::{ContactSpring, Friction, Switch};
 use nalgebra::Vector2;
@@ -139,6 +139,8 @@ pub struct SpringSpec {
     pub k: f64,
     pub free_length: f64,
     pub anchor: AnchorSpec,
+    /// Parallel dashpot, N s/m (default 0).
+    pub c: f64,
 }
 
 impl SpringSpec {
@@ -155,7 +157,13 @@ impl SpringSpec {
                 on: None,
                 deg: 90.0,
             },
+            c: 0.0,
         }
+    }
+    /// A parallel dashpot of `c` N s/m (Kelvin-Voigt).
+    pub fn damping(mut self, c: f64) -> Self {
+        self.c = c;
+        self
     }
     /// Anchored to the ground in direction `deg`, unstretched at rest.
     pub fn to_ground(mut self, deg: f64) -> Self {
@@ -197,6 +205,8 @@ pub struct ContactSpec {
     /// `None`: the model's pretension P0.
     pub pretension: Option<f64>,
     pub switch: Switch,
+    /// Parallel dashpot, N s/m (default 0).
+    pub c: f64,
 }
 
 /// Default regularising factor of the smooth switch, 1/m.
@@ -223,7 +233,13 @@ impl ContactSpec {
             switch: Switch::Smooth {
                 sigma: DEFAULT_SIGMA,
             },
+            c: 0.0,
         }
+    }
+    /// A parallel dashpot of `c` N s/m (Kelvin-Voigt).
+    pub fn damping(mut self, c: f64) -> Self {
+        self.c = c;
+        self
     }
     pub fn pretension(mut self, p: f64) -> Self {
         self.pretension = Some(p);
@@ -372,6 +388,7 @@ impl ModelBuilder {
             let point = body_point(&el, c.at, &bodies[b])?;
             let k = positive(&el, "k", c.k)?;
             let free_length = positive(&el, "free_length", c.free_length)?;
+            let damping = non_negative(&el, "c", c.c)?;
             let p = match c.pretension {
                 Some(p) => positive(&el, "pretension", p)?,
                 None => p0,
@@ -421,6 +438,7 @@ impl ModelBuilder {
                     k,
                     free_length,
                     switch: c.switch,
+                    c: damping,
                 },
                 law: Default::default(),
             });
@@ -465,6 +483,7 @@ impl ModelBuilder {
             let point = body_point(&el, sp.at, &bodies[b])?;
             let k = positive(&el, "k", sp.k)?;
             let free_length = positive(&el, "free_length", sp.free_length)?;
+            let damping = non_negative(&el, "c", sp.c)?;
             let [x, y, th] = bodies[b].reference;
             let p = world_point(x, y, th, point);
             let (on, anchor_world) = match &sp.anchor {
@@ -511,6 +530,7 @@ impl ModelBuilder {
                 anchor,
                 k,
                 free_length,
+                c: damping,
             });
         }
         let model = Model {

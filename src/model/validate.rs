@@ -270,6 +270,7 @@ pub fn validate(m: &Model) -> Result<(), ModelError> {
         finite_point(&el, "point", sp.point)?;
         positive(&el, "k", sp.k)?;
         positive(&el, "free_length", sp.free_length)?;
+        non_negative(&el, "c", sp.c)?;
         match &sp.anchor {
             Anchor::Ground(p) => {
                 finite_point(&el, "anchor_point", *p)?;
@@ -316,6 +317,7 @@ pub fn validate(m: &Model) -> Result<(), ModelError> {
         finite_point(&el, "point", c.point)?;
         positive(&el, "k", c.spring.k)?;
         positive(&el, "free_length", c.spring.free_length)?;
+        non_negative(&el, "c", c.spring.c)?;
         if let Switch::Smooth { sigma } = c.spring.switch {
             positive(&el, "sigma", sigma)?;
         }

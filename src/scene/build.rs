@@ -228,6 +228,14 @@ fn paper_error(ck: &Checker, f: &File, e: ModelError) -> SceneError {
             format!("support.free_length[{index}]"),
             support.free_length.span(),
         ),
+        (Element::Spring { index, .. }, "c") => (
+            format!("support.c[{index}]"),
+            support.c.as_ref().map_or(support.k.span(), |v| v.span()),
+        ),
+        (Element::Contact { index, .. }, "c") => (
+            format!("contact.c[{index}]"),
+            contact.c.as_ref().map_or(contact.k.span(), |v| v.span()),
+        ),
         (Element::Spring { index, .. }, _) => {
             let a = [&support.a1_deg, &support.a2_deg][(*index).min(1)];
             (format!("support.a{}_deg", index + 1), a.span())
@@ -298,8 +306,20 @@ fn paper_params(
     let support_l = ck.pair_positive(&support.free_length, "support.free_length")?;
     let contact_k = ck.pair_positive(&contact.k, "contact.k")?;
     let contact_l = ck.pair_positive(&contact.free_length, "contact.free_length")?;
+    let support_c = ck.pair_non_negative(&support.c, "support.c")?;
+    let contact_c = ck.pair_non_negative(&contact.c, "contact.c")?;
     let p0 = ck.positive(&contact.pretension, "contact.pretension")?;
     if kind == ModelKind::Prior2 {
+        if let Some(v) = &contact.c {
+            let p = v.get_ref().get();
+            if p[0] != p[1] {
+                return Err(ck.err(
+                    v.span(),
+                    "contact.c",
+                    "the prior model has one contact spring: give a single number".into(),
+                ));
+            }
+        }
         for (v, key) in [
             (&contact.k, "contact.k"),
             (&contact.free_length, "contact.free_length"),
@@ -351,8 +371,10 @@ fn paper_params(
         a2_deg: a2,
         support_k,
         support_free_length: support_l,
+        support_c,
         contact_k,
         contact_free_length: contact_l,
+        contact_c,
         pretension: p0,
         switch,
         friction: c.friction,

@@ -112,6 +112,40 @@ impl Checker<'_> {
         }
         Ok(p)
     }
+    /// An optional number that defaults to 0 and must be finite and >= 0 (a dashpot `c`).
+    pub fn opt_non_negative(&self, v: &Option<Num>, key: &str) -> Result<f64, SceneError> {
+        v.as_ref().map_or(Ok(0.0), |v| self.non_negative(v, key))
+    }
+    /// An optional pair (one number for both, or two): zeros when absent, else each finite
+    /// and >= 0 (e.g. the dashpots `support.c`, `contact.c`).
+    pub fn pair_non_negative(
+        &self,
+        v: &Option<Spanned<Pair>>,
+        key: &str,
+    ) -> Result<[f64; 2], SceneError> {
+        let Some(v) = v else {
+            return Ok([0.0; 2]);
+        };
+        let p = v.get_ref().get();
+        for (i, x) in p.iter().enumerate() {
+            let k = format!("{key}[{i}]");
+            if !x.is_finite() {
+                return Err(self.err(
+                    v.span(),
+                    &k,
+                    format!("must be a finite number (got {})", num(*x)),
+                ));
+            }
+            if *x < 0.0 {
+                return Err(self.err(
+                    v.span(),
+                    &k,
+                    format!("must not be negative (got {})", num(*x)),
+                ));
+            }
+        }
+        Ok(p)
+    }
     /// An optional number: `default` when absent, else finite (and positive if asked).
     pub fn opt(
         &self,

@@ -98,6 +98,7 @@ pub(super) fn model(ck: &Checker, f: &File, name: &str, c: Common) -> Result<Mod
         )
         .switch(parse_switch(ck, &s.switch, &s.sigma, &format!("{key}."))?);
         spec.pretension = val(&s.pretension);
+        spec.c = ck.opt_non_negative(&s.c, &format!("{key}.c"))?;
         b = b.contact(spec);
     }
     for (i, s) in springs.iter().enumerate() {
@@ -132,6 +133,7 @@ pub(super) fn model(ck: &Checker, f: &File, name: &str, c: Common) -> Result<Mod
             *s.free_length.get_ref(),
         );
         spec.anchor = anchor;
+        spec.c = ck.opt_non_negative(&s.c, &format!("{key}.c"))?;
         b = b.spring(spec);
     }
     b.build().map_err(|e| place(ck, f, e))
@@ -177,6 +179,7 @@ fn place(ck: &Checker, f: &File, e: ModelError) -> SceneError {
             let span = match e.field.as_str() {
                 "k" => num(&s.k),
                 "free_length" => num(&s.free_length),
+                "c" => opt(&s.c, num(&s.k)),
                 "angle_deg" => opt(&s.angle_deg, s.body.span()),
                 "anchor" => s.anchor.span(),
                 "anchor_point" => s.anchor_point.as_ref().map_or(s.body.span(), |p| p.span()),
@@ -192,6 +195,7 @@ fn place(ck: &Checker, f: &File, e: ModelError) -> SceneError {
                 "k" => num(&s.k),
                 "free_length" => num(&s.free_length),
                 "pretension" => opt(&s.pretension, num(&s.k)),
+                "c" => opt(&s.c, num(&s.k)),
                 "sigma" => opt(&s.sigma, s.name.span()),
                 "body" => s.body.span(),
                 "face" => s.face.span(),

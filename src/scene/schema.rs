@@ -162,6 +162,8 @@ pub(super) struct SupportSec {
     pub a2_deg: Num,
     pub k: Spanned<Pair>,
     pub free_length: Spanned<Pair>,
+    /// Dashpots parallel to k1, k2, N s/m (default 0).
+    pub c: Option<Spanned<Pair>>,
 }
 
 #[derive(Deserialize, Clone, Copy, PartialEq)]
@@ -176,6 +178,8 @@ pub(super) enum SwitchKind {
 pub(super) struct ContactSec {
     pub k: Spanned<Pair>,
     pub free_length: Spanned<Pair>,
+    /// Dashpots parallel to the contact springs, N s/m (default 0).
+    pub c: Option<Spanned<Pair>>,
     pub pretension: Num,
     #[serde(default = "default_switch")]
     pub switch: Spanned<SwitchKind>,
@@ -267,6 +271,8 @@ pub(super) struct SpringSec {
     pub angle_deg: Option<Num>,
     /// Or the anchor point itself, in the anchor's frame (world for the ground).
     pub anchor_point: Option<Spanned<Vec2>>,
+    /// Parallel dashpot, N s/m (default 0).
+    pub c: Option<Num>,
 }
 
 fn ground() -> Spanned<String> {
@@ -294,6 +300,8 @@ pub(super) struct ContactPointSec {
     #[serde(default = "default_switch")]
     pub switch: Spanned<SwitchKind>,
     pub sigma: Option<Num>,
+    /// Parallel dashpot, N s/m (default 0).
+    pub c: Option<Num>,
 }
 
 #[derive(Deserialize, Clone, Copy, PartialEq, Default)]

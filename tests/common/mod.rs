@@ -99,6 +99,7 @@ pub fn oscillator(k: f64, m: f64, axis: Vector2<f64>, a: f64, locked: bool, iner
             anchor: Anchor::Ground(axis * l),
             k,
             free_length: l,
+            c: 0.0,
         }],
         contacts: vec![],
         disc_speed: 0.0,
