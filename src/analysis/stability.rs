@@ -33,6 +33,8 @@ use crate::model::{Model, BODY_DOF};
 use nalgebra::{Complex, DMatrix, SMatrix, Schur};
 use serde::Serialize;
 
+mod shapes;
+
 /// An eigenvalue's real part counts as growth when above this fraction of the spectral
 /// radius (the rounding level of the Schur decomposition on the balanced matrix is ~1e-15).
 pub const GROWTH_TOLERANCE: f64 = 1e-8;
@@ -328,7 +330,7 @@ fn sort(v: &mut [Complex<f64>]) {
 }
 
 /// One mode: an eigenvalue with non-negative imaginary part.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Mode {
     /// Im(s) / 2 pi, Hz.
     pub frequency_hz: f64,
@@ -336,6 +338,22 @@ pub struct Mode {
     pub growth_rate: f64,
     /// -Re(s) / |s| (negative: the mode grows).
     pub damping_ratio: f64,
+    /// Displacement components of the eigenvector, `[re, im]` per free coordinate, scaled so
+    /// the entry of largest modulus is exactly `[1, 0]` (empty where not computed, e.g. loci).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub shape: Vec<[f64; 2]>,
+}
+
+/// [`modes`] with each mode's shape from the system matrix `a` (see [`Mode::shape`]).
+pub fn modes_with_shapes(a: &DMatrix<f64>, eigs: &[Complex<f64>]) -> Vec<Mode> {
+    let mut out = modes(eigs);
+    for m in &mut out {
+        let s = Complex::new(m.growth_rate, m.frequency_hz * 2.0 * std::f64::consts::PI);
+        if let Some(v) = shapes::shape(a, s) {
+            m.shape = v.iter().map(|c| [c.re, c.im]).collect();
+        }
+    }
+    out
 }
 
 /// The modes of a spectrum: one eigenvalue of each conjugate pair (Im >= 0), real
@@ -354,6 +372,7 @@ pub fn modes(eigs: &[Complex<f64>]) -> Vec<Mode> {
             } else {
                 0.0
             },
+            shape: Vec::new(),
         })
         .collect();
     out.sort_by(|a, b| {
@@ -374,6 +393,9 @@ pub enum Mechanism {
     Divergence,
     /// A complex eigenvalue without a mirrored partner (negative damping, e.g. Stribeck).
     NegativeDamping,
+    /// Unstable only because of the dashpots: the same model without them is stable at this
+    /// friction (the destabilisation paradox).
+    DampingInduced,
 }
 
 impl std::fmt::Display for Mechanism {
@@ -382,6 +404,7 @@ impl std::fmt::Display for Mechanism {
             Mechanism::ModeCoupling => "mode coupling",
             Mechanism::Divergence => "divergence",
             Mechanism::NegativeDamping => "negative damping",
+            Mechanism::DampingInduced => "damping-induced",
         })
     }
 }
@@ -464,7 +487,10 @@ pub fn analyse(model: &Model, friction: Friction) -> Result<Analysis, StabilityE
     let lin = linearise(model, friction)?;
     let eigs = eigenvalues(&lin.matrix)?;
     let eigs2 = eigenvalues(&lin.matrix_2h)?;
-    let (max_growth, thr, unstable, mechanism, f) = classify(&eigs);
+    let (max_growth, thr, unstable, mut mechanism, f) = classify(&eigs);
+    if unstable && has_dashpots(model) {
+        mechanism = damped_mechanism(model, friction)?;
+    }
     Ok(Analysis {
         mu: friction.nominal_mu(),
         coordinates: lin.names.clone(),
@@ -475,7 +501,7 @@ pub fn analyse(model: &Model, friction: Friction) -> Result<Analysis, StabilityE
             .collect(),
         equilibrium_residual: lin.residual,
         contact_forces: lin.contact_forces.clone(),
-        modes: modes(&eigs),
+        modes: modes_with_shapes(&lin.matrix, &eigs),
         max_growth_rate: max_growth,
         growth_threshold: thr,
         unstable,
@@ -486,6 +512,30 @@ pub fn analyse(model: &Model, friction: Friction) -> Result<Analysis, StabilityE
             .max(spectrum_distance(&eigs2, &eigs)),
         undamped: lin.undamped,
         equilibrium_by_continuation: lin.continued,
+    })
+}
+
+/// Whether any spring or contact of `model` has a dashpot.
+pub fn has_dashpots(model: &Model) -> bool {
+    model.springs.iter().any(|s| s.c > 0.0) || model.contacts.iter().any(|c| c.spring.c > 0.0)
+}
+
+/// The mechanism of an unstable damped model: [`Mechanism::DampingInduced`] if the model
+/// without its dashpots is stable at `friction`, else the undamped model's mechanism (the
+/// dashpots break the spectrum's mirror symmetry, so mode coupling is judged without them).
+fn damped_mechanism(
+    model: &Model,
+    friction: Friction,
+) -> Result<Option<Mechanism>, StabilityError> {
+    let mut bare = model.clone();
+    bare.springs.iter_mut().for_each(|s| s.c = 0.0);
+    bare.contacts.iter_mut().for_each(|c| c.spring.c = 0.0);
+    let lin = linearise(&bare, friction)?;
+    let (_, _, unstable, mechanism, _) = classify(&eigenvalues(&lin.matrix)?);
+    Ok(if unstable {
+        mechanism
+    } else {
+        Some(Mechanism::DampingInduced)
     })
 }
 

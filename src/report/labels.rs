@@ -88,6 +88,7 @@ pub fn mechanism(m: Mechanism) -> &'static str {
         Mechanism::ModeCoupling => "mode coupling",
         Mechanism::Divergence => "divergence",
         Mechanism::NegativeDamping => "negative damping",
+        Mechanism::DampingInduced => "damping-induced",
     }
 }
 

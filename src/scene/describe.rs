@@ -110,10 +110,11 @@ pub(super) fn describe(sc: &Scene) -> String {
         };
         let _ = writeln!(
             s,
-            "  support spring {}: k = {} N/m, L = {} m, at {} of {}, anchored at {a}",
+            "  support spring {}: k = {} N/m, L = {} m{}, at {} of {}, anchored at {a}",
             sp.name,
             r(sp.k),
             r(sp.free_length),
+            dashpot(sp.c),
             point(sp.point.x, sp.point.y),
             m.bodies[sp.body].name
         );
@@ -121,10 +122,11 @@ pub(super) fn describe(sc: &Scene) -> String {
     for c in &m.contacts {
         let _ = writeln!(
             s,
-            "  contact {}: k = {} N/m, L = {} m, {}, at {} of {}, disc {} face y = {} m",
+            "  contact {}: k = {} N/m, L = {} m{}, {}, at {} of {}, disc {} face y = {} m",
             c.name,
             r(c.spring.k),
             r(c.spring.free_length),
+            dashpot(c.spring.c),
             switch_text(&c.spring.switch),
             point(c.point.x, c.point.y),
             m.bodies[c.body].name,
@@ -169,4 +171,14 @@ pub(super) fn describe(sc: &Scene) -> String {
         if en.substeps == 1 { "" } else { "s" }
     );
     s
+}
+
+/// ", dashpot c = .. N s/m" for a damped element, nothing for an undamped one (so an undamped
+/// scene's description is unchanged).
+fn dashpot(c: f64) -> String {
+    if c > 0.0 {
+        format!(", dashpot c = {} N s/m", crate::text::readable(c))
+    } else {
+        String::new()
+    }
 }

@@ -1,0 +1,310 @@
+//! Damping (issue 9): Kelvin-Voigt dashpots on both backends against closed forms, statics
+//! unchanged by damping, the backends' agreement on the damped scenes, the stability figures
+//! of MODEL.md, and bad damping input rejected with the key and line.
+
+mod common;
+
+use common::{max_force_difference, oscillator, record, scene_path, settings, settings_of};
+use nalgebra::Vector2;
+use squeal::analysis::stability;
+use squeal::mechanics::statics;
+use squeal::settings::EngineSettings;
+use squeal::{Backend, Scene};
+
+const K: f64 = 1.0e6;
+const M: f64 = 1.0;
+const C: f64 = 40.0;
+const A: f64 = 1.0e-4;
+const T_END: f64 = 0.05;
+
+/// Closed-form free decay from rest at displacement A: `A e^{-st} (cos wd t + s/wd sin wd t)`,
+/// s = c / 2m, wd = sqrt(k/m - s^2).
+fn exact(t: f64) -> f64 {
+    let s = C / (2.0 * M);
+    let wd = (K / M - s * s).sqrt();
+    A * (-s * t).exp() * ((wd * t).cos() + s / wd * (wd * t).sin())
+}
+
+/// The damped oscillator: one particle on one spring with a dashpot along x.
+fn damped() -> squeal::Model {
+    let mut m = oscillator(K, M, Vector2::new(1.0, 0.0), A, true, 1.0);
+    m.springs[0].c = C;
+    m
+}
+
+/// Decay rate and damped angular frequency from the successive maxima of `x` (parabolic
+/// peak interpolation): the maxima of a damped sinusoid are exactly one period apart.
+fn fit_peaks(t: &[f64], x: &[f64]) -> (f64, f64) {
+    let mut peaks = Vec::new();
+    for i in 1..x.len() - 1 {
+        if x[i] > x[i - 1] && x[i] >= x[i + 1] {
+            let (a, b, c) = (x[i - 1], x[i], x[i + 1]);
+            let d = 0.5 * (a - c) / (a - 2.0 * b + c);
+            let h = t[i + 1] - t[i];
+            peaks.push((t[i] + d * h, b - 0.25 * (a - c) * d));
+        }
+    }
+    assert!(peaks.len() >= 5, "{} peaks", peaks.len());
+    let (t0, x0) = peaks[0];
+    let (t1, x1) = *peaks.last().unwrap();
+    let periods = (peaks.len() - 1) as f64;
+    (
+        (x0 / x1).ln() / (t1 - t0),
+        2.0 * std::f64::consts::PI * periods / (t1 - t0),
+    )
+}
+
+fn closed_form() -> (f64, f64) {
+    let s = C / (2.0 * M);
+    (s, (K / M - s * s).sqrt())
+}
+
+fn engine_run(dt: f64) -> (Vec<f64>, Vec<f64>) {
+    let mut st = settings(T_END, 2.0e-5);
+    st.engine = EngineSettings {
+        dt,
+        ..EngineSettings::default()
+    };
+    let (r, _) = record(&damped(), &st, Backend::Engine);
+    (r.t, r.y.iter().map(|y| y[0]).collect())
+}
+
+fn max_error(t: &[f64], x: &[f64]) -> f64 {
+    t.iter()
+        .zip(x)
+        .map(|(&t, &x)| (x - exact(t)).abs())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn damped_oscillator_on_the_ode_matches_the_closed_form() {
+    let mut st = settings(T_END, 1.0e-5);
+    st.solver.rtol = 1e-10;
+    st.solver.atol = 1e-16;
+    let (r, _) = record(&damped(), &st, Backend::Ode);
+    let x: Vec<f64> = r.y.iter().map(|y| y[0]).collect();
+    let err = max_error(&r.t, &x);
+    assert!(err < 1e-7 * A, "ODE error {err:e} m");
+    let (s, wd) = fit_peaks(&r.t, &x);
+    let (s0, wd0) = closed_form();
+    eprintln!("ODE: decay {s} (exact {s0}) 1/s, wd {wd} (exact {wd0}) rad/s");
+    assert!((s - s0).abs() < 1e-4 * s0, "decay {s} vs {s0}");
+    assert!((wd - wd0).abs() < 1e-6 * wd0, "wd {wd} vs {wd0}");
+}
+
+#[test]
+fn damped_oscillator_on_the_engine_matches_the_closed_form_at_first_order() {
+    let (s0, wd0) = closed_form();
+    let (t, x) = engine_run(1e-6);
+    let (s, wd) = fit_peaks(&t, &x);
+    eprintln!("engine dt 1e-6: decay {s} (exact {s0}) 1/s, wd {wd} (exact {wd0}) rad/s");
+    assert!((s - s0).abs() < 1e-4 * s0, "decay {s} vs {s0}");
+    // The dashpot force lags by dt/2 (half-step velocity): -c v(t - dt/2) = -c v - c dt/2 a,
+    // an added stiffness c dt k / 2m, so wd rises by c dt / 4m relative (1e-5 here).
+    let lag = C * 1e-6 / (4.0 * M);
+    let rel = (wd - wd0) / wd0;
+    assert!(
+        (rel - lag).abs() < 0.2 * lag,
+        "wd {wd} vs {wd0}: {rel:e} vs {lag:e}"
+    );
+    // Observed order: the dashpot sees the stored half-step velocity, a first-order lag.
+    let e: Vec<f64> = [4e-6, 2e-6, 1e-6]
+        .iter()
+        .map(|&dt| {
+            let (t, x) = engine_run(dt);
+            max_error(&t, &x)
+        })
+        .collect();
+    let p1 = (e[0] / e[1]).log2();
+    let p2 = (e[1] / e[2]).log2();
+    eprintln!("engine errors {e:?} m, observed orders {p1:.3}, {p2:.3}");
+    for p in [p1, p2] {
+        assert!((0.8..1.3).contains(&p), "observed order {p}");
+    }
+}
+
+#[test]
+fn statics_do_not_depend_on_damping() {
+    for rel in [
+        "damping/case3-damped.toml",
+        "damping/case4-contact-damped.toml",
+        "damping/case4-k1-dashpot.toml",
+    ] {
+        let damped = Scene::load(&scene_path(rel)).unwrap().model;
+        let mut bare = damped.clone();
+        bare.springs.iter_mut().for_each(|s| s.c = 0.0);
+        bare.contacts.iter_mut().for_each(|c| c.spring.c = 0.0);
+        assert_ne!(damped, bare, "{rel} has no damping");
+        for fr in [damped.friction, damped.friction.off()] {
+            let a = statics::equilibrium(&damped, fr).unwrap();
+            let b = statics::equilibrium(&bare, fr).unwrap();
+            assert_eq!(a.state, b.state, "{rel}");
+        }
+    }
+}
+
+#[test]
+fn engine_and_ode_agree_on_the_damped_scenes() {
+    for rel in [
+        "damping/case3-damped.toml",
+        "damping/case4-contact-damped.toml",
+        "damping/case4-k1-dashpot.toml",
+    ] {
+        let scene = Scene::load(&scene_path(rel)).unwrap();
+        let st = settings_of(&scene);
+        let (ode, _) = record(&scene.model, &st, Backend::Ode);
+        let (eng, _) = record(&scene.model, &st, Backend::Engine);
+        let d = max_force_difference(&ode, &eng);
+        eprintln!("{rel}: max |N_engine - N_ode| = {d:e} P0");
+        assert!(d < 1e-3, "{rel}: {d}");
+    }
+}
+
+/// MODEL.md: on case 4 a 60 N s/m dashpot on k1 alone raises the growth rate from 8.7 to
+/// about 66 1/s; 40 N s/m in each contact lowers it to about 0.8 1/s.
+#[test]
+fn case4_growth_rates_follow_the_dashpots() {
+    let base = Scene::load(&scene_path("paper/case4.toml")).unwrap().model;
+    let growth = |m: &squeal::Model| stability::analyse(m, m.friction).unwrap().max_growth_rate;
+    let g0 = growth(&base);
+    let mut k1 = base.clone();
+    k1.springs[0].c = 60.0;
+    let mut contact = base.clone();
+    contact.contacts.iter_mut().for_each(|c| c.spring.c = 40.0);
+    let (g1, g2) = (growth(&k1), growth(&contact));
+    eprintln!("case 4 growth: undamped {g0}, k1 dashpot 60 {g1}, contacts 40 {g2} 1/s");
+    assert!((g0 - 8.7).abs() < 0.1, "{g0}");
+    assert!((g1 - 66.0).abs() < 1.0, "{g1}");
+    assert!((g2 - 0.8).abs() < 0.1, "{g2}");
+}
+
+#[test]
+fn bad_damping_is_rejected_with_key_and_line() {
+    let src = std::fs::read_to_string(scene_path("paper/case3.toml")).unwrap();
+    let dir = std::env::temp_dir().join(format!("squeal-damping-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cases = [
+        (
+            "a1_deg = 135\n",
+            "a1_deg = 135\nc = [-1.0, 0.0]\n",
+            "support.c[0]",
+        ),
+        ("a1_deg = 135\n", "a1_deg = 135\nc = nan\n", "support.c[0]"),
+        (
+            "pretension = 1000.0",
+            "c = [0.0, inf]\npretension = 1000.0",
+            "contact.c[1]",
+        ),
+        (
+            "pretension = 1000.0",
+            "c = -inf\npretension = 1000.0",
+            "contact.c[0]",
+        ),
+    ];
+    for (i, (from, to, key)) in cases.iter().enumerate() {
+        let text = src.replacen(from, to, 1);
+        assert_ne!(text, src);
+        let line = text.lines().position(|l| l.starts_with("c = ")).unwrap() + 1;
+        let path = dir.join(format!("bad{i}.toml"));
+        std::fs::write(&path, &text).unwrap();
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_squeal"))
+            .arg("check")
+            .arg(&path)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{to}: {err}");
+        assert!(err.contains(key), "{to}: {err}");
+        assert!(
+            err.contains(&format!(":{line}:")),
+            "{to}: line {line}: {err}"
+        );
+    }
+    // General form: a `c` on a [[springs]] entry.
+    let general = std::fs::read_to_string(scene_path("caliper/two-pad.toml")).unwrap();
+    let text = general.replacen("[[springs]]\n", "[[springs]]\nc = -2.0\n", 1);
+    assert_ne!(text, general);
+    let path = dir.join("bad-general.toml");
+    std::fs::write(&path, &text).unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_squeal"))
+        .arg("check")
+        .arg(&path)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("springs[0].c"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Damped 2-DOF mode-coupling model: x'' + C x' + K x = 0 with K = [[k1, 1], [1 - D, k2]]
+/// (unit masses, symmetric coupling 1, friction-induced term -D) and C = diag(c1, c2).
+fn coupled(k1: f64, k2: f64, c1: f64, c2: f64, d: f64) -> nalgebra::DMatrix<f64> {
+    let k = [[k1, 1.0], [1.0 - d, k2]];
+    let c = [c1, c2];
+    let mut a = nalgebra::DMatrix::zeros(4, 4);
+    a[(0, 2)] = 1.0;
+    a[(1, 3)] = 1.0;
+    for i in 0..2 {
+        for j in 0..2 {
+            a[(2 + i, j)] = -k[i][j];
+        }
+        a[(2 + i, 2 + i)] = -c[i];
+    }
+    a
+}
+
+/// Closed-form boundary from Routh-Hurwitz on the characteristic quartic
+/// s^4 + a3 s^3 + a2 s^2 + a1 s + a0 (stable iff a3 a2 a1 > a1^2 + a3^2 a0): the critical D.
+fn critical_d(k1: f64, k2: f64, c1: f64, c2: f64) -> f64 {
+    let (a3, a2, a1) = (c1 + c2, k1 + k2 + c1 * c2, c1 * k2 + c2 * k1);
+    (a3 * a2 * a1 - a1 * a1) / (a3 * a3) - (k1 * k2 - 1.0)
+}
+
+/// The critical D where the largest eigenvalue real part crosses zero, by bisection.
+fn critical_d_numeric(k1: f64, k2: f64, c1: f64, c2: f64) -> f64 {
+    let growth = |d: f64| {
+        stability::eigenvalues(&coupled(k1, k2, c1, c2, d))
+            .unwrap()
+            .iter()
+            .map(|e| e.re)
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
+    let (mut lo, mut hi) = (0.0, 10.0);
+    assert!(growth(lo) < 0.0 && growth(hi) > 0.0);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if growth(mid) > 0.0 {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+#[test]
+fn damped_mode_coupling_boundary_matches_routh_hurwitz() {
+    let (k1, k2) = (2.0, 3.0);
+    // Undamped: the frequencies merge at D0 = 1 + (k1 - k2)^2 / 4.
+    let d0 = 1.0 + (k1 - k2) * (k1 - k2) / 4.0;
+    for (c1, c2) in [
+        (0.01, 0.0),
+        (0.0, 0.01),
+        (0.01, 0.01),
+        (0.01, 0.015),
+        (0.2, 0.05),
+    ] {
+        let want = critical_d(k1, k2, c1, c2);
+        let got = critical_d_numeric(k1, k2, c1, c2);
+        eprintln!("c = ({c1}, {c2}): critical D {got} (Routh-Hurwitz {want}, undamped {d0})");
+        assert!(
+            (got - want).abs() < 1e-6,
+            "c = ({c1}, {c2}): {got} vs {want}"
+        );
+    }
+    // The destabilisation paradox: damping on the softer coordinate only lowers the
+    // critical D below the undamped value; a suitable distribution raises it.
+    assert!(critical_d(k1, k2, 0.01, 0.0) < d0 - 0.2);
+    assert!(critical_d(k1, k2, 0.01, 0.01) > d0);
+}
