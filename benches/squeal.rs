@@ -34,6 +34,26 @@ fn rhs(c: &mut Criterion) {
             })
         });
     }
+    // The damped case 3 (a dashpot in every spring): the damped RHS beside the undamped one.
+    {
+        let path = format!(
+            "{}/scenes/damping/case3-damped.toml",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        let s = Scene::load(Path::new(&path)).unwrap();
+        let sys = System::new(&s.model);
+        let mut y = squeal::mechanics::statics::initial_state(&s.model).unwrap();
+        y[4] = 0.01;
+        y[5] = 0.3;
+        let engaged = [true; 8];
+        g.bench_function("pad3_damped", |b| {
+            let mut dy = [0.0; 6];
+            b.iter(|| {
+                sys.derivative(black_box(&y), &engaged, &mut dy);
+                black_box(dy[3])
+            })
+        });
+    }
     // Sixteen copies of the case-3 pad in one model (16 bodies, 32 contacts): the general
     // path beyond the stack-framed fast path.
     let s = paper("case3", &[]);

@@ -308,3 +308,131 @@ fn damped_mode_coupling_boundary_matches_routh_hurwitz() {
     assert!(critical_d(k1, k2, 0.01, 0.0) < d0 - 0.2);
     assert!(critical_d(k1, k2, 0.01, 0.01) > d0);
 }
+
+/// Friction power on the pad and dashpot dissipation (W) at state `y`, from the laws and the
+/// contact forces the model's own right-hand side applies.
+fn powers(sys: &squeal::mechanics::System, m: &squeal::Model, y: &[f64]) -> (f64, f64) {
+    let engaged = vec![true; m.contacts.len()];
+    let mut n = vec![0.0; m.contacts.len()];
+    sys.contact_forces(y, &engaged, &mut n);
+    let point = |b: usize, p: Vector2<f64>| {
+        let o = 6 * b;
+        let (s, c) = y[o + 2].sin_cos();
+        let r = Vector2::new(c * p.x - s * p.y, s * p.x + c * p.y);
+        let pos = Vector2::new(y[o] + r.x, y[o + 1] + r.y);
+        let vel = Vector2::new(y[o + 3] - y[o + 5] * r.y, y[o + 4] + y[o + 5] * r.x);
+        (pos, vel)
+    };
+    let (mut friction, mut dashpot) = (0.0, 0.0);
+    for (j, ct) in m.contacts.iter().enumerate() {
+        let (p, v) = point(ct.body, ct.point);
+        let o = 6 * ct.body;
+        let mu = m.friction.mu(m.disc_speed - y[o + 3]);
+        friction += mu * n[j] * v.x;
+        dashpot += ct
+            .spring
+            .dashpot_power(ct.face.length(p.y), ct.face.normal * v.y);
+    }
+    for s in &m.springs {
+        let (p, v) = point(s.body, s.point);
+        let squeal::model::Anchor::Ground(a) = s.anchor else {
+            panic!("ground anchors only")
+        };
+        let rate = (p - a).dot(&v) / (p - a).norm();
+        dashpot += s.c * rate * rate;
+    }
+    (friction, dashpot)
+}
+
+/// Energy balance with damping and friction: over a run of the damped case 3 (hard switch,
+/// both edges stay in contact), the change of kinetic plus elastic energy equals the friction
+/// work minus the dashpot dissipation, within 1e-6 of the work done. The motion comes from
+/// the model's right-hand side (classical RK4, dt = 1e-7 s, with the two powers integrated
+/// alongside).
+#[test]
+fn energy_balance_with_damping_and_friction() {
+    let mut m = Scene::load(&scene_path("damping/case3-damped.toml"))
+        .unwrap()
+        .model;
+    m.contacts
+        .iter_mut()
+        .for_each(|c| c.spring.switch = squeal::laws::Switch::Hard);
+    let sys = squeal::mechanics::System::new(&m);
+    let engaged = vec![true; m.contacts.len()];
+    let mut y = statics::initial_state(&m).unwrap();
+    y[4] = 0.05; // a kick, so that every dashpot works
+    y.extend([0.0, 0.0]); // friction work, dashpot dissipation
+    let f = |y: &[f64]| {
+        let mut d = vec![0.0; y.len()];
+        sys.derivative(&y[..6], &engaged, &mut d[..6]);
+        let (pf, pd) = powers(&sys, &m, &y[..6]);
+        d[6] = pf;
+        d[7] = pd;
+        d
+    };
+    let e0 = sys.energy(&y[..6]);
+    let dt = 1e-7;
+    let mut min_n = f64::INFINITY;
+    for _ in 0..20_000 {
+        let k1 = f(&y);
+        let y2: Vec<f64> = y.iter().zip(&k1).map(|(a, k)| a + 0.5 * dt * k).collect();
+        let k2 = f(&y2);
+        let y3: Vec<f64> = y.iter().zip(&k2).map(|(a, k)| a + 0.5 * dt * k).collect();
+        let k3 = f(&y3);
+        let y4: Vec<f64> = y.iter().zip(&k3).map(|(a, k)| a + dt * k).collect();
+        let k4 = f(&y4);
+        for i in 0..y.len() {
+            y[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+        let mut n = vec![0.0; m.contacts.len()];
+        sys.contact_forces(&y[..6], &engaged, &mut n);
+        min_n = n.iter().copied().fold(min_n, f64::min);
+    }
+    assert!(min_n > 0.0, "a contact let go (N = {min_n})");
+    let de = sys.energy(&y[..6]) - e0;
+    let (wf, wd) = (y[6], y[7]);
+    let err = (de - (wf - wd)).abs() / wf.abs().max(wd);
+    eprintln!(
+        "energy: dE {de:e} J, friction work {wf:e} J, dashpot dissipation {wd:e} J, rel {err:e}"
+    );
+    assert!(wd > 1e-3 * wf.abs(), "dashpots did no work: {wd}");
+    assert!(err < 1e-6, "{err}");
+}
+
+/// Every mode of a damped and an undamped scene carries its shape: one `[re, im]` per
+/// coordinate, the largest exactly `[1, 0]`, and `[u; s u]` an eigenvector of the system
+/// matrix (relative residual below 1e-6).
+#[test]
+fn mode_shapes_are_normalised_eigenvectors() {
+    use nalgebra::{Complex, DVector};
+    for rel in ["paper/case4.toml", "damping/case4-k1-dashpot.toml"] {
+        let m = Scene::load(&scene_path(rel)).unwrap().model;
+        let an = stability::analyse(&m, m.friction).unwrap();
+        let lin = stability::linearise(&m, m.friction).unwrap();
+        let n = an.coordinates.len();
+        assert_eq!(an.modes.len(), n, "{rel}");
+        for mode in &an.modes {
+            assert_eq!(mode.shape.len(), n, "{rel}");
+            let big = mode
+                .shape
+                .iter()
+                .map(|v| v[0].hypot(v[1]))
+                .fold(0.0, f64::max);
+            assert!(
+                mode.shape.contains(&[1.0, 0.0]) && big == 1.0,
+                "{rel}: {:?}",
+                mode.shape
+            );
+            let s = Complex::new(mode.growth_rate, mode.frequency_hz * std::f64::consts::TAU);
+            let u: Vec<Complex<f64>> = mode
+                .shape
+                .iter()
+                .map(|v| Complex::new(v[0], v[1]))
+                .collect();
+            let x = DVector::from_fn(2 * n, |i, _| if i < n { u[i] } else { s * u[i - n] });
+            let a = lin.matrix.map(|v| Complex::new(v, 0.0));
+            let r = (&a * &x - &x * s).norm() / (a.norm() * x.norm());
+            assert!(r < 1e-6, "{rel}: residual {r:e}");
+        }
+    }
+}
