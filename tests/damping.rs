@@ -436,3 +436,31 @@ fn mode_shapes_are_normalised_eigenvectors() {
         }
     }
 }
+
+/// Below case 4's flutter threshold (mu = 0.1 is stable undamped), the k1 dashpot alone makes
+/// the pad unstable: classified as damping-induced. At mu = 0.39 (unstable undamped) the same
+/// dashpot keeps the undamped mechanism, mode coupling.
+#[test]
+fn a_support_dashpot_alone_destabilises_case4_below_its_threshold() {
+    let damped = Scene::load(&scene_path("damping/case4-k1-dashpot.toml"))
+        .unwrap()
+        .model;
+    let mut bare = damped.clone();
+    bare.springs[0].c = 0.0;
+    let low = squeal::laws::Friction::Coulomb { mu: 0.1 };
+    let b = stability::analyse(&bare, low).unwrap();
+    assert!(!b.unstable, "undamped at mu = 0.1: {}", b.max_growth_rate);
+    let d = stability::analyse(&damped, low).unwrap();
+    eprintln!(
+        "case 4, mu = 0.1, c1 = 60: growth {} 1/s",
+        d.max_growth_rate
+    );
+    assert!(
+        d.unstable && d.max_growth_rate > 10.0,
+        "{}",
+        d.max_growth_rate
+    );
+    assert_eq!(d.mechanism, Some(stability::Mechanism::DampingInduced));
+    let d = stability::analyse(&damped, damped.friction).unwrap();
+    assert_eq!(d.mechanism, Some(stability::Mechanism::ModeCoupling));
+}
