@@ -38,6 +38,18 @@ pub enum SpringMode {
     Joint,
 }
 
+/// Time-stepping scheme of the engine backend (force springs, half-step start).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Scheme {
+    /// One rapier step per engine step: Stormer-Verlet, second order.
+    #[default]
+    Verlet,
+    /// Yoshida's symmetric composition of three Verlet substeps, fourth order, three force
+    /// evaluations per step.
+    Yoshida4,
+}
+
 /// Settings of the rapier engine backend.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EngineSettings {
@@ -45,6 +57,7 @@ pub struct EngineSettings {
     pub springs: SpringMode,
     pub half_step_start: bool,
     pub substeps: usize,
+    pub scheme: Scheme,
 }
 
 /// Everything a run needs beside the model: its length and each backend's settings.
@@ -80,6 +93,7 @@ impl Default for EngineSettings {
             springs: SpringMode::Force,
             half_step_start: true,
             substeps: 1,
+            scheme: Scheme::Verlet,
         }
     }
 }

@@ -52,6 +52,7 @@ fn settings(dt: f64, springs: SpringMode, substeps: usize) -> EngineSettings {
         springs,
         half_step_start: true,
         substeps,
+        ..EngineSettings::default()
     }
 }
 

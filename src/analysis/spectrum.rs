@@ -179,6 +179,14 @@ pub fn resolution(n: usize, dt: f64) -> f64 {
     }
 }
 
+thread_local! {
+    /// Per thread: the FFT planner (it keeps every plan it made, so a run's contacts and a
+    /// sweep's points plan each length once; planning a Bluestein length such as 10 001 costs
+    /// more than the transform) and the Hann window of the last length.
+    static PLANS: std::cell::RefCell<(RealFftPlanner<f64>, Vec<f64>)> =
+        std::cell::RefCell::new((RealFftPlanner::new(), Vec::new()));
+}
+
 /// Single-sided amplitude spectrum of `x` (mean removed, Hann window, amplitudes corrected
 /// for the window's coherent gain): (frequencies Hz, amplitudes).
 pub fn amplitude_spectrum(x: &[f64], dt: f64) -> (Vec<f64>, Vec<f64>) {
@@ -187,19 +195,23 @@ pub fn amplitude_spectrum(x: &[f64], dt: f64) -> (Vec<f64>, Vec<f64>) {
         return (Vec::new(), Vec::new());
     }
     let mean = x.iter().sum::<f64>() / n as f64;
-    let mut buf: Vec<f64> = x
-        .iter()
-        .enumerate()
-        .map(|(i, v)| {
-            let w = 0.5 - 0.5 * (2.0 * std::f64::consts::PI * i as f64 / n as f64).cos();
-            (v - mean) * w
-        })
-        .collect();
-    let mut planner = RealFftPlanner::<f64>::new();
-    let fft = planner.plan_fft_forward(n);
-    let mut out = fft.make_output_vec();
-    fft.process(&mut buf, &mut out)
-        .expect("lengths from the plan");
+    let out = PLANS.with_borrow_mut(|(planner, window)| {
+        if window.len() != n {
+            *window = (0..n)
+                .map(|i| 0.5 - 0.5 * (2.0 * std::f64::consts::PI * i as f64 / n as f64).cos())
+                .collect();
+        }
+        let mut buf: Vec<f64> = x
+            .iter()
+            .zip(window.iter())
+            .map(|(v, w)| (v - mean) * w)
+            .collect();
+        let fft = planner.plan_fft_forward(n);
+        let mut out = fft.make_output_vec();
+        fft.process(&mut buf, &mut out)
+            .expect("lengths from the plan");
+        out
+    });
     // Hann coherent gain 1/2: amplitude of a tone = 2 |X_k| / (n/2).
     let scale = 4.0 / n as f64;
     let df = resolution(n, dt);

@@ -1,25 +1,25 @@
 //! The engine backend: the model as a rapier2d-f64 rigid-body world, with the paper's
 //! elements applied as force hooks.
 //!
-//! Each model body is a dynamic rigid body (exact mass and inertia from the model, a cuboid
-//! collider of half-extents (w, h) with zero density, no gravity, never asleep; the prior
-//! model's particle has its rotation locked). The ground is a fixed body holding the spring
-//! anchors; the disc is a kinematic velocity-based body moving at V with one thin cuboid
-//! collider per disc face, its surface at the face level.
+//! Each model body is a dynamic rigid body (exact mass and inertia from the model, no
+//! collider, no gravity, never asleep; the prior model's particle has its rotation locked).
+//! The ground is a fixed body holding the spring anchors; the disc is a kinematic
+//! velocity-based body moving at V. Each disc face is a plain parry cuboid with its pose on
+//! the disc body, its surface at the face level; it is not a rapier collider.
 //!
 //! Every step the force hook
 //! - computes the support springs' Hooke force with [`laws::spring_force`] from rapier's world
 //!   points (`springs = "force"`), or leaves them to rapier `SpringJoint`s (`springs = "joint"`);
 //! - finds each contact point's gap to the disc surface with a parry2d point projection on
-//!   the disc collider's shape and pose, and turns it into normal and friction forces through a
+//!   the face's shape at the disc body's pose, and turns it into normal and friction forces through a
 //!   [`ContactLaw`] (by default [`CompliantContact`], the paper's law; any other law plugs in
 //!   through [`EngineWorld::with_laws`]);
 //! - resets the bodies' user forces (they persist in rapier) and applies the new resultant and
 //!   moment about the centre (the same as `add_force_at_point` at each point, but without
 //!   depending on rapier's cached world centre of mass).
 //!
-//! Rapier's own rigid contacts between bodies and disc are filtered off by collision groups
-//! (no body collider interacts with anything), so no rapier contact impulse ever acts.
+//! The world holds no collider, so rapier's broad and narrow phases have nothing to do and no
+//! rapier contact impulse ever acts (`enable_rapier_contacts` adds colliders, for tests).
 //!
 //! Integration: in force mode one solver iteration per step, so the step is symplectic Euler
 //! (kick with the start-of-step forces, then drift). With `half_step_start` the initial
@@ -52,16 +52,16 @@ pub mod compare;
 use crate::laws::{ContactKinematics, ContactLaw};
 use crate::model::{Anchor, Model, Slip, BODY_DOF};
 use crate::run::{Backend, Diverged, Observer, RunError, RunStats, Sampler};
-use crate::settings::{EngineSettings, Settings, SpringMode};
+use crate::settings::{EngineSettings, Scheme, Settings, SpringMode};
 use rapier2d_f64::parry::query::PointQuery;
 use rapier2d_f64::parry::shape::Cuboid;
 use rapier2d_f64::prelude::*;
 use std::sync::Arc;
 
-/// Half-length of the disc colliders along x, m (the disc body is moved back by half of this
-/// whenever it has travelled that far, so the pads always stay over the colliders).
+/// Half-length of the disc face shapes along x, m (the disc body is moved back by half of this
+/// whenever it has travelled that far, so the pads always stay over the face shapes).
 pub const DISC_HALF_LENGTH: f64 = 1.0e4;
-/// Half-thickness of the disc colliders, m (a power of two, so that the face level is exact
+/// Half-thickness of the disc face shapes, m (a power of two, so that the face level is exact
 /// for a face at y = 0).
 pub const DISC_HALF_THICKNESS: f64 = 0.0625;
 
@@ -119,6 +119,14 @@ pub fn run(
     })
 }
 
+/// Yoshida's fourth-order weights (w1, w0 = 1 - 2 w1): an engine step of `dt` is Verlet
+/// substeps of w1 dt, w0 dt (negative) and w1 dt (H. Yoshida, Phys. Lett. A 150, 1990).
+pub const YOSHIDA4: [f64; 2] = {
+    // 2^(1/3) to the last bit (a const fn has no cbrt).
+    let c = 1.259_921_049_894_873_2;
+    [1.0 / (2.0 - c), -c / (2.0 - c)]
+};
+
 /// Engine steps per output sample: `output_dt / dt`, which must be a whole number.
 pub fn steps_per_sample(dt: f64, output_dt: f64) -> Result<u64, RunError> {
     if !(dt > 0.0 && dt.is_finite()) {
@@ -160,7 +168,7 @@ struct HookSpring {
 struct HookContact {
     body: usize,
     point: Vector,
-    /// Index into the disc colliders.
+    /// Index into the disc faces.
     face: usize,
     /// +1: the face looks to +y.
     normal: f64,
@@ -171,13 +179,15 @@ struct HookContact {
 pub struct EngineWorld {
     world: PhysicsWorld,
     mode: SpringMode,
+    scheme: Scheme,
     dt: f64,
     half_step: bool,
     ground: RigidBodyHandle,
     disc: RigidBodyHandle,
     bodies: Vec<RigidBodyHandle>,
-    body_colliders: Vec<ColliderHandle>,
-    disc_colliders: Vec<(ColliderHandle, Cuboid)>,
+    /// Each disc face as a parry shape and its pose relative to the disc body: the hook
+    /// queries these directly, so no collider takes part in rapier's pipeline.
+    disc_faces: Vec<(Pose, Cuboid)>,
     inv_mass: Vec<f64>,
     inv_inertia: Vec<f64>,
     locked: Vec<bool>,
@@ -241,6 +251,15 @@ impl EngineWorld {
                 settings.substeps
             )));
         }
+        if settings.scheme == Scheme::Yoshida4
+            && !(settings.springs == SpringMode::Force && settings.half_step_start)
+        {
+            return Err(RunError::Settings(
+                "engine.scheme = \"yoshida4\" composes Verlet steps: it needs springs = \"force\" \
+                 and half_step_start = true"
+                    .into(),
+            ));
+        }
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::ZERO;
         let ip = &mut world.integration_parameters;
@@ -253,18 +272,15 @@ impl EngineWorld {
         // No speed cap: a blow-up must show as a blow-up.
         ip.normalized_max_linear_velocity = Real::MAX;
 
-        // No collider takes part in rapier's collision detection: contacts are force hooks.
-        let isolated = InteractionGroups::none();
-
         let ground = world.insert_body(RigidBodyBuilder::fixed());
         let disc = world.insert_body(
             RigidBodyBuilder::kinematic_velocity_based()
                 .linvel(Vector::new(model.disc_speed, 0.0))
                 .can_sleep(false),
         );
-        // One disc collider per distinct face, its surface (top for normal +1) at the level.
+        // One shape per distinct disc face, its surface (top for normal +1) at the level.
         let mut faces: Vec<(f64, f64)> = Vec::new();
-        let mut disc_colliders = Vec::new();
+        let mut disc_faces = Vec::new();
         let mut contacts = Vec::new();
         for c in &model.contacts {
             let key = (c.face.level, c.face.normal);
@@ -272,16 +288,9 @@ impl EngineWorld {
                 Some(i) => i,
                 None => {
                     let centre_y = c.face.level - c.face.normal.signum() * DISC_HALF_THICKNESS;
-                    let col = ColliderBuilder::cuboid(DISC_HALF_LENGTH, DISC_HALF_THICKNESS)
-                        .translation(Vector::new(0.0, centre_y))
-                        .density(0.0)
-                        .collision_groups(isolated)
-                        .solver_groups(isolated)
-                        .build();
-                    let shape = *col.shape().as_cuboid().expect("a cuboid");
-                    let h = world.insert_collider(col, Some(disc));
+                    let shape = Cuboid::new(Vector::new(DISC_HALF_LENGTH, DISC_HALF_THICKNESS));
                     faces.push(key);
-                    disc_colliders.push((h, shape));
+                    disc_faces.push((Pose::from_translation(Vector::new(0.0, centre_y)), shape));
                     faces.len() - 1
                 }
             };
@@ -294,7 +303,6 @@ impl EngineWorld {
         }
 
         let mut bodies = Vec::new();
-        let mut body_colliders = Vec::new();
         for b in &model.bodies {
             let mut rb = RigidBodyBuilder::dynamic()
                 .pose(Pose::new(
@@ -306,15 +314,7 @@ impl EngineWorld {
             if b.locked_rotation {
                 rb = rb.lock_rotations();
             }
-            let (h, ch) = world.insert(
-                rb,
-                ColliderBuilder::cuboid(b.half_width, b.half_height)
-                    .density(0.0)
-                    .collision_groups(isolated)
-                    .solver_groups(isolated),
-            );
-            bodies.push(h);
-            body_colliders.push(ch);
+            bodies.push(world.insert_body(rb));
         }
 
         let mut springs = Vec::new();
@@ -348,13 +348,13 @@ impl EngineWorld {
         Ok(EngineWorld {
             world,
             mode: settings.springs,
+            scheme: settings.scheme,
             dt: settings.dt,
             half_step: settings.half_step_start && settings.springs == SpringMode::Force,
             ground,
             disc,
             bodies,
-            body_colliders,
-            disc_colliders,
+            disc_faces,
             inv_mass: model.bodies.iter().map(|b| 1.0 / b.mass).collect(),
             inv_inertia: model
                 .bodies
@@ -412,7 +412,7 @@ impl EngineWorld {
         self.set_state(y0);
         self.evaluate()?;
         if self.half_step {
-            let hdt = 0.5 * self.dt;
+            let hdt = self.half_kick();
             for (b, &h) in self.bodies.iter().enumerate() {
                 let [fx, fy, m] = self.loads[b];
                 let rb = &mut self.world.bodies[h];
@@ -470,8 +470,8 @@ impl EngineWorld {
         for (j, c) in self.contacts.iter().enumerate() {
             let rb = &bodies[self.bodies[c.body]];
             let p = rb.position().transform_point(c.point);
-            let (ch, shape) = &self.disc_colliders[c.face];
-            let proj = shape.project_point(self.world.colliders[*ch].position(), p, false);
+            let (local, shape) = &self.disc_faces[c.face];
+            let proj = shape.project_point(&(disc.position() * local), p, false);
             let d = (p - proj.point).length();
             let l = if proj.is_inside { -d } else { d };
             let r = p - rb.translation();
@@ -505,28 +505,76 @@ impl EngineWorld {
         Ok(())
     }
 
+    /// Half the velocity kick between the last drift of a step and the first of the next:
+    /// dt/2 for Verlet, w1 dt/2 for Yoshida's composition (its outer substeps are w1 dt).
+    fn half_kick(&self) -> f64 {
+        0.5 * self.dt
+            * match self.scheme {
+                Scheme::Verlet => 1.0,
+                Scheme::Yoshida4 => YOSHIDA4[0],
+            }
+    }
+
     /// One engine step: the hook's forces at the current pose (evaluated if not yet), applied
     /// for the whole step, then rapier's step; afterwards the hook is evaluated at the new pose.
+    /// With `scheme = "yoshida4"` the step is three such substeps of w1 dt, w0 dt, w1 dt.
     pub fn step(&mut self) -> Result<(), RunError> {
         if !self.fresh {
             self.evaluate()?;
         }
-        for (b, &h) in self.bodies.iter().enumerate() {
+        // Counted first, so a divergence inside the step reports the step's end time.
+        self.steps += 1;
+        match self.scheme {
+            Scheme::Verlet => self.substep(self.dt, self.dt),
+            Scheme::Yoshida4 => {
+                let ([w1, w0], dt) = (YOSHIDA4, self.dt);
+                // Each kick is the mean of the drifts on its two sides (the last drift of the
+                // previous step is w1 dt too), so the composition stays kick-drift.
+                self.substep(w1 * dt, w1 * dt)?;
+                self.substep(w0 * dt, 0.5 * (w1 + w0) * dt)?;
+                self.substep(w1 * dt, 0.5 * (w0 + w1) * dt)
+            }
+        }
+    }
+
+    /// Kick the velocities by `kick` times the hook's accelerations (evaluated at the current
+    /// pose), then drift the positions by `h` in one rapier step, and evaluate the hook at the
+    /// new pose. rapier skips a step of dt <= 0, so a negative `h` drifts through a step of
+    /// |h| with the velocities reversed around it (the kinematic disc then moves on by |h| V,
+    /// which the x-uniform face does not see).
+    fn substep(&mut self, h: f64, kick: f64) -> Result<(), RunError> {
+        let back = h < 0.0;
+        // rapier's step adds |h| F/m: scale the force to give kick a (exactly F at kick = h).
+        let scale = if back { -kick / h.abs() } else { kick / h };
+        if self.scheme != Scheme::Verlet {
+            self.world.integration_parameters.dt = h.abs();
+        }
+        for (b, &bh) in self.bodies.iter().enumerate() {
             let [fx, fy, m] = self.loads[b];
-            let rb = &mut self.world.bodies[h];
+            let rb = &mut self.world.bodies[bh];
+            if back {
+                rb.set_linvel(-rb.linvel(), true);
+                rb.set_angvel(-rb.angvel(), true);
+            }
             rb.reset_forces(false);
             rb.reset_torques(false);
-            rb.add_force(Vector::new(fx, fy), false);
+            rb.add_force(Vector::new(fx * scale, fy * scale), false);
             if !self.locked[b] {
-                rb.add_torque(m, false);
+                rb.add_torque(m * scale, false);
             }
         }
         self.world.step();
-        self.steps += 1;
+        if back {
+            for &bh in &self.bodies {
+                let rb = &mut self.world.bodies[bh];
+                rb.set_linvel(-rb.linvel(), true);
+                rb.set_angvel(-rb.angvel(), true);
+            }
+        }
         self.fresh = false;
         // The disc face is uniform along x: once the disc has travelled half a collider
         // half-length, move it back by that much (velocity unchanged), so a long or fast run
-        // never slides off the end of its colliders.
+        // never slides off the end of its face shapes.
         let shift = 0.5 * DISC_HALF_LENGTH;
         let x = self.world.bodies[self.disc].translation().x;
         if x.abs() > shift {
@@ -601,7 +649,7 @@ impl EngineWorld {
         self.raw_state(out);
         if self.half_step {
             debug_assert!(self.fresh);
-            let hdt = 0.5 * self.dt;
+            let hdt = self.half_kick();
             for b in 0..self.bodies.len() {
                 let o = BODY_DOF * b;
                 let [fx, fy, m] = self.loads[b];
@@ -655,17 +703,22 @@ impl EngineWorld {
     }
 
     /// Let rapier's own collision detection and contact solver act between the bodies and the
-    /// disc (wrong for the paper's model: for tests and measurements only).
+    /// disc (wrong for the paper's model: for tests and measurements only): inserts a
+    /// zero-density cuboid collider on each body (half-extents w, h) and on the disc for
+    /// each face. Without this call the world holds no collider at all.
     #[doc(hidden)]
     pub fn enable_rapier_contacts(&mut self) {
-        for &h in self
-            .body_colliders
-            .iter()
-            .chain(self.disc_colliders.iter().map(|(h, _)| h))
-        {
-            let c = &mut self.world.colliders[h];
-            c.set_collision_groups(InteractionGroups::all());
-            c.set_solver_groups(InteractionGroups::all());
+        let w = &mut self.world;
+        for (b, &h) in self.bodies.iter().enumerate() {
+            let body = &self.model.bodies[b];
+            let col = ColliderBuilder::cuboid(body.half_width, body.half_height).density(0.0);
+            w.insert_collider(col, Some(h));
+        }
+        for (local, shape) in &self.disc_faces {
+            let col = ColliderBuilder::cuboid(shape.half_extents.x, shape.half_extents.y)
+                .position(*local)
+                .density(0.0);
+            w.insert_collider(col, Some(self.disc));
         }
     }
 

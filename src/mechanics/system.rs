@@ -256,17 +256,27 @@ impl<'m> System<'m> {
         }
     }
 
-    /// dy/dt at state `y` (paper eq. 4): velocities, then accelerations.
-    #[inline(always)]
+    /// dy/dt at state `y` (paper eq. 4): velocities, then accelerations. Small enough to
+    /// inline into an integrator's stages: only the paper-law fast path is inline, the
+    /// general paths are one call away.
+    #[inline]
     pub fn derivative(&self, y: &[f64], engaged: &[bool], dy: &mut [f64]) {
+        if self.all_paper && self.model.bodies.len() <= FAST_BODIES {
+            let mut q = [0.0; 3 * FAST_BODIES];
+            self.loads_fast(y, engaged, &mut q);
+            self.accelerate(y, &q, dy);
+        } else {
+            self.derivative_general(y, engaged, dy);
+        }
+    }
+
+    /// [`System::derivative`] off the paper-law fast path.
+    #[inline(never)]
+    fn derivative_general(&self, y: &[f64], engaged: &[bool], dy: &mut [f64]) {
         let nb = self.model.bodies.len();
         if nb <= FAST_BODIES {
             let mut q = [0.0; 3 * FAST_BODIES];
-            if self.all_paper {
-                self.loads_fast(y, engaged, &mut q);
-            } else {
-                self.loads(y, engaged, &mut q);
-            }
+            self.loads(y, engaged, &mut q);
             self.accelerate(y, &q, dy);
         } else {
             let mut q = vec![0.0; 3 * nb];

@@ -132,6 +132,7 @@ impl<const N: usize> Dop853<N> {
 }
 
 impl<const N: usize> Stepper<N> for Dop853<N> {
+    #[inline]
     fn step<F: FnMut(f64, &SVector<f64, N>) -> SVector<f64, N>>(
         &mut self,
         f: &mut F,
@@ -287,6 +288,7 @@ impl<const N: usize> Stepper<N> for Dop853<N> {
         self.t_prev
     }
 
+    #[inline]
     fn dense(&self, t: f64) -> SVector<f64, N> {
         if self.h_dense == 0.0 {
             return self.cont[0];

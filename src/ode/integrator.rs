@@ -251,6 +251,7 @@ impl<const N: usize> Dopri5<N> {
 }
 
 impl<const N: usize> Stepper<N> for Dopri5<N> {
+    #[inline]
     fn step<F: FnMut(f64, &SVector<f64, N>) -> SVector<f64, N>>(
         &mut self,
         f: &mut F,
@@ -395,6 +396,7 @@ impl<const N: usize> Stepper<N> for Dopri5<N> {
         self.t_prev
     }
 
+    #[inline]
     fn dense(&self, t: f64) -> SVector<f64, N> {
         if self.h_dense == 0.0 {
             return self.cont[0];
@@ -474,6 +476,7 @@ impl<const N: usize> Rk4<N> {
 }
 
 impl<const N: usize> Stepper<N> for Rk4<N> {
+    #[inline]
     fn step<F: FnMut(f64, &SVector<f64, N>) -> SVector<f64, N>>(
         &mut self,
         f: &mut F,
@@ -552,6 +555,7 @@ impl<const N: usize> Stepper<N> for Rk4<N> {
         self.t_prev
     }
 
+    #[inline]
     fn dense(&self, t: f64) -> SVector<f64, N> {
         let hh = self.t - self.t_prev;
         if hh == 0.0 {

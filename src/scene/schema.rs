@@ -360,4 +360,5 @@ pub(super) struct EngineSec {
     pub springs: Option<SpringModeKind>,
     pub half_step_start: Option<bool>,
     pub substeps: Option<Spanned<i64>>,
+    pub scheme: Option<crate::settings::Scheme>,
 }

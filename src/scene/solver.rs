@@ -57,6 +57,7 @@ pub(super) fn settings(
                 ))
             }
         },
+        scheme: ev.scheme.unwrap_or_default(),
     };
     let out_span = || sv.output_dt.as_ref().map_or(0..0, |v| v.span());
     if output_dt > t_end {
