@@ -22,16 +22,18 @@ fn cached_fft_plans_and_windows_give_the_same_spectrum_as_the_first_call() {
     // cached for one length must not leak into another, and a reused plan must give the same
     // bits as the first.
     let dt = 1e-6;
-    let x = tone(10_001, dt, 3_210.0, 0.02);
-    let y = tone(4_096, dt, 12_500.0, 0.01);
+    // Both tones on a bin (k / (n dt)), so the Hann peak carries the full amplitude.
+    let (fa, fb) = (32.0 / (10_001.0 * dt), 50.0 / (4_096.0 * dt));
+    let x = tone(10_001, dt, fa, 0.02);
+    let y = tone(4_096, dt, fb, 0.01);
     let (fx, ax) = amplitude_spectrum(&x, dt);
     let (_, ay) = amplitude_spectrum(&y, dt);
     let (fx2, ax2) = amplitude_spectrum(&x, dt);
     assert_eq!(fx, fx2);
     assert_eq!(ax, ax2, "a reused plan changed the spectrum");
     // Each spectrum still finds its own tone: frequency within a tenth of a bin, amplitude
-    // within 2 % (Hann scalloping with Gaussian interpolation stays far below that).
-    for (s, f, a) in [(&x, 3_210.0, 0.02), (&y, 12_500.0, 0.01)] {
+    // within 1 % (on a bin, only the other side band's leakage is left).
+    for (s, f, a) in [(&x, fa, 0.02), (&y, fb, 0.01)] {
         let p = dominant(s, dt).expect("a tone");
         let df = 1.0 / (s.len() as f64 * dt);
         assert!(
@@ -40,7 +42,7 @@ fn cached_fft_plans_and_windows_give_the_same_spectrum_as_the_first_call() {
             p.frequency_hz
         );
         assert!(
-            (p.amplitude / a - 1.0).abs() < 0.02,
+            (p.amplitude / a - 1.0).abs() < 0.01,
             "{} vs {a}",
             p.amplitude
         );
@@ -104,8 +106,12 @@ fn yoshida4_is_fourth_order_and_verlet_second() {
         );
         ((e1 / e2).log2(), e2)
     };
-    let (p_verlet, _) = order(Scheme::Verlet, 2e-6);
+    let (p_verlet, e_verlet) = order(Scheme::Verlet, 2e-6);
     let (p_yoshida, e_yoshida) = order(Scheme::Yoshida4, 4e-6);
+    eprintln!(
+        "order: Verlet {p_verlet:.3} (error {e_verlet:.3e} at dt 1e-6), \
+         Yoshida4 {p_yoshida:.3} (error {e_yoshida:.3e} at dt 2e-6)"
+    );
     assert!((p_verlet - 2.0).abs() < 0.3, "Verlet order {p_verlet}");
     assert!((p_yoshida - 4.0).abs() < 0.5, "Yoshida order {p_yoshida}");
     // Still far above the reference's own error, so the order is the scheme's.
