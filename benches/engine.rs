@@ -1,10 +1,13 @@
 //! Engine step cost: one step of the rapier world with the force hook, one pad (case 3) and
-//! the prior particle, force and joint springs.
+//! the prior particle, force and joint springs; and the engine's cost at equal accuracy with
+//! each scheme against the ODE's (`engine_accuracy_case3/*`).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use squeal::engine::EngineWorld;
-use squeal::settings::SpringMode;
+use squeal::run::Discard;
+use squeal::settings::{Scheme, SpringMode};
 use squeal::Scene;
+use squeal::{Backend, Observer};
 use std::path::Path;
 
 fn step(c: &mut Criterion) {
@@ -35,5 +38,101 @@ fn step(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, step);
+/// Keeps only the normalised contact forces (for error measurement).
+#[derive(Default)]
+struct Forces(Vec<f64>);
+
+impl Observer for Forces {
+    fn sample(&mut self, _t: f64, _y: &[f64], f: &[f64]) -> std::io::Result<()> {
+        self.0.extend_from_slice(f);
+        Ok(())
+    }
+}
+
+fn case3(overrides: &[(&str, f64)], scheme: Scheme) -> Scene {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper/case3.toml");
+    let src = std::fs::read_to_string(&p).unwrap();
+    let ov: Vec<(String, f64)> = overrides.iter().map(|(k, v)| (k.to_string(), *v)).collect();
+    let mut sc = Scene::parse_with(&src, &p, &ov).unwrap();
+    sc.engine.scheme = scheme;
+    sc
+}
+
+fn max_error(s: &Scene, backend: Backend, reference: &[f64]) -> Option<f64> {
+    let mut f = Forces::default();
+    squeal::simulate(s, backend, &mut f).ok()?;
+    Some(
+        f.0.iter()
+            .zip(reference)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max),
+    )
+}
+
+/// Case 3 over its 0.01 s sampled every 40 us: for each target max force error (N/P0, against
+/// an ODE reference at rtol 1e-12), the cheapest ODE tolerance and the largest engine step of
+/// each scheme (40 us / 2^k) that reach it, each of those runs then timed.
+fn accuracy(c: &mut Criterion) {
+    const OUT: f64 = 4e-5;
+    let out = ("solver.output_dt", OUT);
+    let mut reference = Forces::default();
+    let refs = case3(
+        &[out, ("solver.rtol", 1e-12), ("solver.atol", 1e-15)],
+        Scheme::Verlet,
+    );
+    squeal::simulate(&refs, Backend::Ode, &mut reference).unwrap();
+    let ode: Vec<(f64, f64)> = (3..=11)
+        .filter_map(|e| {
+            let rtol = 10f64.powi(-e);
+            let s = case3(
+                &[out, ("solver.rtol", rtol), ("solver.atol", rtol * 1e-3)],
+                Scheme::Verlet,
+            );
+            max_error(&s, Backend::Ode, &reference.0).map(|err| (rtol, err))
+        })
+        .collect();
+    let engine = |scheme| -> Vec<(f64, f64)> {
+        (0..=8)
+            .filter_map(|k| {
+                let dt = OUT / f64::from(1u32 << k);
+                let s = case3(&[out, ("engine.dt", dt)], scheme);
+                max_error(&s, Backend::Engine, &reference.0).map(|err| (dt, err))
+            })
+            .collect()
+    };
+    let schemes = [
+        (Scheme::Verlet, engine(Scheme::Verlet)),
+        (Scheme::Yoshida4, engine(Scheme::Yoshida4)),
+    ];
+    eprintln!("case 3 (40 us samples) max |error| N/P0: ode (rtol, err) {ode:?}");
+    for (scheme, e) in &schemes {
+        eprintln!("case 3 (40 us samples) max |error| N/P0: engine {scheme:?} (dt, err) {e:?}");
+    }
+    let mut g = c.benchmark_group("engine_accuracy_case3");
+    g.sample_size(10);
+    for target in [1e-3, 1e-4] {
+        if let Some(&(rtol, err)) = ode.iter().find(|(_, e)| *e <= target) {
+            eprintln!("target {target:e}: ode rtol {rtol:e} gives {err:e}");
+            let s = case3(
+                &[out, ("solver.rtol", rtol), ("solver.atol", rtol * 1e-3)],
+                Scheme::Verlet,
+            );
+            g.bench_function(format!("ode_err{target:e}"), |b| {
+                b.iter(|| squeal::simulate(&s, Backend::Ode, &mut Discard).unwrap())
+            });
+        }
+        for (scheme, e) in &schemes {
+            if let Some(&(dt, err)) = e.iter().find(|(_, e)| *e <= target) {
+                eprintln!("target {target:e}: engine {scheme:?} dt {dt:e} gives {err:e}");
+                let s = case3(&[out, ("engine.dt", dt)], *scheme);
+                g.bench_function(format!("engine_{scheme:?}_err{target:e}"), |b| {
+                    b.iter(|| squeal::simulate(&s, Backend::Engine, &mut Discard).unwrap())
+                });
+            }
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, step, accuracy);
 criterion_main!(benches);
