@@ -48,6 +48,7 @@
 //! pipeline drops each step); a test with a counting allocator pins that count.
 
 pub mod compare;
+mod step;
 
 use crate::laws::{ContactKinematics, ContactLaw};
 use crate::model::{Anchor, Model, Slip, BODY_DOF};
@@ -503,107 +504,6 @@ impl EngineWorld {
             return Err(self.diverged(Diverged::NonFinite));
         }
         Ok(())
-    }
-
-    /// Half the velocity kick between the last drift of a step and the first of the next:
-    /// dt/2 for Verlet, w1 dt/2 for Yoshida's composition (its outer substeps are w1 dt).
-    fn half_kick(&self) -> f64 {
-        0.5 * self.dt
-            * match self.scheme {
-                Scheme::Verlet => 1.0,
-                Scheme::Yoshida4 => YOSHIDA4[0],
-            }
-    }
-
-    /// One engine step: the hook's forces at the current pose (evaluated if not yet), applied
-    /// for the whole step, then rapier's step; afterwards the hook is evaluated at the new pose.
-    /// With `scheme = "yoshida4"` the step is three such substeps of w1 dt, w0 dt, w1 dt.
-    pub fn step(&mut self) -> Result<(), RunError> {
-        if !self.fresh {
-            self.evaluate()?;
-        }
-        // Counted first, so a divergence inside the step reports the step's end time.
-        self.steps += 1;
-        match self.scheme {
-            Scheme::Verlet => self.substep(self.dt, self.dt),
-            Scheme::Yoshida4 => {
-                let ([w1, w0], dt) = (YOSHIDA4, self.dt);
-                // Each kick is the mean of the drifts on its two sides (the last drift of the
-                // previous step is w1 dt too), so the composition stays kick-drift.
-                self.substep(w1 * dt, w1 * dt)?;
-                self.substep(w0 * dt, 0.5 * (w1 + w0) * dt)?;
-                self.substep(w1 * dt, 0.5 * (w0 + w1) * dt)
-            }
-        }
-    }
-
-    /// Kick the velocities by `kick` times the hook's accelerations (evaluated at the current
-    /// pose), then drift the positions by `h` in one rapier step, and evaluate the hook at the
-    /// new pose. rapier skips a step of dt <= 0, so a negative `h` drifts through a step of
-    /// |h| with the velocities reversed around it (the kinematic disc then moves on by |h| V,
-    /// which the x-uniform face does not see).
-    fn substep(&mut self, h: f64, kick: f64) -> Result<(), RunError> {
-        let back = h < 0.0;
-        // rapier's step adds |h| F/m: scale the force to give kick a (exactly F at kick = h).
-        let scale = if back { -kick / h.abs() } else { kick / h };
-        if self.scheme != Scheme::Verlet {
-            self.world.integration_parameters.dt = h.abs();
-        }
-        for (b, &bh) in self.bodies.iter().enumerate() {
-            let [fx, fy, m] = self.loads[b];
-            let rb = &mut self.world.bodies[bh];
-            if back {
-                rb.set_linvel(-rb.linvel(), true);
-                rb.set_angvel(-rb.angvel(), true);
-            }
-            rb.reset_forces(false);
-            rb.reset_torques(false);
-            rb.add_force(Vector::new(fx * scale, fy * scale), false);
-            if !self.locked[b] {
-                rb.add_torque(m * scale, false);
-            }
-        }
-        self.world.step();
-        if back {
-            for &bh in &self.bodies {
-                let rb = &mut self.world.bodies[bh];
-                rb.set_linvel(-rb.linvel(), true);
-                rb.set_angvel(-rb.angvel(), true);
-            }
-        }
-        self.fresh = false;
-        // The disc face is uniform along x: once the disc has travelled half a collider
-        // half-length, move it back by that much (velocity unchanged), so a long or fast run
-        // never slides off the end of its face shapes.
-        let shift = 0.5 * DISC_HALF_LENGTH;
-        let x = self.world.bodies[self.disc].translation().x;
-        if x.abs() > shift {
-            let d = &mut self.world.bodies[self.disc];
-            let p = d.translation();
-            d.set_translation(Vector::new(p.x - shift * p.x.signum(), p.y), true);
-        }
-        if !self.world.quarantine().is_empty() {
-            return Err(self.diverged(Diverged::Quarantined));
-        }
-        for (b, &h) in self.bodies.iter().enumerate() {
-            let rb = &self.world.bodies[h];
-            let p = rb.translation();
-            let v = rb.linvel();
-            if !(p.x + p.y + v.x + v.y + rb.angvel()).is_finite() {
-                return Err(self.diverged(Diverged::NonFinite));
-            }
-            // Unwrap the angle (the change per step is far below pi).
-            let a = rb.rotation().angle();
-            let mut d = a - self.last_angle[b];
-            if d > std::f64::consts::PI {
-                d -= std::f64::consts::TAU;
-            } else if d < -std::f64::consts::PI {
-                d += std::f64::consts::TAU;
-            }
-            self.theta[b] += d;
-            self.last_angle[b] = a;
-        }
-        self.evaluate()
     }
 
     fn diverged(&self, reason: Diverged) -> RunError {
