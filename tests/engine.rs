@@ -55,6 +55,7 @@ fn settings(dt: f64, springs: SpringMode, substeps: usize) -> EngineSettings {
         springs,
         half_step_start: true,
         substeps,
+        ..EngineSettings::default()
     }
 }
 

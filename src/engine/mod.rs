@@ -1,25 +1,25 @@
 //! The engine backend: the model as a rapier2d-f64 rigid-body world, with the paper's
 //! elements applied as force hooks.
 //!
-//! Each model body is a dynamic rigid body (exact mass and inertia from the model, a cuboid
-//! collider of half-extents (w, h) with zero density, no gravity, never asleep; the prior
-//! model's particle has its rotation locked). The ground is a fixed body holding the spring
-//! anchors; the disc is a kinematic velocity-based body moving at V with one thin cuboid
-//! collider per disc face, its surface at the face level.
+//! Each model body is a dynamic rigid body (exact mass and inertia from the model, no
+//! collider, no gravity, never asleep; the prior model's particle has its rotation locked).
+//! The ground is a fixed body holding the spring anchors; the disc is a kinematic
+//! velocity-based body moving at V. Each disc face is a plain parry cuboid with its pose on
+//! the disc body, its surface at the face level; it is not a rapier collider.
 //!
 //! Every step the force hook
 //! - computes the support springs' Hooke force with [`laws::spring_force`] from rapier's world
 //!   points (`springs = "force"`), or leaves them to rapier `SpringJoint`s (`springs = "joint"`);
 //! - finds each contact point's gap to the disc surface with a parry2d point projection on
-//!   the disc collider's shape and pose, and turns it into normal and friction forces through a
+//!   the face's shape at the disc body's pose, and turns it into normal and friction forces through a
 //!   [`ContactLaw`] (by default [`CompliantContact`], the paper's law; any other law plugs in
 //!   through [`EngineWorld::with_laws`]);
 //! - resets the bodies' user forces (they persist in rapier) and applies the new resultant and
 //!   moment about the centre (the same as `add_force_at_point` at each point, but without
 //!   depending on rapier's cached world centre of mass).
 //!
-//! Rapier's own rigid contacts between bodies and disc are filtered off by collision groups
-//! (no body collider interacts with anything), so no rapier contact impulse ever acts.
+//! The world holds no collider, so rapier's broad and narrow phases have nothing to do and no
+//! rapier contact impulse ever acts (`enable_rapier_contacts` adds colliders, for tests).
 //!
 //! Integration: in force mode one solver iteration per step, so the step is symplectic Euler
 //! (kick with the start-of-step forces, then drift). With `half_step_start` the initial
@@ -47,19 +47,21 @@
 //! mutable body access needed to set user forces pushes onto a modified-bodies list that the
 //! pipeline drops each step); a test with a counting allocator pins that count.
 
+mod step;
+
 use crate::laws::{ContactKinematics, ContactLaw};
 use crate::model::{Anchor, Model, Slip, BODY_DOF};
 use crate::run::{Backend, Diverged, Observer, RunError, RunStats, Sampler};
-use crate::settings::{EngineSettings, Settings, SpringMode};
+use crate::settings::{EngineSettings, Scheme, Settings, SpringMode};
 use rapier2d_f64::parry::query::PointQuery;
 use rapier2d_f64::parry::shape::Cuboid;
 use rapier2d_f64::prelude::*;
 use std::sync::Arc;
 
-/// Half-length of the disc colliders along x, m (the disc body is moved back by half of this
-/// whenever it has travelled that far, so the pads always stay over the colliders).
+/// Half-length of the disc face shapes along x, m (the disc body is moved back by half of this
+/// whenever it has travelled that far, so the pads always stay over the face shapes).
 pub const DISC_HALF_LENGTH: f64 = 1.0e4;
-/// Half-thickness of the disc colliders, m (a power of two, so that the face level is exact
+/// Half-thickness of the disc face shapes, m (a power of two, so that the face level is exact
 /// for a face at y = 0).
 pub const DISC_HALF_THICKNESS: f64 = 0.0625;
 
@@ -117,6 +119,14 @@ pub fn run(
     })
 }
 
+/// Yoshida's fourth-order weights (w1, w0 = 1 - 2 w1): an engine step of `dt` is Verlet
+/// substeps of w1 dt, w0 dt (negative) and w1 dt (H. Yoshida, Phys. Lett. A 150, 1990).
+pub const YOSHIDA4: [f64; 2] = {
+    // 2^(1/3) to the last bit (a const fn has no cbrt).
+    let c = 1.259_921_049_894_873_2;
+    [1.0 / (2.0 - c), -c / (2.0 - c)]
+};
+
 /// Engine steps per output sample: `output_dt / dt`, which must be a whole number.
 pub fn steps_per_sample(dt: f64, output_dt: f64) -> Result<u64, RunError> {
     if !(dt > 0.0 && dt.is_finite()) {
@@ -160,7 +170,7 @@ struct HookSpring {
 struct HookContact {
     body: usize,
     point: Vector,
-    /// Index into the disc colliders.
+    /// Index into the disc faces.
     face: usize,
     /// +1: the face looks to +y.
     normal: f64,
@@ -171,13 +181,15 @@ struct HookContact {
 pub struct EngineWorld {
     world: PhysicsWorld,
     mode: SpringMode,
+    scheme: Scheme,
     dt: f64,
     half_step: bool,
     ground: RigidBodyHandle,
     disc: RigidBodyHandle,
     bodies: Vec<RigidBodyHandle>,
-    body_colliders: Vec<ColliderHandle>,
-    disc_colliders: Vec<(ColliderHandle, Cuboid)>,
+    /// Each disc face as a parry shape and its pose relative to the disc body: the hook
+    /// queries these directly, so no collider takes part in rapier's pipeline.
+    disc_faces: Vec<(Pose, Cuboid)>,
     inv_mass: Vec<f64>,
     inv_inertia: Vec<f64>,
     locked: Vec<bool>,
@@ -241,6 +253,15 @@ impl EngineWorld {
                 settings.substeps
             )));
         }
+        if settings.scheme == Scheme::Yoshida4
+            && !(settings.springs == SpringMode::Force && settings.half_step_start)
+        {
+            return Err(RunError::Settings(
+                "engine.scheme = \"yoshida4\" composes Verlet steps: it needs springs = \"force\" \
+                 and half_step_start = true"
+                    .into(),
+            ));
+        }
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::ZERO;
         let ip = &mut world.integration_parameters;
@@ -253,18 +274,15 @@ impl EngineWorld {
         // No speed cap: a blow-up must show as a blow-up.
         ip.normalized_max_linear_velocity = Real::MAX;
 
-        // No collider takes part in rapier's collision detection: contacts are force hooks.
-        let isolated = InteractionGroups::none();
-
         let ground = world.insert_body(RigidBodyBuilder::fixed());
         let disc = world.insert_body(
             RigidBodyBuilder::kinematic_velocity_based()
                 .linvel(Vector::new(model.disc_speed, 0.0))
                 .can_sleep(false),
         );
-        // One disc collider per distinct face, its surface (top for normal +1) at the level.
+        // One shape per distinct disc face, its surface (top for normal +1) at the level.
         let mut faces: Vec<(f64, f64)> = Vec::new();
-        let mut disc_colliders = Vec::new();
+        let mut disc_faces = Vec::new();
         let mut contacts = Vec::new();
         for c in &model.contacts {
             let key = (c.face.level, c.face.normal);
@@ -272,16 +290,9 @@ impl EngineWorld {
                 Some(i) => i,
                 None => {
                     let centre_y = c.face.level - c.face.normal.signum() * DISC_HALF_THICKNESS;
-                    let col = ColliderBuilder::cuboid(DISC_HALF_LENGTH, DISC_HALF_THICKNESS)
-                        .translation(Vector::new(0.0, centre_y))
-                        .density(0.0)
-                        .collision_groups(isolated)
-                        .solver_groups(isolated)
-                        .build();
-                    let shape = *col.shape().as_cuboid().expect("a cuboid");
-                    let h = world.insert_collider(col, Some(disc));
+                    let shape = Cuboid::new(Vector::new(DISC_HALF_LENGTH, DISC_HALF_THICKNESS));
                     faces.push(key);
-                    disc_colliders.push((h, shape));
+                    disc_faces.push((Pose::from_translation(Vector::new(0.0, centre_y)), shape));
                     faces.len() - 1
                 }
             };
@@ -294,7 +305,6 @@ impl EngineWorld {
         }
 
         let mut bodies = Vec::new();
-        let mut body_colliders = Vec::new();
         for b in &model.bodies {
             let mut rb = RigidBodyBuilder::dynamic()
                 .pose(Pose::new(
@@ -306,15 +316,7 @@ impl EngineWorld {
             if b.locked_rotation {
                 rb = rb.lock_rotations();
             }
-            let (h, ch) = world.insert(
-                rb,
-                ColliderBuilder::cuboid(b.half_width, b.half_height)
-                    .density(0.0)
-                    .collision_groups(isolated)
-                    .solver_groups(isolated),
-            );
-            bodies.push(h);
-            body_colliders.push(ch);
+            bodies.push(world.insert_body(rb));
         }
 
         let mut springs = Vec::new();
@@ -349,13 +351,13 @@ impl EngineWorld {
         Ok(EngineWorld {
             world,
             mode: settings.springs,
+            scheme: settings.scheme,
             dt: settings.dt,
             half_step: settings.half_step_start && settings.springs == SpringMode::Force,
             ground,
             disc,
             bodies,
-            body_colliders,
-            disc_colliders,
+            disc_faces,
             inv_mass: model.bodies.iter().map(|b| 1.0 / b.mass).collect(),
             inv_inertia: model
                 .bodies
@@ -413,7 +415,7 @@ impl EngineWorld {
         self.set_state(y0);
         self.evaluate()?;
         if self.half_step {
-            let hdt = 0.5 * self.dt;
+            let hdt = self.half_kick();
             for (b, &h) in self.bodies.iter().enumerate() {
                 let [fx, fy, m] = self.loads[b];
                 let rb = &mut self.world.bodies[h];
@@ -485,8 +487,8 @@ impl EngineWorld {
         for (j, c) in self.contacts.iter().enumerate() {
             let rb = &bodies[self.bodies[c.body]];
             let p = rb.position().transform_point(c.point);
-            let (ch, shape) = &self.disc_colliders[c.face];
-            let proj = shape.project_point(self.world.colliders[*ch].position(), p, false);
+            let (local, shape) = &self.disc_faces[c.face];
+            let proj = shape.project_point(&(disc.position() * local), p, false);
             let d = (p - proj.point).length();
             let l = if proj.is_inside { -d } else { d };
             let r = p - rb.translation();
@@ -518,59 +520,6 @@ impl EngineWorld {
             return Err(self.diverged(Diverged::NonFinite));
         }
         Ok(())
-    }
-
-    /// One engine step: the hook's forces at the current pose (evaluated if not yet), applied
-    /// for the whole step, then rapier's step; afterwards the hook is evaluated at the new pose.
-    pub fn step(&mut self) -> Result<(), RunError> {
-        if !self.fresh {
-            self.evaluate()?;
-        }
-        for (b, &h) in self.bodies.iter().enumerate() {
-            let [fx, fy, m] = self.loads[b];
-            let rb = &mut self.world.bodies[h];
-            rb.reset_forces(false);
-            rb.reset_torques(false);
-            rb.add_force(Vector::new(fx, fy), false);
-            if !self.locked[b] {
-                rb.add_torque(m, false);
-            }
-        }
-        self.world.step();
-        self.steps += 1;
-        self.fresh = false;
-        // The disc face is uniform along x: once the disc has travelled half a collider
-        // half-length, move it back by that much (velocity unchanged), so a long or fast run
-        // never slides off the end of its colliders.
-        let shift = 0.5 * DISC_HALF_LENGTH;
-        let x = self.world.bodies[self.disc].translation().x;
-        if x.abs() > shift {
-            let d = &mut self.world.bodies[self.disc];
-            let p = d.translation();
-            d.set_translation(Vector::new(p.x - shift * p.x.signum(), p.y), true);
-        }
-        if !self.world.quarantine().is_empty() {
-            return Err(self.diverged(Diverged::Quarantined));
-        }
-        for (b, &h) in self.bodies.iter().enumerate() {
-            let rb = &self.world.bodies[h];
-            let p = rb.translation();
-            let v = rb.linvel();
-            if !(p.x + p.y + v.x + v.y + rb.angvel()).is_finite() {
-                return Err(self.diverged(Diverged::NonFinite));
-            }
-            // Unwrap the angle (the change per step is far below pi).
-            let a = rb.rotation().angle();
-            let mut d = a - self.last_angle[b];
-            if d > std::f64::consts::PI {
-                d -= std::f64::consts::TAU;
-            } else if d < -std::f64::consts::PI {
-                d += std::f64::consts::TAU;
-            }
-            self.theta[b] += d;
-            self.last_angle[b] = a;
-        }
-        self.evaluate()
     }
 
     fn diverged(&self, reason: Diverged) -> RunError {
@@ -616,7 +565,7 @@ impl EngineWorld {
         self.raw_state(out);
         if self.half_step {
             debug_assert!(self.fresh);
-            let hdt = 0.5 * self.dt;
+            let hdt = self.half_kick();
             for b in 0..self.bodies.len() {
                 let o = BODY_DOF * b;
                 let [fx, fy, m] = self.loads[b];
@@ -670,17 +619,22 @@ impl EngineWorld {
     }
 
     /// Let rapier's own collision detection and contact solver act between the bodies and the
-    /// disc (wrong for the paper's model: for tests and measurements only).
+    /// disc (wrong for the paper's model: for tests and measurements only): inserts a
+    /// zero-density cuboid collider on each body (half-extents w, h) and on the disc for
+    /// each face. Without this call the world holds no collider at all.
     #[doc(hidden)]
     pub fn enable_rapier_contacts(&mut self) {
-        for &h in self
-            .body_colliders
-            .iter()
-            .chain(self.disc_colliders.iter().map(|(h, _)| h))
-        {
-            let c = &mut self.world.colliders[h];
-            c.set_collision_groups(InteractionGroups::all());
-            c.set_solver_groups(InteractionGroups::all());
+        let w = &mut self.world;
+        for (b, &h) in self.bodies.iter().enumerate() {
+            let body = &self.model.bodies[b];
+            let col = ColliderBuilder::cuboid(body.half_width, body.half_height).density(0.0);
+            w.insert_collider(col, Some(h));
+        }
+        for (local, shape) in &self.disc_faces {
+            let col = ColliderBuilder::cuboid(shape.half_extents.x, shape.half_extents.y)
+                .position(*local)
+                .density(0.0);
+            w.insert_collider(col, Some(self.disc));
         }
     }
 
