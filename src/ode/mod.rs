@@ -4,11 +4,15 @@
 //! output and the integration restarts there, so no step straddles a jump in the forces.
 
 mod dop853;
+mod dopri5;
 mod integrator;
+mod rk4;
 
 use crate::mechanics::System;
 pub use dop853::Dop853;
-pub use integrator::{Dopri5, Options, Rk4, Stats, StepError, Stepper};
+pub use dopri5::Dopri5;
+pub use integrator::{Options, Stats, StepError, Stepper};
+pub use rk4::Rk4;
 
 use crate::model::{Model, BODY_DOF, MAX_BODIES};
 use crate::run::{Backend, Diverged, Observer, RunError, RunStats, Sampler};
