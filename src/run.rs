@@ -121,6 +121,76 @@ pub enum RunError {
     /// An observer failed (e.g. writing output).
     #[error("output: {0}")]
     Output(#[from] std::io::Error),
+    /// A setting that cannot give an accurate run of this model, found before the run.
+    #[error(transparent)]
+    Invalid(#[from] SettingsError),
+    /// The run left the physics while staying finite (see [`crate::run::guard`]).
+    #[error("the run left the physics at t = {} s: {what}", readable(*.t))]
+    LeftPhysics { t: f64, what: String },
+    /// A body reached the disc speed where friction can hold it: it would stick, and a
+    /// friction law with a jump at zero slip has no stick phase in this model.
+    #[error(
+        "at t = {} s body `{body}` reaches the disc speed and friction can hold it there \
+         (|net tangential force| {} N <= mu_s N = {} N): it sticks, and the model has no \
+         stick phase (Coulomb's sign(Vrel) chatters); friction law = \"regularised\" with \
+         v_regularise models sticking",
+        readable(*.t), readable(*.force), readable(*.holding)
+    )]
+    Sticks {
+        t: f64,
+        body: String,
+        /// |sum of the tangential forces other than friction| and the friction that can
+        /// hold the body (mu(0+) times its normal forces), N.
+        force: f64,
+        holding: f64,
+    },
+}
+
+/// A setting that cannot give an accurate run of a model, naming the setting's key.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SettingsError {
+    /// An explicit scheme's step above its stability limit for the model's highest frequency.
+    #[error(
+        "{key} = {} s is too large for {scheme}: the model's highest natural frequency is {} Hz \
+         (omega = {} rad/s), so the step must be at most {} s (h omega <= {}, half the \
+         scheme's stability limit {})",
+        readable(*.value), readable(*.omega / std::f64::consts::TAU), readable(*.omega),
+        readable(*.limit), readable(*.hw), readable(*.hw / crate::mechanics::limits::SAFETY)
+    )]
+    StepTooLarge {
+        key: &'static str,
+        value: f64,
+        scheme: &'static str,
+        omega: f64,
+        /// The largest accepted step, s, and the h omega it corresponds to.
+        limit: f64,
+        hw: f64,
+    },
+    /// A tolerance looser than the loosest that can give an accurate run.
+    #[error("{key} = {} is looser than {} ({why})", readable(*.value), readable(*.max))]
+    Tolerance {
+        key: &'static str,
+        value: f64,
+        max: f64,
+        why: String,
+    },
+    /// An output step that is not a whole multiple of the engine step.
+    #[error(
+        "solver.output_dt = {} s is not a whole multiple of engine.dt = {} s: the engine \
+         backend samples at its own steps; choose an output step that is a multiple of the \
+         engine step", readable(*.output_dt), readable(*.dt)
+    )]
+    OutputStep { output_dt: f64, dt: f64 },
+}
+
+impl SettingsError {
+    /// The setting's key in a scene file (`solver.dt`, `engine.dt`, `solver.rtol`, ...).
+    pub fn key(&self) -> &'static str {
+        match self {
+            SettingsError::StepTooLarge { key, .. } | SettingsError::Tolerance { key, .. } => key,
+            SettingsError::OutputStep { .. } => "solver.output_dt",
+        }
+    }
 }
 
 /// What stopped a diverging run.
@@ -182,5 +252,208 @@ impl RunError {
 impl<O: Observer + ?Sized> Observer for &mut O {
     fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> std::io::Result<()> {
         (**self).sample(t, state, forces)
+    }
+}
+
+/// Largest contact force a run may report, in P0: the paper's hammering peaks are a few
+/// P0; a thousand is a numerical blow-up, not an impact.
+pub const MAX_FORCE_P0: f64 = 1e3;
+
+/// The rule every run obeys, checked on its samples above the backends so that both obey it
+/// alike: a run has left the physics when a state or force is not finite, a contact force
+/// exceeds [`MAX_FORCE_P0`] times P0, or a body has moved farther from where it started
+/// than its own size (centre displacement plus half-diagonal times rotation, against twice
+/// its larger half-extent). A body whose slip speed reaches zero (or changes sign) under a
+/// friction law with a jump at zero slip (Coulomb, Stribeck), where the friction it can
+/// take, mu(0+) times its normal forces, holds the other tangential forces on it, sticks:
+/// the model has no stick phase, so the run fails there too.
+pub struct Guard<'a, O: Observer + ?Sized> {
+    model: &'a Model,
+    /// The model without friction: the tangential forces friction would have to hold.
+    frictionless: System<'a>,
+    inner: &'a mut O,
+    start: Option<Vec<f64>>,
+    /// Slip speed of each contact at the previous sample (NaN before the first).
+    prev: Vec<f64>,
+    /// mu(0+) when the model's friction has a jump at zero slip.
+    jump: Option<f64>,
+    /// Why the run was stopped, if it was.
+    pub failure: Option<RunError>,
+}
+
+use crate::mechanics::System;
+use crate::model::{Law, Model, Slip};
+
+/// mu(0+) of a friction law with a jump at zero slip (None: continuous, e.g. regularised).
+fn friction_jump(f: &crate::laws::Friction) -> Option<f64> {
+    let mu = f.mu(f64::MIN_POSITIVE);
+    (mu.abs() > 0.0 && f.mu(0.0) == 0.0).then_some(mu.abs())
+}
+
+impl<'a, O: Observer + ?Sized> Guard<'a, O> {
+    /// `inner` behind the rule for `model`.
+    pub fn new(model: &'a Model, inner: &'a mut O) -> Self {
+        Guard {
+            model,
+            frictionless: System::with_friction(model, model.friction.off()),
+            inner,
+            start: None,
+            prev: vec![f64::NAN; model.contacts.len()],
+            jump: friction_jump(&model.friction),
+            failure: None,
+        }
+    }
+
+    /// Slip speed of contact `j` at state `y` (the model's [`Slip`] choice).
+    fn slip(&self, j: usize, y: &[f64]) -> f64 {
+        let c = &self.model.contacts[j];
+        let o = crate::model::BODY_DOF * c.body;
+        let vx = match self.model.slip {
+            Slip::Centre => y[o + 3],
+            Slip::ContactPoint => {
+                let (s, co) = y[o + 2].sin_cos();
+                y[o + 3] - y[o + 5] * (s * c.point.x + co * c.point.y)
+            }
+        };
+        self.model.disc_speed - vx
+    }
+
+    /// Whether friction can hold body `b` at state `y` with normal forces `forces` (N/P0):
+    /// (|other tangential force|, holding friction) when it can.
+    pub fn holds(&self, b: usize, y: &[f64], forces: &[f64]) -> Option<(f64, f64)> {
+        let mu0 = self.jump?;
+        let m = self.model;
+        let mut gaps = vec![None; m.contacts.len()];
+        self.frictionless.contact_gaps(y, &mut gaps);
+        let engaged: Vec<bool> = gaps.iter().map(|g| g.is_none_or(|g| g < 0.0)).collect();
+        let mut q = vec![0.0; 3 * m.bodies.len()];
+        self.frictionless.loads(y, &engaged, &mut q);
+        let normal: f64 = m
+            .contacts
+            .iter()
+            .zip(forces)
+            .filter(|(c, _)| c.body == b && c.law == Law::Paper)
+            .map(|(_, f)| f.max(0.0) * m.pretension)
+            .sum();
+        let (force, holding) = (q[3 * b].abs(), mu0 * normal);
+        (force <= holding).then_some((force, holding))
+    }
+
+    /// The sticking failure of body `b` at `t`, if friction holds it there.
+    fn sticks(&self, t: f64, b: usize, y: &[f64], forces: &[f64]) -> Option<RunError> {
+        let (force, holding) = self.holds(b, y, forces)?;
+        Some(RunError::Sticks {
+            t,
+            body: self.model.bodies[b].name.clone(),
+            force,
+            holding,
+        })
+    }
+
+    /// A stalled run (the ODE's steps shrink or run out) at a state where a body slides at
+    /// the disc speed: that body sticks. Also the ODE's own sticking diagnosis.
+    pub fn stalled(&self, e: RunError) -> RunError {
+        let RunError::Diverged {
+            t, reason, state, ..
+        } = &e
+        else {
+            return e;
+        };
+        let stall = matches!(
+            reason,
+            Diverged::Sticking { .. }
+                | Diverged::TooManySteps { .. }
+                | Diverged::StepSizeUnderflow { .. }
+        );
+        if !stall || self.jump.is_none() || state.len() != self.model.state_len() {
+            return e;
+        }
+        let v = self.model.disc_speed;
+        let mut forces = vec![0.0; self.model.contacts.len()];
+        let engaged = vec![true; forces.len()];
+        self.frictionless
+            .contact_forces(state, &engaged, &mut forces);
+        for f in forces.iter_mut() {
+            *f /= self.model.pretension;
+        }
+        for (j, c) in self.model.contacts.iter().enumerate() {
+            if c.law == Law::Paper && self.slip(j, state).abs() <= 1e-6 * v.abs().max(1e-3) {
+                let (force, holding) = self.holds(c.body, state, &forces).unwrap_or((0.0, 0.0));
+                if matches!(reason, Diverged::Sticking { .. }) || force <= holding {
+                    return RunError::Sticks {
+                        t: *t,
+                        body: self.model.bodies[c.body].name.clone(),
+                        force,
+                        holding,
+                    };
+                }
+            }
+        }
+        e
+    }
+
+    /// The rule at one sample: the failure, if the run breaks it here.
+    fn check(&mut self, t: f64, y: &[f64], forces: &[f64]) -> Option<RunError> {
+        let m = self.model;
+        if !(y.iter().chain(forces).all(|v| v.is_finite())) {
+            return Some(RunError::diverged(m, t, Diverged::NonFinite, y));
+        }
+        for (c, f) in m.contacts.iter().zip(forces) {
+            if f.abs() > MAX_FORCE_P0 {
+                return Some(RunError::LeftPhysics {
+                    t,
+                    what: format!(
+                        "contact `{}` carries N = {} P0, more than {} P0",
+                        c.name,
+                        readable(*f),
+                        readable(MAX_FORCE_P0)
+                    ),
+                });
+            }
+        }
+        let start = self.start.get_or_insert_with(|| y.to_vec());
+        for (b, body) in m.bodies.iter().enumerate() {
+            let o = crate::model::BODY_DOF * b;
+            let moved = (y[o] - start[o]).hypot(y[o + 1] - start[o + 1])
+                + body.half_width.hypot(body.half_height) * (y[o + 2] - start[o + 2]).abs();
+            let size = 2.0 * body.half_width.max(body.half_height);
+            if moved > size {
+                return Some(RunError::LeftPhysics {
+                    t,
+                    what: format!(
+                        "body `{}` has moved {} m from where it started, more than its size {} m",
+                        body.name,
+                        readable(moved),
+                        readable(size)
+                    ),
+                });
+            }
+        }
+        if self.jump.is_some() {
+            let mut failure = None;
+            for j in 0..m.contacts.len() {
+                let s = self.slip(j, y);
+                let p = self.prev[j];
+                self.prev[j] = s;
+                let crossed = s == 0.0 || (p != 0.0 && p.is_finite() && p.signum() != s.signum());
+                if crossed && failure.is_none() && m.contacts[j].law == Law::Paper {
+                    failure = self.sticks(t, m.contacts[j].body, y, forces);
+                }
+            }
+            if failure.is_some() {
+                return failure;
+            }
+        }
+        None
+    }
+}
+
+impl<O: Observer + ?Sized> Observer for Guard<'_, O> {
+    fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> std::io::Result<()> {
+        if let Some(f) = self.check(t, state, forces) {
+            self.failure = Some(f);
+            return Err(std::io::Error::other("the run broke the physics rule"));
+        }
+        self.inner.sample(t, state, forces)
     }
 }

@@ -183,21 +183,37 @@ fn fmt(v: f64) -> String {
     format!("{v}")
 }
 
-/// Run grid point `i` of `spec` (its row has `width` cells after the index).
+/// Grid point `i`'s scene, validated as a run of it would be: the scene with the point's
+/// keys, then the settings checks of the sweep's backend. The error is the failed row's
+/// reason (`scene: ...` or `settings: ...`).
+pub fn point_scene(spec: &Spec, i: usize) -> Result<Scene, String> {
+    let mut scene = Scene::parse_with(&spec.scene_src, &spec.scene_path, &spec.grid.overrides(i))
+        .map_err(|e| format!("scene: {e}"))?;
+    if let Some(m) = spec.max_steps {
+        scene.solver.max_steps = scene.solver.max_steps.min(m);
+    }
+    let sim =
+        crate::Simulation::new(&scene.model).settings(crate::simulation::scene_settings(&scene));
+    if let Ok(y0) = sim.initial_state() {
+        sim.check_at(spec.backend, &y0)
+            .map_err(|e| format!("settings: {e}"))?;
+    }
+    Ok(scene)
+}
+
+/// Run grid point `i` of `spec` (its row has `width` cells after the index). A point that
+/// fails validation is a failed row with its reason, wherever it is in the grid.
 pub fn run_point(spec: &Spec, i: usize, width: usize) -> Row {
     let point = spec.grid.point(i);
     let mut cells: Vec<String> = point.iter().map(|v| fmt(*v)).collect();
     let n_metrics = width - cells.len() - 1;
     let mut errors = Vec::new();
-    match Scene::parse_with(&spec.scene_src, &spec.scene_path, &spec.grid.overrides(i)) {
+    match point_scene(spec, i) {
         Err(e) => {
             cells.extend(std::iter::repeat_n(String::new(), n_metrics));
-            errors.push(format!("scene: {e}"));
+            errors.push(e);
         }
-        Ok(mut scene) => {
-            if let Some(m) = spec.max_steps {
-                scene.solver.max_steps = scene.solver.max_steps.min(m);
-            }
+        Ok(scene) => {
             let mut stats = Statistics::new(&scene.model, 0.0);
             let mut buf = ForceBuffer::new(
                 &scene.model,
@@ -277,9 +293,29 @@ pub struct Output {
     pub rows: Vec<Row>,
 }
 
-/// Check the scene and keys at the grid's first point and build the header.
+/// Check the sweep before any work and build the header. The header comes from the
+/// unmodified scene (numeric keys cannot change its bodies or contacts). The sweep is bad
+/// input only when no point of the whole grid validates (e.g. an unknown key), whatever
+/// the shard: the first point's error is returned. Otherwise every point that fails
+/// validation becomes a failed row, wherever it is.
 pub fn prepare(spec: &Spec) -> Result<(String, Vec<String>), crate::SceneError> {
-    let base = Scene::parse_with(&spec.scene_src, &spec.scene_path, &spec.grid.overrides(0))?;
+    let base = Scene::parse(&spec.scene_src, &spec.scene_path)?;
+    let valid = (0..spec.grid.len()).any(|i| point_scene(spec, i).is_ok());
+    if !valid {
+        let first = Scene::parse_with(&spec.scene_src, &spec.scene_path, &spec.grid.overrides(0));
+        return Err(match first {
+            Err(e) => e,
+            Ok(_) => crate::SceneError {
+                file: spec.scene_path.clone(),
+                line: None,
+                key: None,
+                message: format!(
+                    "no point of the grid can run: {}",
+                    point_scene(spec, 0).err().unwrap_or_default()
+                ),
+            },
+        });
+    }
     Ok((base.name.clone(), header(&base, &spec.grid)))
 }
 

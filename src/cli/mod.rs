@@ -370,16 +370,11 @@ fn default_out(scene: &Path, suffix: &str) -> PathBuf {
     Path::new("out").join(name)
 }
 
-/// An output step that the engine cannot sample on is bad input (exit 2), checked before
-/// any run starts: the engine rejects it only once it runs, as a run failure, and
-/// scene validation does not know which backend will run.
-fn check_engine_sampling(scene: &crate::Scene, path: &Path) -> Result<(), Failure> {
-    crate::engine::steps_per_sample(scene.engine.dt, scene.solver.output_dt)
-        .map(|_| ())
-        .map_err(|error| Failure::Sampling {
-            path: path.to_path_buf(),
-            error,
-        })
+/// Both backends' settings checks (the engine's output grid and step, the ODE's
+/// tolerances and RK4 step) as bad input (exit 2), before any run starts.
+fn check_engine_sampling(scene: &crate::Scene, _path: &Path) -> Result<(), Failure> {
+    crate::simulation::check_scene(scene, &[Backend::Ode, Backend::Engine])?;
+    Ok(())
 }
 
 /// The text of the scene file at `path`, failing as [`crate::Scene::load`] does.

@@ -1,6 +1,6 @@
 //! `squeal run SCENE`: one run, its time series, summary and (with --plot) figures.
 
-use super::{check_engine_sampling, default_out, Failure, OutDir};
+use super::{default_out, Failure, OutDir};
 use crate::analysis::spectrum::{ForceBuffer, DEFAULT_CAP};
 use crate::analysis::Statistics;
 use crate::output::{write_atomic, CsvWriter, Summary};
@@ -20,9 +20,8 @@ pub(super) fn run(
     transient: f64,
 ) -> Result<(), Failure> {
     let scene = Scene::load(path)?;
-    if backend == Backend::Engine {
-        check_engine_sampling(&scene, path)?;
-    }
+    check_transient(transient, scene.t_end)?;
+    crate::simulation::check_scene(&scene, &[backend])?;
     let dir = OutDir::create(&out.unwrap_or_else(|| default_out(path, "")))?;
     let mut stats = Statistics::new(&scene.model, 0.0);
     let mut buf = ForceBuffer::new(&scene.model, scene.solver.output_dt, transient, DEFAULT_CAP);
@@ -78,4 +77,19 @@ impl<O: Observer> Observer for OptObs<'_, O> {
             None => Ok(()),
         }
     }
+}
+
+/// `--transient` must be a time within the run: finite, at least 0 and before t_end.
+pub(super) fn check_transient(transient: f64, t_end: f64) -> Result<(), Failure> {
+    if transient.is_finite() && transient >= 0.0 && transient < t_end {
+        return Ok(());
+    }
+    Err(Failure::argument(
+        "--transient",
+        format!(
+            "must be a time from 0 to before t_end = {} s (got {})",
+            crate::text::readable(t_end),
+            crate::text::readable(transient)
+        ),
+    ))
 }

@@ -38,7 +38,8 @@ pub(super) fn sweep(a: Args) -> Result<(), Failure> {
     let src = read_scene(a.path)?;
     // The unmodified scene first: its errors keep their line numbers, which the
     // re-parse with the grid's first point cannot give.
-    Scene::parse(&src, a.path)?;
+    let base = Scene::parse(&src, a.path)?;
+    super::run::check_transient(a.transient, base.t_end)?;
     let spec = Spec {
         scene_src: src,
         scene_path: a.path.to_path_buf(),

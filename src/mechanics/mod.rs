@@ -5,6 +5,7 @@
 //! rapier poses and parry queries); that independence is what makes the two backends'
 //! agreement mean something.
 
+pub mod limits;
 pub mod statics;
 mod system;
 

@@ -328,7 +328,73 @@ pub fn validate(m: &Model) -> Result<(), ModelError> {
             ));
         }
     }
-    reference_forces_are_finite(m)
+    reference_forces_are_finite(m)?;
+    contacts_are_resolved(m)
+}
+
+/// Smallest pretension compression P0/k accepted, as a fraction of the contact's length
+/// scale (its free length, its body's size and reference position): positions carry a
+/// round-off of 2.2e-16 of that scale, so a compression of 1e-9 of it is resolved to 2e-7,
+/// and the default rtol of 1e-10 to 10 %. Below it the contact force is round-off.
+pub const MIN_COMPRESSION: f64 = 1e-9;
+/// Largest smooth-switch width 1/sigma accepted, as a fraction of the pretension's
+/// compression P0/k. The README's smooth-vs-hard table (case 2, P0/k = 1e-4 m) measures the
+/// largest difference to the hard switch at 1.02 P0 for 1/sigma = P0/k, 0.21 P0 at 0.1 P0/k
+/// and 2e-3 P0 at 0.01 P0/k: a wider switch is another contact law, not a smoothed one.
+pub const MAX_SWITCH_WIDTH: f64 = 0.1;
+
+/// The contact springs resolve their pretension: P0/k not lost in round-off
+/// ([`MIN_COMPRESSION`]), and a smooth switch narrower than it ([`MAX_SWITCH_WIDTH`]).
+fn contacts_are_resolved(m: &Model) -> Result<(), ModelError> {
+    for (j, c) in m.contacts.iter().enumerate() {
+        let el = Element::Contact {
+            index: j,
+            name: c.name.clone(),
+        };
+        let delta = m.pretension / c.spring.k;
+        let b = &m.bodies[c.body];
+        let scale = [
+            c.spring.free_length,
+            b.half_width,
+            b.half_height,
+            b.reference[0].abs(),
+            b.reference[1].abs(),
+        ]
+        .into_iter()
+        .fold(0.0, f64::max);
+        if !(delta >= MIN_COMPRESSION * scale) {
+            return Err(ModelError::new(
+                Element::Model,
+                "pretension",
+                format!(
+                    "the pretension compresses contact `{}` by P0/k = {} m, below {} of its \
+                     length scale {} m: the contact force would be lost in round-off",
+                    c.name,
+                    fmt_num(delta),
+                    fmt_num(MIN_COMPRESSION),
+                    fmt_num(scale)
+                ),
+            ));
+        }
+        if let Switch::Smooth { sigma } = c.spring.switch {
+            if !(1.0 / sigma <= MAX_SWITCH_WIDTH * delta) {
+                return Err(ModelError::new(
+                    el,
+                    "sigma",
+                    format!(
+                        "the smooth switch's width 1/sigma = {} m must be at most {} of the \
+                         pretension's compression P0/k = {} m (sigma >= {} 1/m): a wider \
+                         switch changes the contact force itself",
+                        fmt_num(1.0 / sigma),
+                        fmt_num(MAX_SWITCH_WIDTH),
+                        fmt_num(delta),
+                        fmt_num(1.0 / (MAX_SWITCH_WIDTH * delta))
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The forces in the reference configuration, element by element through the laws: a

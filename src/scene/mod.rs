@@ -144,3 +144,22 @@ impl Scene {
         describe::describe(self)
     }
 }
+
+/// 1-based line and column of the value of dotted `key` (`solver.dt`) in scene text `src`,
+/// if the key is written there: for messages about settings checked after parsing.
+pub fn key_position(src: &str, key: &str) -> Option<(usize, usize)> {
+    let doc = toml::de::DeTable::parse(src).ok()?;
+    let mut table = doc.get_ref();
+    let parts: Vec<&str> = key.split('.').collect();
+    for (i, p) in parts.iter().enumerate() {
+        let v = table.get(*p)?;
+        if i + 1 == parts.len() {
+            return Some(checks::line_col(src, v.span().start));
+        }
+        match v.get_ref() {
+            toml::de::DeValue::Table(t) => table = t,
+            _ => return None,
+        }
+    }
+    None
+}

@@ -1,0 +1,149 @@
+//! Step limits of the explicit schemes from the model's highest natural frequency, so that a
+//! step that cannot be stable (hence cannot be accurate) is refused before a run starts.
+//!
+//! The frequency is the largest eigenfrequency of the linearised undamped system at a state:
+//! `omega_max = sqrt(max |mu|)` over the eigenvalues `mu` of `M^-1 K`, with `K = -dQ/dq` the
+//! tangent stiffness of the loads (support springs, contact springs engaged as they are at
+//! that state, friction included), by central differences. Velocity terms are left out.
+
+use super::System;
+use crate::model::{Model, BODY_DOF};
+use nalgebra::DMatrix;
+
+/// RK4's stability limit on the imaginary axis: `h omega <= 2 sqrt(2)`.
+pub const RK4_LIMIT: f64 = 2.0 * std::f64::consts::SQRT_2;
+/// Leapfrog's (Stormer-Verlet, symplectic Euler) stability limit: `h omega < 2`.
+pub const LEAPFROG_LIMIT: f64 = 2.0;
+/// Fraction of a scheme's limit a step may use. The frequency is taken at the start state,
+/// where every contact is engaged (the stiffest state: contact loss only removes stiffness);
+/// during a run the tangent stiffness can still grow a little (a smooth switch's slope, a
+/// stretched support spring's lateral stiffness), and a step near the limit is stable but
+/// off by O(1) in phase. Half the limit (a quarter of the stiffness) leaves room for both.
+pub const SAFETY: f64 = 0.5;
+
+/// Largest natural angular frequency (rad/s) of `model` linearised at state `y` (6 per
+/// body), hard contacts engaged where their gap is negative; `springs: false` leaves the
+/// support springs out (the engine's joint mode integrates them implicitly).
+pub fn highest_frequency(model: &Model, y: &[f64], springs: bool) -> f64 {
+    let reduced;
+    let m = if springs {
+        model
+    } else {
+        reduced = Model {
+            springs: Vec::new(),
+            ..model.clone()
+        };
+        &reduced
+    };
+    let sys = System::new(m);
+    let coords = super::statics::free_coords(m);
+    let n = coords.len();
+    let mut gaps = vec![None; m.contacts.len()];
+    sys.contact_gaps(y, &mut gaps);
+    let engaged: Vec<bool> = gaps.iter().map(|g| g.is_none_or(|g| g < 0.0)).collect();
+    // Steps: a thousandth of the smallest length in play (contact compression, body size).
+    let mut len = f64::INFINITY;
+    for c in &m.contacts {
+        len = len.min(m.pretension / c.spring.k);
+    }
+    for b in &m.bodies {
+        len = len.min(b.half_width.min(b.half_height));
+    }
+    let step = 1e-3 * len;
+    let mut kmat = DMatrix::<f64>::zeros(n, n);
+    let mut qp = vec![0.0; 3 * m.bodies.len()];
+    let mut qm = qp.clone();
+    for (j, &(b, k)) in coords.iter().enumerate() {
+        let body = &m.bodies[b];
+        let h = if k == 2 {
+            step / body.half_width.hypot(body.half_height)
+        } else {
+            step
+        };
+        let idx = BODY_DOF * b + k;
+        let (mut yp, mut ym) = (y.to_vec(), y.to_vec());
+        yp[idx] += h;
+        ym[idx] -= h;
+        let h2 = yp[idx] - ym[idx];
+        sys.loads(&yp, &engaged, &mut qp);
+        sys.loads(&ym, &engaged, &mut qm);
+        for (i, &(bi, ki)) in coords.iter().enumerate() {
+            let inertia = if ki == 2 {
+                m.bodies[bi].inertia
+            } else {
+                m.bodies[bi].mass
+            };
+            // Row i of M^-1 K: -(dQ_i/dq_j) / m_i.
+            kmat[(i, j)] = -(qp[3 * bi + ki] - qm[3 * bi + ki]) / h2 / inertia;
+        }
+    }
+    spectral_radius(kmat).sqrt()
+}
+
+/// Largest eigenvalue modulus of `a`, from a bounded real Schur decomposition; if that does
+/// not converge, the infinity norm (an upper bound of it).
+fn spectral_radius(a: DMatrix<f64>) -> f64 {
+    let bound = a.row_iter().map(|r| r.abs().sum()).fold(0.0, f64::max);
+    if !bound.is_finite() {
+        return bound;
+    }
+    match a.try_schur(1e-14, 10_000) {
+        Some(s) => s
+            .complex_eigenvalues()
+            .iter()
+            .map(|z| z.norm())
+            .fold(0.0, f64::max),
+        None => bound,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{Anchor, Body, Initial, Slip, Spring, Start};
+    use nalgebra::Vector2;
+
+    /// A particle on two collinear springs k1, k2 along x: omega = sqrt((k1 + k2) / m) in x;
+    /// along y the springs (unstretched) give no stiffness.
+    #[test]
+    fn particle_between_two_springs_has_the_closed_form_frequency() {
+        let (k1, k2, mass) = (3.0e6, 1.0e6, 0.25);
+        let spring = |name: &str, a: f64, k: f64| Spring {
+            name: name.into(),
+            body: 0,
+            point: Vector2::zeros(),
+            anchor: Anchor::Ground(Vector2::new(a, 0.0)),
+            k,
+            free_length: a.abs(),
+        };
+        let model = Model {
+            name: "oscillator".into(),
+            bodies: vec![Body {
+                name: "mass".into(),
+                mass,
+                inertia: 1.0,
+                half_width: 0.01,
+                half_height: 0.01,
+                locked_rotation: true,
+                reference: [0.0, 0.0, 0.0],
+            }],
+            springs: vec![spring("a", 0.1, k1), spring("b", -0.1, k2)],
+            contacts: Vec::new(),
+            disc_speed: 1.0,
+            friction: crate::laws::Friction::Coulomb { mu: 0.0 },
+            slip: Slip::Centre,
+            pretension: 1.0,
+            initial: Initial {
+                start: Start::Reference,
+                perturbation: [0.0; BODY_DOF],
+            },
+        };
+        let w = highest_frequency(&model, &model.reference_state(), true);
+        let exact = ((k1 + k2) / mass).sqrt();
+        assert!((w / exact - 1.0).abs() < 1e-6, "{w} vs {exact}");
+        assert_eq!(
+            highest_frequency(&model, &model.reference_state(), false),
+            0.0
+        );
+    }
+}
