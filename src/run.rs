@@ -131,7 +131,7 @@ pub enum RunError {
     /// friction law with a jump at zero slip has no stick phase in this model.
     #[error(
         "at t = {} s body `{body}` reaches the disc speed and friction can hold it there \
-         (|net tangential force| {} N <= mu_s N = {} N): it sticks, and the model has no \
+         (|net tangential force| {} N <= mu N = {} N): it sticks, and the model has no \
          stick phase (Coulomb's sign(Vrel) chatters); friction law = \"regularised\" with \
          v_regularise models sticking",
         readable(*.t), readable(*.force), readable(*.holding)

@@ -388,7 +388,7 @@ fn contacts_are_resolved(m: &Model) -> Result<(), ModelError> {
                         fmt_num(1.0 / sigma),
                         fmt_num(MAX_SWITCH_WIDTH),
                         fmt_num(delta),
-                        fmt_num(1.0 / (MAX_SWITCH_WIDTH * delta))
+                        crate::text::readable(1.0 / (MAX_SWITCH_WIDTH * delta))
                     ),
                 ));
             }
