@@ -457,3 +457,70 @@ impl<O: Observer + ?Sized> Observer for Guard<'_, O> {
         self.inner.sample(t, state, forces)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn case3() -> crate::Scene {
+        let p = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/paper/case3.toml");
+        crate::Scene::load(std::path::Path::new(p)).unwrap()
+    }
+
+    /// Samples at rest in the reference state with `edit` applied to the second one.
+    fn second_sample(model: &Model, edit: impl Fn(&mut [f64], &mut [f64])) -> Option<RunError> {
+        let mut inner = Discard;
+        let mut g = Guard::new(model, &mut inner);
+        let mut y = model.reference_state();
+        y[3] = 0.5 * model.disc_speed;
+        let mut f = vec![1.0; model.contacts.len()];
+        g.sample(0.0, &y, &f).unwrap();
+        edit(&mut y, &mut f);
+        g.sample(1e-6, &y, &f).err()?;
+        g.failure
+    }
+
+    #[test]
+    fn the_rule_stops_forces_and_displacements_beyond_the_physics() {
+        let s = case3();
+        let m = &s.model;
+        assert!(second_sample(m, |_, f| f[1] = 999.0).is_none());
+        let e = second_sample(m, |_, f| f[1] = 1001.0).unwrap();
+        assert!(
+            e.to_string().contains("`trailing` carries N = 1001 P0"),
+            "{e}"
+        );
+        // The pad is 0.1 m wide: 0.09 m away is within its size, 0.11 m is not.
+        assert!(second_sample(m, |y, _| y[0] += 0.09).is_none());
+        let e = second_sample(m, |y, _| y[0] += 0.11).unwrap();
+        assert!(e.to_string().contains("body `pad` has moved 0.11 m"), "{e}");
+        let e = second_sample(m, |y, _| y[4] = f64::NAN).unwrap();
+        assert!(
+            matches!(
+                e,
+                RunError::Diverged {
+                    reason: Diverged::NonFinite,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_slip_reversal_passes_and_a_held_body_sticks() {
+        let s = case3();
+        let m = &s.model;
+        // At the reference state the supports are unstretched: nothing but friction acts
+        // along x, so friction holds a pad that reaches the disc speed.
+        let e = second_sample(m, |y, _| y[3] = 1.01 * m.disc_speed).unwrap();
+        assert!(matches!(e, RunError::Sticks { .. }), "{e}");
+        // Pulled 1 mm along x the supports push with ~2e4 N, more than mu N = 780 N:
+        // the slip reverses and the run goes on.
+        assert!(second_sample(m, |y, _| {
+            y[3] = 1.01 * m.disc_speed;
+            y[0] += 1e-3;
+        })
+        .is_none());
+    }
+}

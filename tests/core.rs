@@ -327,7 +327,12 @@ fn smooth_switch_converges_to_hard_switch_with_events() {
     );
     let mut diffs = Vec::new();
     for sigma in [1e4, 1e5, 1e6, 1e7] {
-        let mut s = paper("case2", &[("contact.sigma", sigma)]);
+        // Set on the model: sigma = 1e4 and 1e5 are wider than a scene accepts (1/sigma at
+        // most 0.1 P0/k); this study is where that rule's factor comes from.
+        let mut s = paper("case2", &base);
+        for c in &mut s.model.contacts {
+            c.spring.switch = Switch::Smooth { sigma };
+        }
         s.model.initial.start = Start::Reference;
         let r = record(&s);
         let d =

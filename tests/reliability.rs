@@ -522,3 +522,434 @@ fn run_dir_commits_all_or_nothing() {
     drop(dir);
     assert!(!fresh.exists());
 }
+
+/// A copy of bundled scene `src` with `key = value` set inside `[section]` (the line
+/// replaced, or added under the header), written to `dest`.
+fn scene_in(src: &str, edits: &[(&str, &str, &str)], dest: &Path) -> PathBuf {
+    let mut lines: Vec<String> = std::fs::read_to_string(repo(src))
+        .unwrap()
+        .lines()
+        .map(str::to_string)
+        .collect();
+    for (section, key, value) in edits {
+        let header = format!("[{section}]");
+        let start = lines
+            .iter()
+            .position(|l| l.trim() == header)
+            .unwrap_or_else(|| panic!("{src} has no {header}"));
+        let end = (start + 1..lines.len())
+            .find(|&i| lines[i].trim_start().starts_with('['))
+            .unwrap_or(lines.len());
+        let new = format!("{key} = {value}");
+        match (start + 1..end).find(|&i| lines[i].split('=').next().unwrap().trim() == *key) {
+            Some(i) => lines[i] = new,
+            None => lines.insert(start + 1, new),
+        }
+    }
+    std::fs::write(dest, lines.join("\n") + "\n").unwrap();
+    dest.to_path_buf()
+}
+
+/// 1-based line of the first `key = ` line after `[section]` in `path`.
+fn line_in(path: &Path, section: &str, key: &str) -> usize {
+    let text = std::fs::read_to_string(path).unwrap();
+    let start = text
+        .lines()
+        .position(|l| l.trim() == format!("[{section}]"))
+        .unwrap();
+    start
+        + 1
+        + text
+            .lines()
+            .skip(start + 1)
+            .position(|l| l.split('=').next().unwrap().trim() == key)
+            .unwrap()
+        + 1
+}
+
+/// Exit 2, the message names `key` at its line in `scene`, and holds every one of `words`.
+fn assert_refused(o: &Output, scene: &Path, section: &str, key: &str, words: &[&str]) {
+    let e = stderr(o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    let at = format!("{}:{}:", scene.display(), line_in(scene, section, key));
+    assert!(e.contains(&at), "no {at} in: {e}");
+    assert!(e.contains(&format!("key `{section}.{key}`")), "{e}");
+    for w in words {
+        assert!(e.contains(w), "no `{w}` in: {e}");
+    }
+    assert!(!e.contains("panicked"), "{e}");
+}
+
+/// Item 3: the finite blow-ups are refused before they run, exit 2, with the key,
+/// its line and the limit computed; `check` refuses them alike.
+#[test]
+fn settings_that_cannot_be_accurate_are_refused_with_the_limit() {
+    let d = Scratch::new("accuracy");
+    let out = d.join("out");
+    let out = out.to_str().unwrap();
+    let case3 = "scenes/paper/case3.toml";
+    let rk4 = scene_in(
+        case3,
+        &[("solver", "method", "\"rk4\""), ("solver", "dt", "1.0e-3")],
+        &d.join("rk4.toml"),
+    );
+    for cmd in [
+        vec!["run", rk4.to_str().unwrap(), "--out", out],
+        vec!["check", rk4.to_str().unwrap()],
+    ] {
+        let o = run(&cmd);
+        assert_refused(
+            &o,
+            &rk4,
+            "solver",
+            "dt",
+            &["RK4", "at most", "h omega <= 1.414"],
+        );
+    }
+    assert!(!Path::new(out).exists(), "a refused run created its --out");
+    // The limit is the model's: RK4 at the stated largest step runs, and stays physical.
+    let e = stderr(&run(&["check", rk4.to_str().unwrap()]));
+    let limit = e
+        .split("at most ")
+        .nth(1)
+        .and_then(|s| s.split(' ').next())
+        .unwrap()
+        .to_string();
+    let ok = scene_in(
+        case3,
+        &[("solver", "method", "\"rk4\""), ("solver", "dt", &limit)],
+        &d.join("rk4-limit.toml"),
+    );
+    let o = run(&["run", ok.to_str().unwrap(), "--out", out, "--no-csv"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let mean = summary(Path::new(out))["contacts"]["leading"]["mean"]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{}", summary(Path::new(out))));
+    assert!(
+        mean.abs() < 10.0,
+        "RK4 at its stated limit: mean N/P0 {mean}"
+    );
+    for (src, key, value, words) in [
+        (case3, "rtol", "1.0", vec!["looser than 0.01"]),
+        (
+            "scenes/paper/case1.toml",
+            "rtol",
+            "1.0e3",
+            vec!["looser than 0.01"],
+        ),
+        (
+            case3,
+            "atol",
+            "1.0e9",
+            vec!["looser than 1e-6", "P0/k = 1e-4 m"],
+        ),
+    ] {
+        let s = scene_in(
+            src,
+            &[("solver", key, value)],
+            &d.join(&format!("{key}.toml")),
+        );
+        let o = run(&["run", s.to_str().unwrap(), "--out", out]);
+        assert_refused(&o, &s, "solver", key, &words);
+    }
+    // A contact k of 1e20 loses its pretension in round-off (item 5's rule); a stiff one
+    // the engine can represent (1e12, hard switch) is refused for the engine's step.
+    let k20 = scene_in(
+        case3,
+        &[("contact", "k", "[1.0e20, 1.0e20]")],
+        &d.join("k20.toml"),
+    );
+    let o = run(&[
+        "run",
+        k20.to_str().unwrap(),
+        "--backend",
+        "engine",
+        "--out",
+        out,
+    ]);
+    assert_refused(&o, &k20, "contact", "pretension", &["round-off"]);
+    let k12 = scene_in(
+        case3,
+        &[
+            ("contact", "k", "[1.0e12, 1.0e12]"),
+            ("contact", "switch", "\"hard\""),
+            ("contact", "sigma", "1.0e12"),
+        ],
+        &d.join("k12.toml"),
+    );
+    let o = run(&[
+        "run",
+        k12.to_str().unwrap(),
+        "--backend",
+        "engine",
+        "--out",
+        out,
+    ]);
+    assert_refused(
+        &o,
+        &k12,
+        "engine",
+        "dt",
+        &["leapfrog", "410182 Hz", "3.88e-7 s"],
+    );
+}
+
+/// Item 3: a run that leaves the physics while staying finite fails (exit 3) on both
+/// backends with the same message: case 1 with mu = 2 throws the pad off the disc.
+#[test]
+fn a_run_that_leaves_the_physics_fails_on_both_backends() {
+    let d = Scratch::new("physics");
+    let s = scene_in(
+        "scenes/paper/case1.toml",
+        &[("friction", "mu", "2.0")],
+        &d.join("mu2.toml"),
+    );
+    let mut messages = Vec::new();
+    for backend in ["ode", "engine"] {
+        let out = d.join(backend);
+        let o = run(&[
+            "run",
+            s.to_str().unwrap(),
+            "--backend",
+            backend,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(3), "{backend}: {e}");
+        assert!(e.contains("the run left the physics at t = "), "{e}");
+        assert!(!out.exists(), "{backend}: a failed run left {out:?}");
+        messages.push(e);
+    }
+    assert_eq!(messages[0], messages[1], "both backends say the same");
+}
+
+/// `stderr` with every number replaced by `#` (times and forces differ between backends).
+fn shape(e: &str) -> String {
+    let mut out = String::new();
+    let mut in_num = false;
+    for ch in e.chars() {
+        let numeric = ch.is_ascii_digit() || (in_num && matches!(ch, '.' | 'e' | '-'));
+        if numeric {
+            if !in_num {
+                out.push('#');
+            }
+        } else {
+            out.push(ch);
+        }
+        in_num = numeric;
+    }
+    out
+}
+
+/// Item 4: the cases where the ODE stops because the pad sticks (or is thrown off) fail the
+/// same way on the engine: exit 3, the same message up to its numbers.
+#[test]
+fn the_engine_fails_like_the_ode_when_the_pad_sticks() {
+    let d = Scratch::new("sticks");
+    let cases = [
+        ("scenes/paper/case3.toml", "friction", "mu", "2.0", "sticks"),
+        (
+            "scenes/paper/case1.toml",
+            "friction",
+            "mu",
+            "2.0",
+            "left the physics",
+        ),
+        ("scenes/paper/case1.toml", "disc", "speed", "0.0", "sticks"),
+    ];
+    for (i, (src, section, key, value, what)) in cases.iter().enumerate() {
+        let s = scene_in(src, &[(section, key, value)], &d.join(&format!("{i}.toml")));
+        let mut shapes = Vec::new();
+        for backend in ["ode", "engine"] {
+            let out = d.join(&format!("{i}-{backend}"));
+            let o = run(&[
+                "run",
+                s.to_str().unwrap(),
+                "--backend",
+                backend,
+                "--no-csv",
+                "--out",
+                out.to_str().unwrap(),
+            ]);
+            let e = stderr(&o);
+            assert_eq!(
+                o.status.code(),
+                Some(3),
+                "{src} {key} = {value}, {backend}: {e}"
+            );
+            assert!(e.contains(what), "{src} {key} = {value}, {backend}: {e}");
+            shapes.push(shape(&e));
+        }
+        assert_eq!(shapes[0], shapes[1], "{src} {key} = {value}");
+    }
+}
+
+/// Item 5: a pretension lost in round-off and a smooth switch wider than a tenth of the
+/// pretension's compression are refused, naming the key; sigma just inside the rule runs.
+#[test]
+fn tiny_pretension_or_sigma_are_refused_with_the_reason() {
+    let d = Scratch::new("resolution");
+    let s = scene_in(
+        "scenes/paper/prior-case1.toml",
+        &[("contact", "pretension", "1.0e-11")],
+        &d.join("p.toml"),
+    );
+    let o = run(&["check", s.to_str().unwrap()]);
+    assert_refused(&o, &s, "contact", "pretension", &["P0/k", "round-off"]);
+    let s = scene_in(
+        "scenes/paper/case1.toml",
+        &[("contact", "sigma", "1.0")],
+        &d.join("s1.toml"),
+    );
+    let o = run(&["check", s.to_str().unwrap()]);
+    assert_refused(
+        &o,
+        &s,
+        "contact",
+        "sigma",
+        &["1/sigma = 1 m", "P0/k = 1e-4 m", "sigma >= 1e5"],
+    );
+    for (sigma, code) in [("9.0e4", 2), ("1.1e5", 0)] {
+        let s = scene_in(
+            "scenes/paper/case2.toml",
+            &[("contact", "sigma", sigma)],
+            &d.join("s.toml"),
+        );
+        let o = run(&["check", s.to_str().unwrap()]);
+        assert_eq!(
+            o.status.code(),
+            Some(code),
+            "sigma = {sigma}: {}",
+            stderr(&o)
+        );
+    }
+}
+
+/// Item 6: `check` runs every backend's checks: an output step the engine cannot sample
+/// on is refused with its file:line:col, as `run --backend engine` refuses it.
+#[test]
+fn check_refuses_what_a_backend_refuses() {
+    let d = Scratch::new("check");
+    let s = scene_in(
+        "scenes/paper/case3.toml",
+        &[("solver", "output_dt", "1.5e-6")],
+        &d.join("odt.toml"),
+    );
+    for cmd in [
+        vec!["check", s.to_str().unwrap()],
+        vec!["run", s.to_str().unwrap(), "--backend", "engine"],
+        vec!["compare", s.to_str().unwrap()],
+    ] {
+        let o = run(&cmd);
+        assert_refused(
+            &o,
+            &s,
+            "solver",
+            "output_dt",
+            &["whole multiple of engine.dt"],
+        );
+    }
+    // The ODE samples anywhere: the same scene runs there.
+    let out = d.join("out");
+    let o = run(&[
+        "run",
+        s.to_str().unwrap(),
+        "--no-csv",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+}
+
+/// sweep.csv rows of `dir` keyed by their swept values (index left out).
+fn sweep_rows(dir: &Path) -> Vec<String> {
+    let text = std::fs::read_to_string(dir.join("sweep.csv")).unwrap();
+    let mut rows: Vec<String> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split_once(',').unwrap().1.to_string())
+        .collect();
+    rows.sort();
+    rows
+}
+
+/// Item 8: a point that fails validation is a failed row with its reason wherever it is in
+/// the grid; the sweep fails (exit 2) only when no point of the grid validates.
+#[test]
+fn a_sweep_point_fails_the_same_way_wherever_it_is() {
+    let d = Scratch::new("sweep-order");
+    let scene = repo("scenes/paper/case3.toml");
+    let mut results = Vec::new();
+    for values in ["1.5e7,1e7", "1e7,1.5e7"] {
+        let out = d.join(values);
+        let o = run(&[
+            "sweep",
+            scene.to_str().unwrap(),
+            "--a1",
+            "135",
+            "--a2",
+            "135",
+            "--set",
+            &format!("contact.k[0]={values}"),
+            "--jobs",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(0), "{values}: {}", stderr(&o));
+        let rows = sweep_rows(&out);
+        let failed: Vec<&String> = rows.iter().filter(|r| r.contains("scene: ")).collect();
+        assert_eq!(failed.len(), 1, "{values}: {rows:?}");
+        assert!(failed[0].contains("equal lengths"), "{}", failed[0]);
+        results.push(rows);
+    }
+    assert_eq!(results[0], results[1], "the same rows in either order");
+    let o = run(&[
+        "sweep",
+        scene.to_str().unwrap(),
+        "--set",
+        "contact.k[0]=1.5e7,2e7",
+        "--out",
+        d.join("none").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("equal lengths"), "{}", stderr(&o));
+}
+
+/// Item 9: `--transient` outside [0, t_end) is refused, naming the argument.
+#[test]
+fn transient_outside_the_run_is_refused() {
+    let d = Scratch::new("transient");
+    let scene = repo("scenes/paper/case3.toml");
+    let out = d.join("out");
+    for v in ["-1", "nan", "inf", "0.01", "0.02"] {
+        let arg = format!("--transient={v}");
+        for cmd in ["run", "sweep"] {
+            let mut args = vec![
+                cmd,
+                scene.to_str().unwrap(),
+                &arg,
+                "--out",
+                out.to_str().unwrap(),
+            ];
+            if cmd == "sweep" {
+                args.extend(["--mu", "0.3"]);
+            }
+            let o = run(&args);
+            let e = stderr(&o);
+            assert_eq!(o.status.code(), Some(2), "{cmd} {arg}: {e}");
+            assert!(e.contains("--transient"), "{cmd} {arg}: {e}");
+            assert!(!out.exists(), "{cmd} {arg} created its --out");
+        }
+    }
+    let o = run(&[
+        "run",
+        scene.to_str().unwrap(),
+        "--transient=0.005",
+        "--no-csv",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+}
