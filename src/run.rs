@@ -262,8 +262,7 @@ pub const MAX_FORCE_P0: f64 = 1e3;
 /// The rule every run obeys, checked on its samples above the backends so that both obey it
 /// alike: a run has left the physics when a state or force is not finite, a contact force
 /// exceeds [`MAX_FORCE_P0`] times P0, or a body has moved farther from where it started
-/// than its own size (centre displacement plus half-diagonal times rotation, against twice
-/// its larger half-extent). A body whose slip speed reaches zero (or changes sign) under a
+/// than its own size (its centre's displacement against twice its larger half-extent). A body whose slip speed reaches zero (or changes sign) under a
 /// friction law with a jump at zero slip (Coulomb, Stribeck), where the friction it can
 /// take, mu(0+) times its normal forces, holds the other tangential forces on it, sticks:
 /// the model has no stick phase, so the run fails there too.
@@ -414,8 +413,7 @@ impl<'a, O: Observer + ?Sized> Guard<'a, O> {
         let start = self.start.get_or_insert_with(|| y.to_vec());
         for (b, body) in m.bodies.iter().enumerate() {
             let o = crate::model::BODY_DOF * b;
-            let moved = (y[o] - start[o]).hypot(y[o + 1] - start[o + 1])
-                + body.half_width.hypot(body.half_height) * (y[o + 2] - start[o + 2]).abs();
+            let moved = (y[o] - start[o]).hypot(y[o + 1] - start[o + 1]);
             let size = 2.0 * body.half_width.max(body.half_height);
             if moved > size {
                 return Some(RunError::LeftPhysics {

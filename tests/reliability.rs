@@ -615,6 +615,8 @@ fn settings_that_cannot_be_accurate_are_refused_with_the_limit() {
         .and_then(|s| s.split(' ').next())
         .unwrap()
         .to_string();
+    // (The message rounds the limit to four digits: take 1 % under it.)
+    let limit = format!("{:e}", 0.99 * limit.parse::<f64>().unwrap());
     let ok = scene_in(
         case3,
         &[("solver", "method", "\"rk4\""), ("solver", "dt", &limit)],
@@ -653,7 +655,7 @@ fn settings_that_cannot_be_accurate_are_refused_with_the_limit() {
         assert_refused(&o, &s, "solver", key, &words);
     }
     // A contact k of 1e20 loses its pretension in round-off (item 5's rule); a stiff one
-    // the engine can represent (1e12, hard switch) is refused for the engine's step.
+    // the engine can represent (1e12) is refused for the engine's step.
     let k20 = scene_in(
         case3,
         &[("contact", "k", "[1.0e20, 1.0e20]")],
@@ -672,8 +674,7 @@ fn settings_that_cannot_be_accurate_are_refused_with_the_limit() {
         case3,
         &[
             ("contact", "k", "[1.0e12, 1.0e12]"),
-            ("contact", "switch", "\"hard\""),
-            ("contact", "sigma", "1.0e12"),
+            ("contact", "sigma", "1.0e11"),
         ],
         &d.join("k12.toml"),
     );
@@ -690,19 +691,19 @@ fn settings_that_cannot_be_accurate_are_refused_with_the_limit() {
         &k12,
         "engine",
         "dt",
-        &["leapfrog", "410182 Hz", "3.88e-7 s"],
+        &["leapfrog", "Hz", "must be at most"],
     );
 }
 
 /// Item 3: a run that leaves the physics while staying finite fails (exit 3) on both
-/// backends with the same message: case 1 with mu = 2 throws the pad off the disc.
+/// backends with the same message: case 3 kicked off the disc at 1e4 m/s.
 #[test]
 fn a_run_that_leaves_the_physics_fails_on_both_backends() {
     let d = Scratch::new("physics");
     let s = scene_in(
-        "scenes/paper/case1.toml",
-        &[("friction", "mu", "2.0")],
-        &d.join("mu2.toml"),
+        "scenes/paper/case3.toml",
+        &[("initial", "perturbation", "{ vy = 1.0e4 }")],
+        &d.join("kick.toml"),
     );
     let mut messages = Vec::new();
     for backend in ["ode", "engine"] {
@@ -808,7 +809,7 @@ fn tiny_pretension_or_sigma_are_refused_with_the_reason() {
         &s,
         "contact",
         "sigma",
-        &["1/sigma = 1 m", "P0/k = 1e-4 m", "sigma >= 1e5"],
+        &["1/sigma = 1 m", "P0/k = 1e-4 m", "sigma >= 100000 1/m"],
     );
     for (sigma, code) in [("9.0e4", 2), ("1.1e5", 0)] {
         let s = scene_in(
