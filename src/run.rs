@@ -130,7 +130,7 @@ pub enum RunError {
     /// A body reached the disc speed where friction can hold it: it would stick, and a
     /// friction law with a jump at zero slip has no stick phase in this model.
     #[error(
-        "at t = {} s body `{body}` reaches the disc speed and friction can hold it there \
+        "at t = {} s body `{body}` slides at the disc speed and friction can hold it there \
          (|net tangential force| {} N <= mu N = {} N): it sticks, and the model has no \
          stick phase (Coulomb's sign(Vrel) chatters); friction law = \"regularised\" with \
          v_regularise models sticking",

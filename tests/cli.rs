@@ -264,18 +264,15 @@ fn bad_arguments_are_bad_input() {
 
 #[test]
 fn diverging_run_stops_with_time_and_state_and_leaves_nothing() {
-    // RK4 at 1 ms on a 1 kHz system is unstable: the state overflows.
+    // RK4 at 1 ms on a 1.4 kHz system is unstable (the state overflowed at exit 3 before
+    // issue 10 item 3): now refused before it runs, exit 2, naming the step and its limit.
     let text = edited("method = ", "method = \"rk4\"\ndt = 1.0e-3")
         .replace("output_dt = 1.0e-6", "output_dt = 1.0e-3")
         .replace("t_end = 0.01", "t_end = 0.5");
     let o = run_scene("diverge", &text, &[]);
-    assert_eq!(o.code, 3, "{}", o.stderr);
-    assert!(o.stderr.contains("diverged at t = "), "{}", o.stderr);
-    assert!(
-        o.stderr.contains("pad: x = "),
-        "state not named: {}",
-        o.stderr
-    );
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(o.stderr.contains("key `solver.dt`"), "{}", o.stderr);
+    assert!(o.stderr.contains("must be at most"), "{}", o.stderr);
     assert!(
         !o.out_dir.exists(),
         "a diverged run left {:?}",
