@@ -404,7 +404,11 @@ fn divergence_is_reported_with_time_and_state() {
             ("t_end", 5.0),
         ],
     );
-    match squeal::simulate(&sc, Backend::Engine, &mut squeal::run::Discard) {
+    // The backend itself: `Simulation::run` refuses this step before it runs (issue 10
+    // item 3), and this test is about how the engine reports a divergence.
+    let y0 = squeal::mechanics::statics::initial_state(&sc.model).unwrap();
+    let settings = squeal::simulation::scene_settings(&sc);
+    match squeal::engine::run(&sc.model, &settings, &y0, &mut squeal::run::Discard) {
         Err(e @ squeal::RunError::Diverged { .. }) => {
             let msg = e.to_string();
             println!("{msg}");
