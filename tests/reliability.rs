@@ -750,13 +750,7 @@ fn the_engine_fails_like_the_ode_when_the_pad_sticks() {
     let d = Scratch::new("sticks");
     let cases = [
         ("scenes/paper/case3.toml", "friction", "mu", "2.0", "sticks"),
-        (
-            "scenes/paper/case1.toml",
-            "friction",
-            "mu",
-            "2.0",
-            "left the physics",
-        ),
+        ("scenes/paper/case1.toml", "friction", "mu", "2.0", "sticks"),
         ("scenes/paper/case1.toml", "disc", "speed", "0.0", "sticks"),
     ];
     for (i, (src, section, key, value, what)) in cases.iter().enumerate() {
