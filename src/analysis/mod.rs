@@ -2,6 +2,7 @@
 //! peak-to-peak, contact-loss fractions, the four contact states) and Table 1.
 
 pub mod compare;
+pub mod correlate;
 pub mod spectrum;
 pub mod stability;
 pub mod sweep;

@@ -5,6 +5,7 @@
 
 mod check;
 mod compare;
+mod correlate;
 mod merge;
 mod progress;
 mod report;
@@ -171,6 +172,18 @@ enum Command {
         /// Also write DIR/compare.svg: both backends' contact forces overlaid.
         #[arg(long)]
         plot: bool,
+    },
+    /// Fit the dominant mode's growth rate and frequency from the transient and compare them
+    /// with the eigenvalue analysis; writes DIR/correlate.json.
+    Correlate {
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// Run length, s [default: the scene's t_end].
+        #[arg(long)]
+        t_end: Option<f64>,
+        /// Output directory [default: out/<scene file stem>-correlate].
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
 }
 
@@ -407,6 +420,7 @@ fn dispatch(cmd: Command) -> Result<(), Failure> {
             plot,
         ),
         Command::Check { scene } => check::check(&scene),
+        Command::Correlate { scene, t_end, out } => correlate::correlate(&scene, out, t_end),
     }
 }
 
