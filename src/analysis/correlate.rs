@@ -1,11 +1,11 @@
 //! Eigenvalue-transient correlation (issue 9): the growth rate and frequency of the dominant
 //! mode fitted from a run's contact-force history, against the complex eigenvalue analysis.
 //!
-//! Method: the local extrema of the force (parabolic interpolation between samples) over a
-//! window; the half-cycle swings `|e[i+1] - e[i]|` of `c + A e^{st} cos(wt + p)` are exactly
-//! proportional to `e^{s t_mid}`, so a least-squares line through `ln swing` against the swing's
-//! mid time gives s, and a line through the extremum times against their index gives the
-//! half period. Window: the second half of the run, cut at the first sample where any
+//! Method: Prony's linear prediction (least squares, SVD) of order 2n (n modes) on the first
+//! difference of the force, decimated to about 12 samples per period of the fastest mode; the
+//! roots z of the prediction polynomial give s = ln(z) / h, and the oscillatory root of
+//! largest real part is the dominant mode. (Peak-based fits fail on case 4, whose force
+//! carries a neutral mode as well as the growing one.) Window: the second half of the run, cut at the first sample where any
 //! contact's force falls to [`IN_CONTACT_THRESHOLD`] (contact lost: the linear model ends).
 
 use super::stability::{self, Analysis, StabilityError};
@@ -15,10 +15,12 @@ use crate::settings::Settings;
 use crate::simulation::Simulation;
 use crate::Backend;
 use crate::Model;
+use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
-/// Fewest extrema a fit accepts (three full cycles).
-pub const MIN_EXTREMA: usize = 6;
+/// Samples per period of the fastest mode after decimation (Prony's fit is ill-conditioned
+/// when oversampled).
+pub const SAMPLES_PER_PERIOD: f64 = 12.0;
 
 /// A growth rate and frequency, with the window they were fitted over.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -76,59 +78,76 @@ pub enum CorrelateError {
     /// The model has no contacts, so there is no force history to fit.
     #[error("the model has no contacts: no force history to fit")]
     NoContacts,
-    /// Too few extrema in the window for a fit (run longer).
-    #[error("{count} force extrema in the window {from} s to {to} s, at least {MIN_EXTREMA} needed: run longer")]
-    TooFewExtrema { count: usize, from: f64, to: f64 },
+    /// Too few samples in the window for a fit (run longer).
+    #[error(
+        "{count} decimated samples in the window {from} s to {to} s: too few for a fit, run longer"
+    )]
+    TooFewSamples { count: usize, from: f64, to: f64 },
+    /// The linear prediction found no oscillatory root.
+    #[error("the force history has no oscillatory component to fit")]
+    Degenerate,
 }
 
-/// The local extrema `(t, x)` of samples `x` at times `t`, vertices of the parabola through
-/// each extremal sample and its neighbours; plateaus count once.
-pub fn extrema(t: &[f64], x: &[f64]) -> Vec<(f64, f64)> {
-    let mut out = Vec::new();
-    for i in 1..x.len().saturating_sub(1) {
-        let (a, b, c) = (x[i - 1], x[i], x[i + 1]);
-        let is_max = b > a && b >= c;
-        let is_min = b < a && b <= c;
-        if !(is_max || is_min) {
-            continue;
-        }
-        let den = a - 2.0 * b + c;
-        let d = if den != 0.0 { 0.5 * (a - c) / den } else { 0.0 };
-        let h = t[i + 1] - t[i];
-        out.push((t[i] + d * h, b - 0.25 * (a - c) * d));
-    }
-    out
-}
-
-/// Least-squares slope of `y` against `x`.
-fn slope(x: &[f64], y: &[f64]) -> f64 {
-    let n = x.len() as f64;
-    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
-    let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
-    let sxx: f64 = x.iter().map(|a| (a - mx) * (a - mx)).sum();
-    sxy / sxx
-}
-
-/// Fit growth rate and frequency to the samples of `x` with `from <= t <= to` (see the
-/// module comment for the method).
-pub fn fit(t: &[f64], x: &[f64], from: f64, to: f64) -> Result<Fit, CorrelateError> {
+/// Fit the exponentials of the samples of `x` with `from <= t <= to` (uniform step `t[1] -
+/// t[0]`), decimated to `stride`, by Prony's linear prediction of order `2 * modes` on the
+/// first difference (which removes the static offset); returns the oscillatory root
+/// (Im > 0) of largest real part.
+pub fn fit(
+    t: &[f64],
+    x: &[f64],
+    from: f64,
+    to: f64,
+    modes: usize,
+    stride: usize,
+) -> Result<Fit, CorrelateError> {
     let lo = t.partition_point(|&s| s < from);
     let hi = t.partition_point(|&s| s <= to);
-    let e = extrema(&t[lo..hi], &x[lo..hi]);
-    if e.len() < MIN_EXTREMA {
-        return Err(CorrelateError::TooFewExtrema {
-            count: e.len(),
+    let stride = stride.max(1);
+    let xs: Vec<f64> = x[lo..hi].iter().step_by(stride).copied().collect();
+    let d: Vec<f64> = xs.windows(2).map(|w| w[1] - w[0]).collect();
+    let p = 2 * modes;
+    let rows = d.len().saturating_sub(p);
+    if modes == 0 || rows < 4 * p || t.len() < 2 {
+        return Err(CorrelateError::TooFewSamples {
+            count: d.len(),
             from,
             to,
         });
     }
-    let mids: Vec<f64> = e.windows(2).map(|w| 0.5 * (w[0].0 + w[1].0)).collect();
-    let swings: Vec<f64> = e.windows(2).map(|w| (w[1].1 - w[0].1).abs().ln()).collect();
-    let index: Vec<f64> = (0..e.len()).map(|i| i as f64).collect();
-    let times: Vec<f64> = e.iter().map(|p| p.0).collect();
+    let h = (t[1] - t[0]) * stride as f64;
+    // d[n] = sum_k a_k d[n - k], scaled to unit size for the SVD.
+    let scale = d
+        .iter()
+        .fold(0.0_f64, |m, v| m.max(v.abs()))
+        .max(f64::MIN_POSITIVE);
+    let a = DMatrix::from_fn(rows, p, |r, k| d[r + p - 1 - k] / scale);
+    let b = DVector::from_fn(rows, |r, _| d[r + p] / scale);
+    let coef = a
+        .svd(true, true)
+        .solve(&b, 1e-14)
+        .map_err(|_| CorrelateError::Degenerate)?;
+    let companion = DMatrix::from_fn(p, p, |r, c| {
+        if r == 0 {
+            coef[c]
+        } else if c + 1 == r {
+            1.0
+        } else {
+            0.0
+        }
+    });
+    let roots = stability::eigenvalues_general(&companion)?;
+    let s = roots
+        .iter()
+        .filter(|z| z.im > 0.0)
+        .map(|z| (z.norm().ln() / h, z.arg() / h))
+        .fold(None::<(f64, f64)>, |best, r| match best {
+            Some(b) if b.0 >= r.0 => Some(b),
+            _ => Some(r),
+        })
+        .ok_or(CorrelateError::Degenerate)?;
     Ok(Fit {
-        growth_rate: slope(&mids, &swings),
-        frequency_hz: 0.5 / slope(&index, &times),
+        growth_rate: s.0,
+        frequency_hz: s.1 / (2.0 * std::f64::consts::PI),
         window_s: [from, to],
     })
 }
@@ -204,7 +223,10 @@ pub fn correlate(
             b
         }
     });
-    let transient = fit(&obs.t, &obs.f[k], from, to)?;
+    let f_max = an.modes.iter().map(|m| m.frequency_hz).fold(0.0, f64::max);
+    let dt = obs.t.get(1).map_or(1.0, |t1| t1 - obs.t[0]);
+    let stride = (1.0 / (SAMPLES_PER_PERIOD * f_max.max(1e-300) * dt)).floor() as usize;
+    let transient = fit(&obs.t, &obs.f[k], from, to, an.modes.len(), stride)?;
     let rel = |a: f64, b: f64| (a - b) / b.abs();
     Ok(Correlation {
         scene: name.to_string(),
