@@ -305,6 +305,7 @@ impl<'m> System<'m> {
 
     /// [`System::loads`] for the fast path (at most [`FAST_BODIES`] bodies, every contact
     /// with the paper's law): frames built in place on the stack, the law inline.
+    #[inline(always)]
     fn loads_fast(&self, y: &[f64], engaged: &[bool], out: &mut [f64]) {
         let m = self.model;
         let nb = m.bodies.len();
