@@ -83,6 +83,25 @@ fn support(
     (force, r, ra)
 }
 
+/// Add every support spring's force and moment to `out` (3 per body), with the reaction on
+/// the anchoring body if any (paper eq. 2).
+#[inline(always)]
+fn add_supports(springs: &[Spring], fr: &[Frame], out: &mut [f64]) {
+    for s in springs {
+        let (f, r, ra) = support(s, fr);
+        let o = 3 * s.body;
+        out[o] += f.x;
+        out[o + 1] += f.y;
+        out[o + 2] += cross(r, f);
+        if let Some((b2, ra)) = ra {
+            let o = 3 * b2;
+            out[o] -= f.x;
+            out[o + 1] -= f.y;
+            out[o + 2] -= cross(ra, f);
+        }
+    }
+}
+
 #[inline]
 fn cross(r: Vector2<f64>, f: Vector2<f64>) -> f64 {
     r.x * f.y - r.y * f.x
@@ -228,19 +247,7 @@ impl<'m> System<'m> {
         let m = self.model;
         out[..3 * fr.len()].fill(0.0);
         // Support springs (paper eq. 2), reaction on the anchoring body if any.
-        for s in &m.springs {
-            let (f, r, ra) = support(s, &fr[..]);
-            let o = 3 * s.body;
-            out[o] += f.x;
-            out[o + 1] += f.y;
-            out[o + 2] += cross(r, f);
-            if let Some((b2, ra)) = ra {
-                let o = 3 * b2;
-                out[o] -= f.x;
-                out[o + 1] -= f.y;
-                out[o + 2] -= cross(ra, f);
-            }
-        }
+        add_supports(&m.springs, &fr[..], out);
         // Contact springs (eqs. 5, 6) and friction (eq. 3) at the contact points: the paper's
         // law inline when every contact has it (no per-contact branch), else through `contact`.
         if self.all_paper {
@@ -314,19 +321,7 @@ impl<'m> System<'m> {
             *f = Frame::at(y, b);
         }
         out[..3 * nb].fill(0.0);
-        for s in &m.springs {
-            let (f, r, ra) = support(s, &fr[..]);
-            let o = 3 * s.body;
-            out[o] += f.x;
-            out[o + 1] += f.y;
-            out[o + 2] += cross(r, f);
-            if let Some((b2, ra)) = ra {
-                let o = 3 * b2;
-                out[o] -= f.x;
-                out[o + 1] -= f.y;
-                out[o + 2] -= cross(ra, f);
-            }
-        }
+        add_supports(&m.springs, &fr[..], out);
         for (j, ct) in m.contacts.iter().enumerate() {
             let f = &fr[ct.body];
             let (p, r) = f.point(ct.point);
