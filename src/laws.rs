@@ -22,7 +22,9 @@ pub fn spring_force(p: Vector2<f64>, a: Vector2<f64>, k: f64, free_length: f64) 
 /// Kelvin-Voigt spring-dashpot force on the free end `p` of a spring anchored at `a`, with
 /// `v` the velocity of `p` relative to `a`: `-(k (l - L) + c dl/dt) e`, `dl/dt = e . v`.
 ///
-/// With `c = 0` the result is bit-for-bit [`spring_force`] (the dashpot term adds an exact 0).
+/// With `c = 0` or at rest (`v = 0`) the result is bit-for-bit [`spring_force`]: the
+/// dashpot term is subtracted from Hooke's `-k (l - L) / l` (and `1 / l` is computed beside
+/// that division, not after it, as both lie on the right-hand side's critical path).
 #[inline]
 pub fn spring_damper_force(
     p: Vector2<f64>,
@@ -34,8 +36,9 @@ pub fn spring_damper_force(
 ) -> Vector2<f64> {
     let d = p - a;
     let l = d.norm();
-    let dl_dt = d.dot(&v) / l;
-    d * ((-k * (l - free_length) - c * dl_dt) / l)
+    let inv_l = 1.0 / l;
+    let dl_dt = d.dot(&v) * inv_l;
+    d * (-k * (l - free_length) / l - c * dl_dt * inv_l)
 }
 
 /// Elastic potential energy of a spring of length `l` (for energy checks).
@@ -66,10 +69,22 @@ pub struct ContactSpring {
 
 impl ContactSpring {
     /// Normal force (N, pushing the pad off the disc) at spring length `l`, at rest
-    /// (`dl/dt = 0`, e.g. for statics).
+    /// (`dl/dt = 0`, e.g. for statics): the dashpot does not enter.
     #[inline]
     pub fn normal_force(&self, l: f64) -> f64 {
-        self.normal_force_at(l, 0.0)
+        let elastic = self.k * (self.free_length - l);
+        match self.switch {
+            Switch::Hard => {
+                if l < self.free_length {
+                    elastic
+                } else {
+                    0.0
+                }
+            }
+            Switch::Smooth { sigma } => {
+                elastic * 0.5 * (1.0 - (sigma * (l - self.free_length)).tanh())
+            }
+        }
     }
 
     /// Normal force at length `l` and rate `dl_dt`: `h(l - L) (k (L - l) - c dl/dt)`. With the
@@ -94,10 +109,19 @@ impl ContactSpring {
 
     /// Normal force with the hard switch's state frozen (`engaged`), used by an integrator
     /// that locates contact changes as events and must not see the jump inside a step.
-    /// For the smooth switch `engaged` is ignored.
+    /// For the smooth switch `engaged` is ignored. At rest: the dashpot does not enter.
     #[inline]
     pub fn normal_force_frozen(&self, l: f64, engaged: bool) -> f64 {
-        self.normal_force_frozen_at(l, 0.0, engaged)
+        match self.switch {
+            Switch::Hard => {
+                if engaged {
+                    self.k * (self.free_length - l)
+                } else {
+                    0.0
+                }
+            }
+            Switch::Smooth { .. } => self.normal_force(l),
+        }
     }
 
     /// [`ContactSpring::normal_force_frozen`] at rate `dl_dt` (the dashpot term included).

@@ -20,6 +20,20 @@ pub struct System<'m> {
     slide: bool,
     /// Every contact has the paper's law: the load assembly takes the branch-free loop.
     all_paper: bool,
+    /// Which right-hand side `derivative` takes, decided once here rather than per call.
+    path: Path,
+}
+
+/// The right-hand side's code path for a model.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Path {
+    /// At most [`FAST_BODIES`] bodies with the paper's law and no dashpot: the paper's own
+    /// equations, with no velocity terms in the element laws.
+    Undamped,
+    /// As `Undamped`, with dashpots (Kelvin-Voigt rates in every element law).
+    Damped,
+    /// Anything else: custom laws or more bodies.
+    General,
 }
 
 /// Pose of one body: centre, cos and sin of its angle, and the velocities friction needs.
@@ -102,6 +116,33 @@ fn add_supports(springs: &[Spring], fr: &[Frame], out: &mut [f64]) {
     }
 }
 
+/// [`add_supports`] for springs without dashpots: Hooke's law only, no velocities.
+#[inline(always)]
+fn add_supports_undamped(springs: &[Spring], fr: &[Frame], out: &mut [f64]) {
+    for s in springs {
+        let f = &fr[s.body];
+        let (p, r) = f.point(s.point);
+        let (a, ra) = match &s.anchor {
+            Anchor::Ground(a) => (*a, None),
+            Anchor::Body { body, point } => {
+                let (a, ra) = fr[*body].point(*point);
+                (a, Some((*body, ra)))
+            }
+        };
+        let force = crate::laws::spring_force(p, a, s.k, s.free_length);
+        let o = 3 * s.body;
+        out[o] += force.x;
+        out[o + 1] += force.y;
+        out[o + 2] += cross(r, force);
+        if let Some((b2, ra)) = ra {
+            let o = 3 * b2;
+            out[o] -= force.x;
+            out[o + 1] -= force.y;
+            out[o + 2] -= cross(ra, force);
+        }
+    }
+}
+
 #[inline]
 fn cross(r: Vector2<f64>, f: Vector2<f64>) -> f64 {
     r.x * f.y - r.y * f.x
@@ -131,13 +172,22 @@ impl<'m> System<'m> {
                 1.0 / body.inertia
             };
         }
+        let all_paper = model.contacts.iter().all(|c| c.law == Law::Paper);
+        let undamped = model.springs.iter().all(|s| s.c == 0.0)
+            && model.contacts.iter().all(|c| c.spring.c == 0.0);
+        let path = match (all_paper && model.bodies.len() <= FAST_BODIES, undamped) {
+            (true, true) => Path::Undamped,
+            (true, false) => Path::Damped,
+            (false, _) => Path::General,
+        };
         System {
             model,
             inv_mass,
             inv_inertia,
             friction,
             slide: !friction.is_off(),
-            all_paper: model.contacts.iter().all(|c| c.law == Law::Paper),
+            all_paper,
+            path,
         }
     }
 
@@ -286,13 +336,13 @@ impl<'m> System<'m> {
     /// general paths are one call away.
     #[inline]
     pub fn derivative(&self, y: &[f64], engaged: &[bool], dy: &mut [f64]) {
-        if self.all_paper && self.model.bodies.len() <= FAST_BODIES {
-            let mut q = [0.0; 3 * FAST_BODIES];
-            self.loads_fast(y, engaged, &mut q);
-            self.accelerate(y, &q, dy);
-        } else {
-            self.derivative_general(y, engaged, dy);
+        let mut q = [0.0; 3 * FAST_BODIES];
+        match self.path {
+            Path::Undamped => self.loads_fast::<false>(y, engaged, &mut q),
+            Path::Damped => self.loads_fast::<true>(y, engaged, &mut q),
+            Path::General => return self.derivative_general(y, engaged, dy),
         }
+        self.accelerate(y, &q, dy);
     }
 
     /// [`System::derivative`] off the paper-law fast path.
@@ -311,9 +361,11 @@ impl<'m> System<'m> {
     }
 
     /// [`System::loads`] for the fast path (at most [`FAST_BODIES`] bodies, every contact
-    /// with the paper's law): frames built in place on the stack, the law inline.
+    /// with the paper's law): frames built in place on the stack, the law inline. With
+    /// `DAMPED` false no element has a dashpot and the velocity terms are left out (the
+    /// same numbers as with `c = 0`, at the undamped cost).
     #[inline(always)]
-    fn loads_fast(&self, y: &[f64], engaged: &[bool], out: &mut [f64]) {
+    fn loads_fast<const DAMPED: bool>(&self, y: &[f64], engaged: &[bool], out: &mut [f64]) {
         let m = self.model;
         let nb = m.bodies.len();
         let mut fr = [Frame::default(); FAST_BODIES];
@@ -321,14 +373,21 @@ impl<'m> System<'m> {
             *f = Frame::at(y, b);
         }
         out[..3 * nb].fill(0.0);
-        add_supports(&m.springs, &fr[..], out);
+        if DAMPED {
+            add_supports(&m.springs, &fr[..], out);
+        } else {
+            add_supports_undamped(&m.springs, &fr[..], out);
+        }
         for (j, ct) in m.contacts.iter().enumerate() {
             let f = &fr[ct.body];
             let (p, r) = f.point(ct.point);
-            let dl_dt = ct.face.normal * (f.vy + f.w * r.x);
-            let n = ct
-                .spring
-                .normal_force_frozen_at(ct.face.length(p.y), dl_dt, engaged[j]);
+            let l = ct.face.length(p.y);
+            let n = if DAMPED {
+                let dl_dt = ct.face.normal * (f.vy + f.w * r.x);
+                ct.spring.normal_force_frozen_at(l, dl_dt, engaged[j])
+            } else {
+                ct.spring.normal_force_frozen(l, engaged[j])
+            };
             let vx = match m.slip {
                 Slip::Centre => f.vx,
                 Slip::ContactPoint => f.vx - f.w * r.y,
@@ -378,5 +437,91 @@ impl<'m> System<'m> {
             e += ct.spring.energy(ct.face.length(p.y));
         }
         e
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The case-3 pad (paper Table 1) at a moving, tilted state near its equilibrium.
+    fn case3() -> (Model, Vec<f64>) {
+        use crate::laws::Switch;
+        use crate::model::{Initial, PaperParams, Start};
+        let p = PaperParams {
+            width: 0.1,
+            height: 0.0614,
+            mass: 0.8,
+            inertia: Some(7.5276e-4),
+            a1_deg: 135.0,
+            a2_deg: 135.0,
+            support_k: [2e7, 2e7],
+            support_free_length: [0.05, 0.05],
+            support_c: [0.0, 0.0],
+            contact_k: [1e7, 1e7],
+            contact_free_length: [0.005, 0.005],
+            contact_c: [0.0, 0.0],
+            pretension: 1000.0,
+            switch: Switch::Smooth { sigma: 1e6 },
+            friction: Friction::Coulomb { mu: 0.39 },
+            slip: Slip::Centre,
+            disc_speed: 5.0,
+            initial: Initial {
+                start: Start::Reference,
+                perturbation: [0.0; BODY_DOF],
+            },
+        };
+        let model = Model::pad3("case 3", &p);
+        let b = &model.bodies[0];
+        let y = vec![
+            b.reference[0] + 2e-5,
+            b.reference[1] - 1e-4,
+            b.reference[2] + 1e-3,
+            -0.2,
+            0.01,
+            0.3,
+        ];
+        (model, y)
+    }
+
+    #[test]
+    fn the_undamped_fast_path_equals_the_damped_and_general_paths_with_zero_dashpots() {
+        let (model, y) = case3();
+        let engaged = [true; 2];
+        let mut sys = System::new(&model);
+        assert_eq!(sys.path, Path::Undamped);
+        let mut want = [0.0; 6];
+        sys.derivative(&y, &engaged, &mut want);
+        for path in [Path::Damped, Path::General] {
+            sys.path = path;
+            let mut got = [0.0; 6];
+            sys.derivative(&y, &engaged, &mut got);
+            assert_eq!(got, want, "{path:?}");
+        }
+    }
+
+    #[test]
+    fn a_dashpot_selects_the_damped_path_and_changes_the_loads() {
+        let (mut model, y) = case3();
+        model.springs[0].c = 50.0;
+        let sys = System::new(&model);
+        assert_eq!(sys.path, Path::Damped);
+        let (mut a, mut b) = ([0.0; 6], [0.0; 6]);
+        sys.derivative(&y, &[true; 2], &mut a);
+        let mut general = sys.clone();
+        general.path = Path::General;
+        general.derivative(&y, &[true; 2], &mut b);
+        assert_eq!(a, b);
+        let bare_model = model_without_dashpots(&model);
+        let bare = System::new(&bare_model);
+        let mut c = [0.0; 6];
+        bare.derivative(&y, &[true; 2], &mut c);
+        assert_ne!(a[3..], c[3..]);
+    }
+
+    fn model_without_dashpots(m: &Model) -> Model {
+        let mut m = m.clone();
+        m.springs.iter_mut().for_each(|s| s.c = 0.0);
+        m
     }
 }
