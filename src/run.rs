@@ -208,6 +208,18 @@ pub enum Diverged {
     /// rapier quarantined a body.
     #[error("rapier quarantined a body with non-finite state")]
     Quarantined,
+    /// Between two output samples a contact's slip speed changed sign more often than a
+    /// real oscillation can, or the steps crawled along its zero slip: friction's jump at
+    /// zero slip chatters.
+    #[error(
+        "friction chatter at contact `{contact}`: {steps} steps and {flips} slip reversals \
+         between two output samples"
+    )]
+    Chatter {
+        contact: String,
+        flips: u32,
+        steps: u32,
+    },
     /// A body slides at the disc speed and Coulomb's sign(Vrel) chatters (with the step error).
     #[error(
         "{cause}: body `{body}` slides at the disc speed, so it sticks and Coulomb friction's \
@@ -361,6 +373,7 @@ impl<'a, O: Observer + ?Sized> Guard<'a, O> {
         let stall = matches!(
             reason,
             Diverged::Sticking { .. }
+                | Diverged::Chatter { .. }
                 | Diverged::TooManySteps { .. }
                 | Diverged::StepSizeUnderflow { .. }
         );

@@ -948,3 +948,39 @@ fn transient_outside_the_run_is_refused() {
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
 }
+
+/// A pad that reaches the disc speed under Coulomb friction chatters (sign(Vrel) flips
+/// within every step): the ODE stops at the chatter, within a few thousand steps, not after
+/// the 50-million-step budget, and the run reports that the pad sticks.
+#[test]
+fn coulomb_chatter_stops_the_run_at_once() {
+    use squeal::run::{Discard, Diverged, RunError};
+    let path = repo("scenes/paper/case3.toml");
+    let src = std::fs::read_to_string(&path).unwrap();
+    let set = [
+        ("support.a1_deg".to_string(), 105.0),
+        ("support.a2_deg".to_string(), 105.0),
+    ];
+    let scene = squeal::Scene::parse_with(&src, &path, &set).unwrap();
+    let settings = squeal::simulation::scene_settings(&scene);
+    assert_eq!(settings.solver.max_steps, 50_000_000);
+    let sim = squeal::Simulation::new(&scene.model).settings(settings.clone());
+    let y0 = sim.initial_state().unwrap();
+    let err = squeal::ode::run(&scene.model, &settings, &y0, &mut Discard).unwrap_err();
+    let RunError::Diverged {
+        t, reason, state, ..
+    } = err
+    else {
+        panic!("{err}")
+    };
+    let Diverged::Chatter { steps, .. } = reason else {
+        panic!("{reason}")
+    };
+    assert!(steps <= squeal::ode::MAX_CRAWL, "{steps}");
+    assert!((0.0075..0.0085).contains(&t), "t = {t}");
+    let slip = scene.model.disc_speed - state[3];
+    assert!(slip.abs() <= 1e-6 * scene.model.disc_speed, "slip {slip}");
+    // The whole run (with the guard above the backend) names the sticking pad.
+    let e = sim.run(squeal::Backend::Ode, &mut Discard).unwrap_err();
+    assert!(matches!(e, RunError::Sticks { .. }), "{e}");
+}

@@ -242,6 +242,19 @@ impl<'m> System<'m> {
         }
     }
 
+    /// Slip speed `V - v_x` of contact `j` at state `y` (the model's [`Slip`] choice): the
+    /// argument of the friction law.
+    pub fn slip_speed(&self, j: usize, y: &[f64]) -> f64 {
+        let m = self.model;
+        let ct = &m.contacts[j];
+        let f = Frame::at(y, ct.body);
+        let vx = match m.slip {
+            Slip::Centre => f.vx,
+            Slip::ContactPoint => f.vx - f.w * f.point(ct.point).1.y,
+        };
+        m.disc_speed - vx
+    }
+
     /// Spring length of each contact at state `y`.
     #[inline]
     pub fn contact_lengths(&self, y: &[f64], out: &mut [f64]) {

@@ -3,6 +3,8 @@
 //! With the hard contact switch (eq. 5), contact changes are located as events on the dense
 //! output and the integration restarts there, so no step straddles a jump in the forces.
 
+mod chatter;
+pub use chatter::{MAX_CRAWL, MAX_FLIPS};
 mod dop853;
 mod dopri5;
 mod integrator;
@@ -224,6 +226,7 @@ fn drive<const N: usize, S: Stepper<N>>(
     let mut forces = vec![0.0; nc];
     let mut frozen = vec![true; nc];
     let p0 = model.pretension;
+    let mut chatter = chatter::Chatter::new(sys);
     let mut emit = |t: f64,
                     y: &SVector<f64, N>,
                     engaged: &[bool],
@@ -260,6 +263,9 @@ fn drive<const N: usize, S: Stepper<N>>(
             let reason = sticking(model, st.y().as_slice(), reason);
             RunError::diverged(model, t, reason, st.y().as_slice())
         })?;
+        if let Some(reason) = chatter.step(sys, st.y().as_slice()) {
+            return Err(RunError::diverged(model, st.t(), reason, st.y().as_slice()));
+        }
         // A hard contact whose gap crossed to the other side: stop the step at the crossing.
         let mut event: Option<(f64, usize)> = None;
         if ev.hard {
@@ -281,6 +287,7 @@ fn drive<const N: usize, S: Stepper<N>>(
             let y = if ts == st.t() { *st.y() } else { st.dense(ts) };
             emit(ts, &y, &ev.engaged, obs)?;
             sampler.advance();
+            chatter.sampled();
         }
         if let Some((te, _)) = event {
             let y = st.dense(te);
