@@ -159,6 +159,10 @@ pub enum Friction {
     /// Coulomb friction smoothed near zero slip, `mu tanh(v / v_reg)`: a pad that reaches
     /// the disc speed then sticks (approximately) instead of chattering on sign(0).
     Regularised { mu: f64, v_reg: f64 },
+    /// Stick-slip: `mu_k sign(v)` while slipping; at zero slip the body sticks while the
+    /// friction needed to hold it is within `mu_s N` ([`holds`], [`stick_share`]). The
+    /// backends carry the stick phase as a state (`mechanics::stick`, `engine::stick`).
+    StickSlip { mu_static: f64, mu_kinetic: f64 },
 }
 
 impl Friction {
@@ -180,6 +184,19 @@ impl Friction {
                 v_stribeck,
             } => s * (mu_kinetic + (mu_static - mu_kinetic) * (-v_rel.abs() / v_stribeck).exp()),
             Friction::Regularised { mu, v_reg } => mu * (v_rel / v_reg).tanh(),
+            Friction::StickSlip { mu_kinetic, .. } => mu_kinetic * s,
+        }
+    }
+
+    /// `(mu_static, mu_kinetic)` of the stick-slip law, `None` for the other laws.
+    #[inline]
+    pub fn stick_slip(&self) -> Option<(f64, f64)> {
+        match *self {
+            Friction::StickSlip {
+                mu_static,
+                mu_kinetic,
+            } => Some((mu_static, mu_kinetic)),
+            _ => None,
         }
     }
 
@@ -199,7 +216,26 @@ impl Friction {
             Friction::Coulomb { mu } => mu,
             Friction::Stribeck { mu_kinetic, .. } => mu_kinetic,
             Friction::Regularised { mu, .. } => mu,
+            Friction::StickSlip { mu_kinetic, .. } => mu_kinetic,
         }
+    }
+}
+
+/// The stick test of the stick-slip law: a body at zero slip stays stuck while the friction
+/// `needed` to hold it (N, along +x) is within `mu_s` times its total normal force `normal`.
+#[inline]
+pub fn holds(needed: f64, normal: f64, mu_static: f64) -> bool {
+    needed.abs() <= mu_static * normal
+}
+
+/// One contact's share of the holding friction `needed` of a stuck body: in proportion to its
+/// normal force `n` among the body's total `normal` (none when the body carries no load).
+#[inline]
+pub fn stick_share(needed: f64, n: f64, normal: f64) -> f64 {
+    if normal > 0.0 {
+        needed * (n / normal)
+    } else {
+        0.0
     }
 }
 
@@ -293,6 +329,15 @@ impl fmt::Display for Friction {
                 readable(mu),
                 readable(v_reg)
             ),
+            Friction::StickSlip {
+                mu_static,
+                mu_kinetic,
+            } => write!(
+                f,
+                "stick-slip, mu_static = {}, mu_kinetic = {}",
+                readable(mu_static),
+                readable(mu_kinetic)
+            ),
         }
     }
 }
@@ -356,5 +401,26 @@ mod tests {
         assert_eq!(f.mu(3.0), 0.4);
         assert_eq!(f.mu(-3.0), -0.4);
         assert_eq!(f.mu(0.0), 0.0);
+    }
+
+    #[test]
+    fn stick_slip_slides_kinetic_and_holds_up_to_static() {
+        let f = Friction::StickSlip {
+            mu_static: 0.6,
+            mu_kinetic: 0.4,
+        };
+        assert_eq!(f.mu(2.0), 0.4);
+        assert_eq!(f.mu(-1e-9), -0.4);
+        assert_eq!(f.stick_slip(), Some((0.6, 0.4)));
+        assert_eq!(Friction::Coulomb { mu: 0.4 }.stick_slip(), None);
+        assert!(holds(-59.9, 100.0, 0.6) && holds(60.0, 100.0, 0.6));
+        assert!(!holds(60.1, 100.0, 0.6) && !holds(1e-9, 0.0, 0.6));
+        // Shares follow the normal forces and add up to the holding force.
+        let (a, b) = (
+            stick_share(30.0, 250.0, 1000.0),
+            stick_share(30.0, 750.0, 1000.0),
+        );
+        assert!((a - 7.5).abs() < 1e-12 && (b - 22.5).abs() < 1e-12);
+        assert_eq!(stick_share(30.0, 0.0, 0.0), 0.0);
     }
 }

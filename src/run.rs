@@ -285,6 +285,9 @@ use crate::model::{Law, Model, Slip};
 
 /// mu(0+) of a friction law with a jump at zero slip (None: continuous, e.g. regularised).
 fn friction_jump(f: &crate::laws::Friction) -> Option<f64> {
+    if f.stick_slip().is_some() {
+        return None; // the stick-slip law has its stick phase
+    }
     let mu = f.mu(f64::MIN_POSITIVE);
     (mu.abs() > 0.0 && f.mu(0.0) == 0.0).then_some(mu.abs())
 }

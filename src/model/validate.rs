@@ -147,6 +147,51 @@ pub(crate) fn check_friction(f: &Friction) -> Result<(), ModelError> {
             non_negative(&el, "friction.mu_kinetic", mu_kinetic)?;
             positive(&el, "friction.v_stribeck", v_stribeck).map(|_| ())
         }
+        Friction::StickSlip {
+            mu_static,
+            mu_kinetic,
+        } => {
+            non_negative(&el, "friction.mu_static", mu_static)?;
+            non_negative(&el, "friction.mu_kinetic", mu_kinetic)?;
+            if mu_static < mu_kinetic {
+                return Err(ModelError::new(
+                    el,
+                    "friction.mu_static",
+                    format!(
+                        "must be at least mu_kinetic = {} (got {}): a body that can slide \
+                         against more friction than holds it at rest has no stick phase",
+                        fmt_num(mu_kinetic),
+                        fmt_num(mu_static)
+                    ),
+                ));
+            }
+            Ok(())
+        }
+    }
+}
+
+/// Stick-slip with the slip measured at the contact point needs every body with a contact to
+/// have its rotation locked: the stick constraint is on the centre's x-velocity only.
+fn check_stick_slip(m: &Model) -> Result<(), ModelError> {
+    if m.friction.stick_slip().is_none() || m.slip != super::Slip::ContactPoint {
+        return Ok(());
+    }
+    match m
+        .contacts
+        .iter()
+        .find(|c| !m.bodies[c.body].locked_rotation)
+    {
+        Some(c) => Err(ModelError::new(
+            Element::Model,
+            "friction.slip",
+            format!(
+                "law = \"stick-slip\" with slip = \"contact-point\" needs every body with a \
+                 contact to have its rotation locked (body `{}` rotates): the stick phase \
+                 holds the centre's slip speed; use slip = \"centre\"",
+                m.bodies[c.body].name
+            ),
+        )),
+        None => Ok(()),
     }
 }
 
@@ -331,6 +376,7 @@ pub fn validate(m: &Model) -> Result<(), ModelError> {
         }
     }
     reference_forces_are_finite(m)?;
+    check_stick_slip(m)?;
     contacts_are_resolved(m)
 }
 

@@ -30,7 +30,12 @@ fn friction(ck: &Checker, f: &File, path: &Path) -> Result<Friction, SceneError>
                 (&fr.v_stribeck, "friction.v_stribeck"),
             ] {
                 if let Some(v) = v {
-                    return Err(ck.err(v.span(), k, "only applies to law = \"stribeck\"".into()));
+                    let laws = if k == "friction.v_stribeck" {
+                        "law = \"stribeck\""
+                    } else {
+                        "law = \"stribeck\" or \"stick-slip\""
+                    };
+                    return Err(ck.err(v.span(), k, format!("only applies to {laws}")));
                 }
             }
             let mu = match &fr.mu {
@@ -53,6 +58,7 @@ fn friction(ck: &Checker, f: &File, path: &Path) -> Result<Friction, SceneError>
                 Friction::Regularised { mu, v_reg }
             }
         }
+        LawKind::StickSlip => stick_slip(ck, f, path)?,
         LawKind::Stribeck => {
             if let Some(v) = &fr.mu {
                 return Err(ck.err(
@@ -90,6 +96,42 @@ fn friction(ck: &Checker, f: &File, path: &Path) -> Result<Friction, SceneError>
             }
         }
     })
+}
+
+/// `law = "stick-slip"`: `mu_static >= mu_kinetic >= 0`, both required, nothing else.
+fn stick_slip(ck: &Checker, f: &File, path: &Path) -> Result<Friction, SceneError> {
+    let fr = &f.friction;
+    for (v, k) in [
+        (&fr.mu, "friction.mu"),
+        (&fr.v_stribeck, "friction.v_stribeck"),
+    ] {
+        if let Some(v) = v {
+            return Err(ck.err(
+                v.span(),
+                k,
+                "law = \"stick-slip\" takes mu_static and mu_kinetic only".into(),
+            ));
+        }
+    }
+    let need = |v: &Option<Num>, k: &str| -> Result<(f64, Num), SceneError> {
+        match v {
+            Some(v) => Ok((ck.non_negative(v, k)?, v.clone())),
+            None => Err(SceneError {
+                file: path.to_path_buf(),
+                line: None,
+                key: Some(k.into()),
+                message: "required by law = \"stick-slip\"".into(),
+            }),
+        }
+    };
+    let (mu_static, s) = need(&fr.mu_static, "friction.mu_static")?;
+    let (mu_kinetic, _) = need(&fr.mu_kinetic, "friction.mu_kinetic")?;
+    let law = Friction::StickSlip {
+        mu_static,
+        mu_kinetic,
+    };
+    validate::check_friction(&law).map_err(|e| ck.model(e, "friction.mu_static", s.span()))?;
+    Ok(law)
 }
 
 /// The model-independent parts of a model: friction, slip, disc speed, initial state.
@@ -254,7 +296,17 @@ fn paper_error(ck: &Checker, f: &File, e: ModelError) -> SceneError {
         (Element::Model, "perturbation") => ("initial.perturbation".to_string(), f.model.span()),
         _ => ("contact.pretension".to_string(), contact.pretension.span()),
     };
-    ck.model(e, &key, span)
+    friction_line(ck, ck.model(e, &key, span))
+}
+
+/// A `friction.*` rule of the resolved model placed on its key's line when the file has it.
+pub(super) fn friction_line(ck: &Checker, mut e: SceneError) -> SceneError {
+    if let Some(k) = e.key.as_deref().filter(|k| k.starts_with("friction.")) {
+        if let Some(pos) = super::key_position(ck.src, k) {
+            e.line = Some(pos);
+        }
+    }
+    e
 }
 
 /// Contact switch from `switch` and `sigma` keys under `prefix`.

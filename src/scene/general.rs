@@ -205,5 +205,5 @@ fn place(ck: &Checker, f: &File, e: ModelError) -> SceneError {
             (format!("contacts[{index}].{}", e.field), span)
         }
     };
-    ck.model(e, &key, span)
+    super::build::friction_line(ck, ck.model(e, &key, span))
 }

@@ -197,6 +197,9 @@ pub(super) enum LawKind {
     Coulomb,
     Stribeck,
     Regularised,
+    /// Static and kinetic coefficients with a true stick phase.
+    #[serde(rename = "stick-slip")]
+    StickSlip,
 }
 
 #[derive(Deserialize, Clone, Copy, PartialEq, Default)]
