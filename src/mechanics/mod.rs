@@ -7,6 +7,7 @@
 
 pub mod limits;
 pub mod statics;
+pub mod stick;
 mod system;
 
 pub use system::System;

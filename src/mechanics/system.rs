@@ -146,6 +146,30 @@ impl<'m> System<'m> {
         self.model
     }
 
+    /// Every force but the paper contacts' friction (custom laws keep theirs): what the
+    /// stick-slip law (`mechanics::stick`) adds its phase-dependent friction to.
+    pub(super) fn without_paper_friction(model: &'m Model) -> Self {
+        let mut s = Self::with_friction(model, Friction::Coulomb { mu: 0.0 });
+        s.slide = true;
+        s
+    }
+
+    /// Lever arm and normal force of each contact at state `y`, hard switches frozen at
+    /// `engaged` (for `mechanics::stick`).
+    pub(super) fn contact_arms(
+        &self,
+        y: &[f64],
+        engaged: &[bool],
+        out: &mut [(Vector2<f64>, f64)],
+    ) {
+        self.with_frames(y, |fr| {
+            for (j, ct) in self.model.contacts.iter().enumerate() {
+                let (r, n, _) = self.contact(ct, &fr[ct.body], engaged[j]);
+                out[j] = (r, n);
+            }
+        })
+    }
+
     /// Every body's frame at state `y` (one sin_cos per body, however many points it holds),
     /// handed to `f`: on the stack up to [`FAST_BODIES`] bodies.
     #[inline(always)]

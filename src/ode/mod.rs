@@ -7,6 +7,7 @@ mod dop853;
 mod dopri5;
 mod integrator;
 mod rk4;
+pub mod stick;
 
 use crate::mechanics::System;
 pub use dop853::Dop853;
@@ -30,6 +31,9 @@ pub fn run(
     y0: &[f64],
     obs: &mut dyn Observer,
 ) -> Result<RunStats, RunError> {
+    if model.friction.stick_slip().is_some() {
+        return stick::run(model, settings, y0, obs, None); // the stick phase's own events
+    }
     if y0.len() != model.state_len() {
         return Err(RunError::Settings(format!(
             "initial state of {} components for {} bodies (6 each)",
