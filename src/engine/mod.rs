@@ -48,6 +48,8 @@
 //! pipeline drops each step); a test with a counting allocator pins that count.
 
 mod step;
+mod stick;
+pub use stick::StickSwitch;
 
 use crate::laws::{ContactKinematics, ContactLaw};
 use crate::model::{Anchor, Model, Slip, BODY_DOF};
@@ -212,6 +214,8 @@ pub struct EngineWorld {
     evals: u64,
     /// For divergence messages.
     model: Model,
+    /// Stick-slip friction's phases (`stick.rs`), when the model has that law.
+    stick: Option<stick::Stick>,
 }
 
 impl EngineWorld {
@@ -262,6 +266,7 @@ impl EngineWorld {
                     .into(),
             ));
         }
+        let stick = stick::Stick::new(model, settings)?;
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::ZERO;
         let ip = &mut world.integration_parameters;
@@ -389,6 +394,7 @@ impl EngineWorld {
             steps: 0,
             evals: 0,
             model: model.clone(),
+            stick,
         })
     }
 
@@ -405,6 +411,9 @@ impl EngineWorld {
             }
             self.theta[b] = y[o + 2];
             self.last_angle[b] = rb.rotation().angle();
+        }
+        if let Some(s) = self.stick.as_mut() {
+            s.reset();
         }
         self.fresh = false;
     }
@@ -505,6 +514,7 @@ impl EngineWorld {
                 v_slip: v_disc.x - vx,
             };
             let (n, t) = self.laws[j].forces(&kin);
+            let t = stick::own_friction(&mut self.stick, j, r.y, t);
             let f = Vector::new(t, c.normal * n);
             let ld = &mut self.loads[c.body];
             ld[0] += f.x;
@@ -513,6 +523,7 @@ impl EngineWorld {
             self.normal[j] = n;
             self.length[j] = l;
         }
+        self.apply_stick();
         self.evals += 1;
         self.fresh = true;
         let finite = self.loads.iter().flatten().all(|x| x.is_finite());
