@@ -440,3 +440,58 @@ fn bad_stick_slip_input_exits_2_naming_the_key_and_line() {
     let ok = text.replace("slip = \"contact-point\"", "slip = \"centre\"");
     assert_eq!(check("centre", &ok).0, 0);
 }
+
+#[test]
+fn the_engine_holds_a_stuck_pad_as_the_ode_does() {
+    // Case 3's pad turned and pulled as above, moving with the disc: both backends stick it,
+    // with the same holding force, shares and moments (each from its own kinematics).
+    let mut s = common::paper("case3", &[]);
+    s.model.friction = Friction::StickSlip {
+        mu_static: 0.6,
+        mu_kinetic: 0.39,
+    };
+    let m = &s.model;
+    let law = StickSlip::new(m).unwrap();
+    let mut y = Simulation::new(m).initial_state().unwrap();
+    y[0] += 2e-6;
+    y[2] += 5e-5;
+    y[3] = m.disc_speed;
+    let mut q = vec![0.0; 3];
+    law.loads(&y, &[true; 2], &[Phase::Stick], &mut q);
+    let mut w = EngineWorld::new(m, &s.engine).unwrap();
+    w.set_state(&y);
+    w.evaluate().unwrap();
+    let e = w.loads()[0];
+    eprintln!("stuck pad loads: ode {q:?}, engine {e:?}");
+    assert_eq!(e[0], 0.0, "the engine's stuck x-force");
+    assert_eq!(q[0], 0.0, "the ODE's stuck x-force");
+    assert!(q[2].abs() > 1.0, "a moment to compare: {}", q[2]);
+    for i in 1..3 {
+        assert!(
+            rel(e[i], q[i]) < 1e-8,
+            "load {i}: engine {} vs ode {}",
+            e[i],
+            q[i]
+        );
+    }
+    // Pulled farther than mu_s N can hold, the engine lets go the same way.
+    y[0] += 2e-4;
+    assert!(law.margin(&y, &[true; 2], 0) > 0.0);
+    w.set_state(&y);
+    w.evaluate().unwrap();
+    law.loads(
+        &y,
+        &[true; 2],
+        &[law.broken_loose(&y, &[true; 2], 0)],
+        &mut q,
+    );
+    let e = w.loads()[0];
+    for i in 0..3 {
+        assert!(
+            rel(e[i], q[i]) < 1e-8,
+            "slipping load {i}: engine {} vs ode {}",
+            e[i],
+            q[i]
+        );
+    }
+}
