@@ -58,12 +58,15 @@ impl Observer for Discard {
 }
 
 /// Output times `k * dt`, k = 0..=K, K = floor(t_end / dt) (with a relative slack of 1e-12 so
-/// that t_end = 0.01, dt = 1e-6 gives 10 001 samples), each computed without accumulation.
+/// that t_end = 0.01, dt = 1e-6 gives 10 001 samples), each computed without accumulation
+/// and never past t_end (60 000 x 1e-5 rounds to 0.6000000000000001: that sample is at 0.6,
+/// where a backend stops).
 #[derive(Clone, Debug)]
 pub struct Sampler {
     dt: f64,
     k: u64,
     last: u64,
+    t_end: f64,
 }
 
 impl Sampler {
@@ -72,11 +75,12 @@ impl Sampler {
             dt,
             k: 0,
             last: (t_end / dt * (1.0 + 1e-12)).floor() as u64,
+            t_end,
         }
     }
     /// The next output time, if any is left.
     pub fn next_time(&self) -> Option<f64> {
-        (self.k <= self.last).then(|| self.k as f64 * self.dt)
+        (self.k <= self.last).then(|| (self.k as f64 * self.dt).min(self.t_end))
     }
     pub fn advance(&mut self) {
         self.k += 1;
@@ -127,13 +131,13 @@ pub enum RunError {
     /// The run left the physics while staying finite (see [`crate::run::guard`]).
     #[error("the run left the physics at t = {} s: {what}", readable(*.t))]
     LeftPhysics { t: f64, what: String },
-    /// A body reached the disc speed where friction can hold it: it would stick, and a
-    /// friction law with a jump at zero slip has no stick phase in this model.
+    /// A body reached the disc speed where friction can hold it: it would stick, and its
+    /// friction law (Coulomb, Stribeck: a jump at zero slip) has no stick phase.
     #[error(
         "at t = {} s body `{body}` slides at the disc speed and friction can hold it there \
-         (|net tangential force| {} N <= mu N = {} N): it sticks, and the model has no \
-         stick phase (Coulomb's sign(Vrel) chatters); friction law = \"regularised\" with \
-         v_regularise models sticking",
+         (|net tangential force| {} N <= mu N = {} N): it sticks, and this friction law \
+         has no stick phase (Coulomb's sign(Vrel) chatters); friction law = \"stick-slip\" \
+         (mu_static, mu_kinetic) models the stick phase, \"regularised\" approximates it",
         readable(*.t), readable(*.force), readable(*.holding)
     )]
     Sticks {
@@ -223,7 +227,7 @@ pub enum Diverged {
     /// A body slides at the disc speed and Coulomb's sign(Vrel) chatters (with the step error).
     #[error(
         "{cause}: body `{body}` slides at the disc speed, so it sticks and Coulomb friction's \
-         sign(Vrel) chatters; friction law = \"regularised\" with v_regularise models sticking"
+         sign(Vrel) chatters; friction law = \"stick-slip\" models the stick phase"
     )]
     Sticking { body: String, cause: Box<Diverged> },
 }
@@ -475,6 +479,20 @@ impl<O: Observer + ?Sized> Observer for Guard<'_, O> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_sampler_ends_on_t_end_when_k_dt_rounds_past_it() {
+        assert!(60_000.0 * 1e-5 > 0.6);
+        let mut s = Sampler::new(0.6, 1e-5);
+        assert_eq!(s.count(), 60_001);
+        let mut last = 0.0;
+        while let Some(t) = s.next_time() {
+            assert!(t <= 0.6 && t >= last);
+            last = t;
+            s.advance();
+        }
+        assert_eq!(last, 0.6);
+    }
 
     fn case3() -> crate::Scene {
         let p = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/paper/case3.toml");
