@@ -15,6 +15,19 @@ pub enum Method {
     Rk4,
 }
 
+impl Method {
+    /// The adaptive method a run gets when it names none: DOP853 below rtol 1e-6, where it
+    /// needs 1.4-1.7x fewer right-hand sides for the same paper scene (docs/performance.md),
+    /// Dormand-Prince 5(4) above, where the two cost the same.
+    pub fn for_tolerance(rtol: f64) -> Method {
+        if rtol < 1e-6 {
+            Method::Dop853
+        } else {
+            Method::Dopri5
+        }
+    }
+}
+
 /// Settings of the direct ODE backend and of the output sampling.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SolverSettings {
@@ -76,7 +89,7 @@ pub struct Settings {
 impl Default for SolverSettings {
     fn default() -> Self {
         SolverSettings {
-            method: Method::Dopri5,
+            method: Method::for_tolerance(1e-10),
             rtol: 1e-10,
             atol: 1e-13,
             dt: 1e-7,

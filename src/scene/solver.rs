@@ -16,13 +16,15 @@ pub(super) fn settings(
 ) -> Result<(SolverSettings, EngineSettings), SceneError> {
     let sv = &f.solver;
     let output_dt = ck.opt(&sv.output_dt, "solver.output_dt", DEFAULT_OUTPUT_DT, true)?;
+    let rtol = ck.opt(&sv.rtol, "solver.rtol", DEFAULT_RTOL, true)?;
     let solver = SolverSettings {
         method: match sv.method {
-            None | Some(MethodKind::Dopri5) => Method::Dopri5,
+            None => Method::for_tolerance(rtol),
+            Some(MethodKind::Dopri5) => Method::Dopri5,
             Some(MethodKind::Dop853) => Method::Dop853,
             Some(MethodKind::Rk4) => Method::Rk4,
         },
-        rtol: ck.opt(&sv.rtol, "solver.rtol", DEFAULT_RTOL, true)?,
+        rtol,
         atol: ck.opt(&sv.atol, "solver.atol", DEFAULT_ATOL, true)?,
         dt: ck.opt(&sv.dt, "solver.dt", 1e-7, true)?,
         max_steps: match &sv.max_steps {
