@@ -213,6 +213,19 @@ pub struct Model {
     /// Pretension P0 of one contact spring, N: the actuation force and the normalisation.
     pub pretension: f64,
     pub initial: Initial,
+    /// Proportional damping C = alpha M + beta K (`None`: none; see `mechanics::rayleigh`).
+    pub rayleigh: Option<Rayleigh>,
+}
+
+/// Rayleigh (proportional) damping: C = alpha M + beta K on the generalised velocities, with
+/// K the elastic tangent stiffness at the start state; modal damping ratio
+/// alpha / (2 omega) + beta omega / 2.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rayleigh {
+    /// Mass-proportional coefficient, 1/s.
+    pub alpha: f64,
+    /// Stiffness-proportional coefficient, s.
+    pub beta: f64,
 }
 
 /// The paper's parameters for one pad (3-DOF) or the prior particle (2-DOF), in its own
@@ -330,6 +343,7 @@ impl Model {
             slip: p.slip,
             pretension: p.pretension,
             initial: p.initial.clone(),
+            rayleigh: None,
         }
     }
 
@@ -387,6 +401,7 @@ impl Model {
             slip: p.slip,
             pretension: p.pretension,
             initial: p.initial.clone(),
+            rayleigh: None,
         }
     }
 

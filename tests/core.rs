@@ -736,6 +736,7 @@ fn particle_on_one_contact(stiffening: bool) -> Model {
             start: Start::FrictionlessEquilibrium,
             perturbation: [0.0; 6],
         },
+        rayleigh: None,
     }
 }
 

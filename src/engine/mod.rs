@@ -47,6 +47,7 @@
 //! mutable body access needed to set user forces pushes onto a modified-bodies list that the
 //! pipeline drops each step); a test with a counting allocator pins that count.
 
+mod rayleigh;
 mod step;
 
 use crate::laws::{ContactKinematics, ContactLaw};
@@ -212,6 +213,8 @@ pub struct EngineWorld {
     evals: u64,
     /// For divergence messages.
     model: Model,
+    /// Rayleigh damping (`engine::rayleigh`), set by [`EngineWorld::start`].
+    rayleigh: Option<rayleigh::Damping>,
 }
 
 impl EngineWorld {
@@ -389,6 +392,7 @@ impl EngineWorld {
             steps: 0,
             evals: 0,
             model: model.clone(),
+            rayleigh: None,
         })
     }
 
@@ -409,9 +413,11 @@ impl EngineWorld {
         self.fresh = false;
     }
 
-    /// Start a run from `y0`: set the state, evaluate the hook at x0 and, with the half-step
-    /// start, shift the velocities to `v0 - dt/2 a(x0)`.
+    /// Start a run from `y0`: Rayleigh damping's matrix at `y0` (if any), set the state,
+    /// evaluate the hook at x0 and, with the half-step start, shift the velocities to
+    /// `v0 - dt/2 a(x0)`.
     pub fn start(&mut self, y0: &[f64]) -> Result<(), RunError> {
+        self.rayleigh = rayleigh::Damping::of(&self.model, y0)?;
         self.set_state(y0);
         self.evaluate()?;
         if self.half_step {
@@ -512,6 +518,9 @@ impl EngineWorld {
             ld[2] += r.perp_dot(f);
             self.normal[j] = n;
             self.length[j] = l;
+        }
+        if let Some(d) = &self.rayleigh {
+            d.add_force(bodies, &self.bodies, &mut self.loads);
         }
         self.evals += 1;
         self.fresh = true;

@@ -138,6 +138,7 @@ mod tests {
                 start: Start::Reference,
                 perturbation: [0.0; BODY_DOF],
             },
+            rayleigh: None,
         };
         let w = highest_frequency(&model, &model.reference_state(), true);
         let exact = ((k1 + k2) / mass).sqrt();

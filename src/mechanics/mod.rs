@@ -6,6 +6,7 @@
 //! agreement mean something.
 
 pub mod limits;
+pub mod rayleigh;
 pub mod statics;
 mod system;
 

@@ -20,6 +20,9 @@ pub struct System<'m> {
     slide: bool,
     /// Every contact has the paper's law: the load assembly takes the branch-free loop.
     all_paper: bool,
+    /// Rayleigh damping matrix at the start state (`None` without it, or where the start
+    /// state cannot be found: `Simulation` and the stability analysis report that first).
+    rayleigh: Option<std::sync::Arc<super::rayleigh::Damping>>,
 }
 
 /// Pose of one body: centre, cos and sin of its angle, and the velocities friction needs.
@@ -138,6 +141,10 @@ impl<'m> System<'m> {
             friction,
             slide: !friction.is_off(),
             all_paper: model.contacts.iter().all(|c| c.law == Law::Paper),
+            rayleigh: super::rayleigh::Damping::of(model)
+                .ok()
+                .flatten()
+                .map(std::sync::Arc::new),
         }
     }
 
@@ -238,7 +245,11 @@ impl<'m> System<'m> {
     /// Generalised forces (Fx, Fy, moment) on every body at state `y`, written into `out`
     /// (3 per body). Hard switches are frozen at `engaged` (see `laws::ContactLaw`).
     pub fn loads(&self, y: &[f64], engaged: &[bool], out: &mut [f64]) {
-        self.with_frames(y, |fr| self.assemble(fr, engaged, out))
+        self.with_frames(y, |fr| self.assemble(fr, engaged, out));
+        // Rayleigh damping -C v (mechanics::rayleigh), off the fast path.
+        if let Some(c) = &self.rayleigh {
+            c.add_force(y, out);
+        }
     }
 
     /// Load assembly on the frames `fr`.
@@ -286,7 +297,7 @@ impl<'m> System<'m> {
     /// general paths are one call away.
     #[inline]
     pub fn derivative(&self, y: &[f64], engaged: &[bool], dy: &mut [f64]) {
-        if self.all_paper && self.model.bodies.len() <= FAST_BODIES {
+        if self.all_paper && self.model.bodies.len() <= FAST_BODIES && self.rayleigh.is_none() {
             let mut q = [0.0; 3 * FAST_BODIES];
             self.loads_fast(y, engaged, &mut q);
             self.accelerate(y, &q, dy);

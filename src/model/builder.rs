@@ -261,6 +261,7 @@ pub struct ModelBuilder {
     friction: Friction,
     slip: Slip,
     initial: Initial,
+    rayleigh: Option<super::Rayleigh>,
     bodies: Vec<BodySpec>,
     springs: Vec<SpringSpec>,
     contacts: Vec<ContactSpec>,
@@ -280,10 +281,16 @@ impl ModelBuilder {
                 start: Start::FrictionlessEquilibrium,
                 perturbation: [0.0; 6],
             },
+            rayleigh: None,
             bodies: Vec::new(),
             springs: Vec::new(),
             contacts: Vec::new(),
         }
+    }
+    /// Rayleigh damping C = alpha M + beta K (alpha 1/s, beta s; both >= 0).
+    pub fn rayleigh(mut self, alpha: f64, beta: f64) -> Self {
+        self.rayleigh = Some(super::Rayleigh { alpha, beta });
+        self
     }
     /// P0, N: the force unit of N/P0 and every contact's default pretension (required).
     pub fn pretension(mut self, p0: f64) -> Self {
@@ -543,6 +550,7 @@ impl ModelBuilder {
             slip: self.slip,
             pretension: p0,
             initial: self.initial,
+            rayleigh: self.rayleigh,
         };
         validate::validate(&model)?;
         Ok(model)

@@ -207,6 +207,10 @@ pub fn validate(m: &Model) -> Result<(), ModelError> {
     positive(&el, "pretension", m.pretension)?;
     finite(&el, "disc_speed", m.disc_speed)?;
     check_friction(&m.friction)?;
+    if let Some(r) = &m.rayleigh {
+        non_negative(&el, "alpha", r.alpha)?;
+        non_negative(&el, "beta", r.beta)?;
+    }
     if !m.initial.perturbation.iter().all(|v| v.is_finite()) {
         return Err(ModelError::new(el, "perturbation", "must be finite"));
     }

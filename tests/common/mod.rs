@@ -110,6 +110,7 @@ pub fn oscillator(k: f64, m: f64, axis: Vector2<f64>, a: f64, locked: bool, iner
             start: Start::Reference,
             perturbation,
         },
+        rayleigh: None,
     }
 }
 
