@@ -464,3 +464,137 @@ fn a_support_dashpot_alone_destabilises_case4_below_its_threshold() {
     let d = stability::analyse(&damped, damped.friction).unwrap();
     assert_eq!(d.mechanism, Some(stability::Mechanism::ModeCoupling));
 }
+
+/// The damped oscillator with Rayleigh damping instead of the dashpot: along the spring
+/// C = alpha m + beta k, so alpha = C / m or beta = C / k gives the dashpot's closed form.
+fn rayleigh_oscillator(alpha: f64, beta: f64) -> squeal::Model {
+    let mut m = oscillator(K, M, Vector2::new(1.0, 0.0), A, true, 1.0);
+    m.rayleigh = Some(squeal::model::Rayleigh { alpha, beta });
+    m
+}
+
+#[test]
+fn rayleigh_damped_oscillator_matches_the_closed_form_on_both_backends() {
+    let (s0, wd0) = closed_form();
+    for (alpha, beta) in [(C / M, 0.0), (0.0, C / K)] {
+        let model = rayleigh_oscillator(alpha, beta);
+        let mut st = settings(T_END, 1.0e-5);
+        st.solver.rtol = 1e-10;
+        st.solver.atol = 1e-16;
+        let (r, _) = record(&model, &st, Backend::Ode);
+        let x: Vec<f64> = r.y.iter().map(|y| y[0]).collect();
+        let err = max_error(&r.t, &x);
+        let (s, wd) = fit_peaks(&r.t, &x);
+        eprintln!("rayleigh alpha {alpha} beta {beta}: ODE error {err:e} m, decay {s}, wd {wd}");
+        assert!(err < 1e-7 * A, "ODE error {err:e} m");
+        assert!((s - s0).abs() < 1e-4 * s0, "decay {s} vs {s0}");
+        assert!((wd - wd0).abs() < 1e-6 * wd0, "wd {wd} vs {wd0}");
+        let mut st = settings(T_END, 2.0e-5);
+        st.engine.dt = 1e-6;
+        let (r, _) = record(&model, &st, Backend::Engine);
+        let x: Vec<f64> = r.y.iter().map(|y| y[0]).collect();
+        let (s, wd) = fit_peaks(&r.t, &x);
+        eprintln!("rayleigh alpha {alpha} beta {beta}: engine decay {s}, wd {wd}");
+        assert!((s - s0).abs() < 1e-4 * s0, "engine decay {s} vs {s0}");
+        // The same half-step lag as the dashpot's: wd rises by c dt / 4m relative.
+        let lag = C * 1e-6 / (4.0 * M);
+        let rel = (wd - wd0) / wd0;
+        assert!(
+            (rel - lag).abs() < 0.2 * lag,
+            "engine wd: {rel:e} vs {lag:e}"
+        );
+        // Rayleigh's force is the dashpot's: the engine's two runs agree to rounding.
+        let (t_d, x_d) = engine_run(1e-6);
+        assert_eq!(t_d, r.t);
+        let d = x
+            .iter()
+            .zip(&x_d)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(d < 1e-9 * A, "engine Rayleigh vs dashpot {d:e} m");
+    }
+}
+
+/// Proportional damping of a frictionless pad: every mode's damping ratio is
+/// alpha / (2 omega) + beta omega / 2 with omega = |s| its undamped natural frequency.
+#[test]
+fn rayleigh_damping_ratios_follow_the_proportional_closed_form() {
+    let scene = Scene::load(&scene_path("damping/case3-rayleigh.toml")).unwrap();
+    for (alpha, beta) in [(20.0, 1.0e-6), (300.0, 0.0), (0.0, 4.0e-6)] {
+        let mut m = scene.model.clone();
+        m.rayleigh = Some(squeal::model::Rayleigh { alpha, beta });
+        let off = m.friction.off();
+        let an = stability::analyse(&m, off).unwrap();
+        assert!(!an.unstable && !an.undamped);
+        assert_eq!(an.modes.len(), 3);
+        for mode in &an.modes {
+            let s =
+                nalgebra::Complex::new(mode.growth_rate, mode.frequency_hz * std::f64::consts::TAU);
+            let w = s.norm();
+            let zeta = alpha / (2.0 * w) + beta * w / 2.0;
+            eprintln!(
+                "alpha {alpha} beta {beta}: {:.2} Hz, zeta {:e} (closed form {zeta:e})",
+                mode.frequency_hz, mode.damping_ratio
+            );
+            assert!(
+                (mode.damping_ratio / zeta - 1.0).abs() < 1e-6,
+                "{} vs {zeta}",
+                mode.damping_ratio
+            );
+        }
+    }
+}
+
+#[test]
+fn engine_and_ode_agree_with_rayleigh_damping() {
+    let scene = Scene::load(&scene_path("damping/case3-rayleigh.toml")).unwrap();
+    let st = settings_of(&scene);
+    let (ode, _) = record(&scene.model, &st, Backend::Ode);
+    let (eng, _) = record(&scene.model, &st, Backend::Engine);
+    let d = max_force_difference(&ode, &eng);
+    let mut bare = scene.model.clone();
+    bare.rayleigh = None;
+    let (undamped, _) = record(&bare, &st, Backend::Ode);
+    let effect = max_force_difference(&ode, &undamped);
+    eprintln!("case 3 Rayleigh: engine vs ODE {d:e} P0, damping's own effect {effect:e} P0");
+    assert!(d < 1e-3, "{d}");
+    assert!(
+        effect > 10.0 * d,
+        "the damping changes the forces by {effect}"
+    );
+}
+
+#[test]
+fn bad_rayleigh_damping_is_rejected_with_key_and_line() {
+    let src = std::fs::read_to_string(scene_path("damping/case3-rayleigh.toml")).unwrap();
+    let dir = std::env::temp_dir().join(format!("squeal-rayleigh-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (i, (from, to, key)) in [
+        ("alpha = 20.0", "alpha = -1.0", "damping.alpha"),
+        ("alpha = 20.0", "alpha = nan", "damping.alpha"),
+        ("beta = 1.0e-6", "beta = inf", "damping.beta"),
+        ("beta = 1.0e-6", "beta = -1e-6", "damping.beta"),
+    ]
+    .iter()
+    .enumerate()
+    {
+        let text = src.replacen(from, to, 1);
+        assert_ne!(text, src);
+        let line = text.lines().position(|l| l.starts_with(to)).unwrap() + 1;
+        let path = dir.join(format!("bad{i}.toml"));
+        std::fs::write(&path, &text).unwrap();
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_squeal"))
+            .arg("check")
+            .arg(&path)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{to}: {err}");
+        assert!(err.contains(key), "{to}: {err}");
+        assert!(
+            err.contains(&format!(":{line}:")),
+            "{to}: line {line}: {err}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

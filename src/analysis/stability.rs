@@ -193,6 +193,8 @@ pub fn friction_equilibrium(
 /// Linearise `model` about its static equilibrium with `friction` acting.
 pub fn linearise(model: &Model, friction: Friction) -> Result<Linearisation, StabilityError> {
     let (eq, continued) = friction_equilibrium(model, friction)?;
+    // Rayleigh damping needs the start state: report its failure rather than run without.
+    crate::mechanics::rayleigh::Damping::of(model)?;
     let sys = System::with_friction(model, friction);
     let coords = free_coords(model);
     // Hard switches frozen at their equilibrium state (as the statics decide them).
@@ -427,9 +429,13 @@ pub fn analyse(model: &Model, friction: Friction) -> Result<Analysis, StabilityE
     })
 }
 
-/// Whether any spring or contact of `model` has a dashpot.
+/// Whether any spring or contact of `model` has a dashpot, or the model Rayleigh damping.
 pub fn has_dashpots(model: &Model) -> bool {
-    model.springs.iter().any(|s| s.c > 0.0) || model.contacts.iter().any(|c| c.spring.c > 0.0)
+    model.springs.iter().any(|s| s.c > 0.0)
+        || model.contacts.iter().any(|c| c.spring.c > 0.0)
+        || model
+            .rayleigh
+            .is_some_and(|r| r.alpha > 0.0 || r.beta > 0.0)
 }
 
 /// The mechanism of an unstable damped model: [`Mechanism::DampingInduced`] if the model
@@ -442,6 +448,7 @@ fn damped_mechanism(
     let mut bare = model.clone();
     bare.springs.iter_mut().for_each(|s| s.c = 0.0);
     bare.contacts.iter_mut().for_each(|c| c.spring.c = 0.0);
+    bare.rayleigh = None;
     let lin = linearise(&bare, friction)?;
     let (_, _, unstable, mechanism, _) = classify(&eigenvalues(&lin.matrix)?);
     Ok(if unstable {

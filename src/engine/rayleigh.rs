@@ -63,7 +63,11 @@ impl Damping {
             if j % 3 == 2 && body.locked_rotation {
                 continue;
             }
-            let h = if j % 3 == 2 { STEP_ANGLE } else { STEP_POSITION };
+            let h = if j % 3 == 2 {
+                STEP_ANGLE
+            } else {
+                STEP_POSITION
+            };
             let idx = BODY_DOF * (j / 3) + j % 3;
             let mut load = |d: f64| -> Result<Vec<f64>, RunError> {
                 let mut y = at_rest.clone();

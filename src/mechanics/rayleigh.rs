@@ -34,10 +34,7 @@ impl Damping {
         let k = stiffness(model, y);
         let n = 3 * model.bodies.len();
         let mut c = vec![0.0; n * n];
-        let free: Vec<usize> = free_coords(model)
-            .iter()
-            .map(|&(b, k)| 3 * b + k)
-            .collect();
+        let free: Vec<usize> = free_coords(model).iter().map(|&(b, k)| 3 * b + k).collect();
         for &i in &free {
             let body = &model.bodies[i / 3];
             let m = if i % 3 == 2 { body.inertia } else { body.mass };
@@ -131,7 +128,11 @@ mod tests {
         let (k1, k2, m, alpha, beta) = (3e6, 1e6, 0.25, 20.0, 1e-5);
         let model = ModelBuilder::new("particle")
             .pretension(1.0)
-            .body(BodySpec::new("mass", m, 0.01, 0.01).y(0.0).locked_rotation())
+            .body(
+                BodySpec::new("mass", m, 0.01, 0.01)
+                    .y(0.0)
+                    .locked_rotation(),
+            )
             .spring(SpringSpec::new("k1", "mass", Corner::Centre, k1, 0.05).to_ground(180.0))
             .spring(SpringSpec::new("k2", "mass", Corner::Centre, k2, 0.05).to_ground(0.0))
             .rayleigh(alpha, beta)
@@ -139,7 +140,11 @@ mod tests {
             .unwrap();
         let d = Damping::of(&model).unwrap().unwrap();
         let cx = alpha * m + beta * (k1 + k2);
-        assert!((d.get(0, 0) / cx - 1.0).abs() < 1e-7, "{} vs {cx}", d.get(0, 0));
+        assert!(
+            (d.get(0, 0) / cx - 1.0).abs() < 1e-7,
+            "{} vs {cx}",
+            d.get(0, 0)
+        );
         // Unstretched springs carry no tension: no transverse stiffness, only alpha m.
         assert!((d.get(1, 1) / (alpha * m) - 1.0).abs() < 1e-7);
         assert_eq!(d.get(2, 2), 0.0, "locked rotation");

@@ -149,7 +149,7 @@ pub(super) fn build(ck: &Checker, f: File, path: &Path) -> Result<Scene, SceneEr
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_default()
     });
-    let model = match kind {
+    let mut model = match kind {
         ModelKind::Pad3 | ModelKind::Prior2 => {
             for (present, key) in [
                 (f.bodies.is_some(), "bodies"),
@@ -197,6 +197,7 @@ pub(super) fn build(ck: &Checker, f: File, path: &Path) -> Result<Scene, SceneEr
             general::model(ck, &f, &name, c)?
         }
     };
+    model.rayleigh = rayleigh(ck, &f)?;
     Ok(Scene {
         path: path.to_path_buf(),
         name,
@@ -206,6 +207,18 @@ pub(super) fn build(ck: &Checker, f: File, path: &Path) -> Result<Scene, SceneEr
         solver,
         engine,
     })
+}
+
+/// Rayleigh damping of `[damping]` (`None` without the section): alpha and beta finite and
+/// >= 0, each 0 when absent.
+fn rayleigh(ck: &Checker, f: &File) -> Result<Option<crate::model::Rayleigh>, SceneError> {
+    let Some(d) = &f.damping else {
+        return Ok(None);
+    };
+    Ok(Some(crate::model::Rayleigh {
+        alpha: ck.opt_non_negative(&d.alpha, "damping.alpha")?,
+        beta: ck.opt_non_negative(&d.beta, "damping.beta")?,
+    }))
 }
 
 /// The key and span in [pad], [support] or [contact] of a rule the paper model breaks.

@@ -44,6 +44,8 @@ pub(super) struct File {
     pub bodies: Option<Vec<BodySec>>,
     pub springs: Option<Vec<SpringSec>>,
     pub contacts: Option<Vec<ContactPointSec>>,
+    /// Rayleigh damping `[damping] alpha, beta` (any model).
+    pub damping: Option<DampingSec>,
     #[serde(default)]
     pub friction: FrictionSec,
     pub disc: DiscSec,
@@ -53,6 +55,16 @@ pub(super) struct File {
     pub solver: SolverSec,
     #[serde(default)]
     pub engine: EngineSec,
+}
+
+/// `[damping]`: Rayleigh damping C = alpha M + beta K; each key defaults to 0.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct DampingSec {
+    /// Mass-proportional coefficient, 1/s.
+    pub alpha: Option<Num>,
+    /// Stiffness-proportional coefficient, s.
+    pub beta: Option<Num>,
 }
 
 #[derive(Deserialize)]
