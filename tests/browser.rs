@@ -115,6 +115,10 @@ fn the_page_loads_without_script_errors_and_the_animation_advances() {
     );
     let dom = String::from_utf8(out.stdout).unwrap();
     assert!(dom.contains("id=\"pad-canvas\""), "no canvas in the DOM");
+    assert!(
+        dom.contains("id=\"mode-shapes\"") && dom.matches("fill-opacity").count() >= 8,
+        "no mode-shape figure in the DOM"
+    );
     let errors = element_text(&dom, "errors");
     assert!(errors.trim().is_empty(), "script errors: {errors}");
     assert!(!dom.contains("data-errors="), "script errors recorded");

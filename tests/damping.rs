@@ -598,3 +598,68 @@ fn bad_rayleigh_damping_is_rejected_with_key_and_line() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `squeal stability --plot` draws every mode at eight phases, states the exaggeration, and
+/// writes the same bytes twice; report.html carries the same figure.
+#[test]
+fn stability_plot_draws_every_mode_shape() {
+    let scene = scene_path("damping/case4-k1-dashpot.toml");
+    let base = std::env::temp_dir().join(format!("squeal-modes-{}", std::process::id()));
+    let mut svgs = Vec::new();
+    for k in 0..2 {
+        let dir = base.join(format!("run{k}"));
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_squeal"))
+            .arg("stability")
+            .arg(&scene)
+            .arg("--plot")
+            .arg("--out")
+            .arg(&dir)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(String::from_utf8_lossy(&o.stdout).contains("modes.svg"));
+        svgs.push(std::fs::read_to_string(dir.join("modes.svg")).unwrap());
+    }
+    assert_eq!(svgs[0], svgs[1], "deterministic");
+    let svg = &svgs[0];
+    let model = Scene::load(&scene).unwrap().model;
+    let an = stability::analyse(&model, model.friction).unwrap();
+    assert_eq!(an.modes.len(), 3);
+    // One filled outline per mode and phase (one body), a line per spring and contact.
+    assert_eq!(svg.matches("fill-opacity").count(), 3 * 8);
+    assert_eq!(svg.matches("<polyline").count(), 3 * 8 * 4);
+    assert_eq!(svg.matches("Displacements exaggerated").count(), 3);
+    for (k, m) in an.modes.iter().enumerate() {
+        let f = squeal::text::num(m.frequency_hz, 6);
+        assert!(svg.contains(&format!("Mode {}: {f} Hz", k + 1)), "mode {k}");
+    }
+    // Without --plot no figure.
+    let dir = base.join("noplot");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_squeal"))
+        .arg("stability")
+        .arg(&scene)
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    assert!(!dir.join("modes.svg").exists());
+    // report.html draws the modes in place of its former placeholder.
+    let dir = base.join("report");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_squeal"))
+        .arg("report")
+        .arg(&scene)
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let page = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    let i = page
+        .find("id=\"mode-shapes\"")
+        .expect("mode-shapes section");
+    let figure = &page[i..];
+    assert!(figure.contains("<svg") && figure.contains("Displacements exaggerated"));
+    assert!(!page.contains("Not shown yet"));
+    std::fs::remove_dir_all(&base).ok();
+}

@@ -79,7 +79,7 @@ enum Command {
         set: Vec<String>,
     },
     /// Complex eigenvalue analysis about the static equilibrium with friction; writes
-    /// DIR/stability.json (and DIR/loci.svg with --mu).
+    /// DIR/stability.json (DIR/loci.svg with --mu, DIR/modes.svg with --plot).
     Stability {
         scene: PathBuf,
         /// Output directory [default: out/<scene file stem>].
@@ -88,6 +88,9 @@ enum Command {
         /// Eigenvalue loci over mu, FROM:TO:STEP (Coulomb friction of that coefficient).
         #[arg(long)]
         mu: Option<String>,
+        /// Draw every mode shape (eight phases of a cycle) to DIR/modes.svg.
+        #[arg(long)]
+        plot: bool,
     },
     /// Run a scene over a grid of parameters; writes DIR/sweep.csv, DIR/sweep.json and
     /// heat maps DIR/map-*.svg over the two varying keys.
@@ -355,7 +358,12 @@ fn dispatch(cmd: Command) -> Result<(), Failure> {
             transient,
             set,
         } => report::report(&scene, backend, out, transient, &set),
-        Command::Stability { scene, out, mu } => stability::stability(&scene, out, mu.as_deref()),
+        Command::Stability {
+            scene,
+            out,
+            mu,
+            plot,
+        } => stability::stability(&scene, out, mu.as_deref(), plot),
         Command::Sweep {
             scene,
             a1,

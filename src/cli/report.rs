@@ -61,6 +61,10 @@ pub(super) fn report(
     let (forces_svg, spectrum_svg) = (read(&fp)?, read(&sp)?);
     let an = stability::analyse(model, model.friction);
     let description = scene.describe();
+    let modes = an
+        .as_ref()
+        .ok()
+        .and_then(|an| crate::report::modes::svg(model, an));
     let html = page(&Content {
         scene: &scene.name,
         scene_file: &scene.path.display().to_string(),
@@ -70,6 +74,7 @@ pub(super) fn report(
         stability: an.as_ref().map_err(|e| e.to_string()),
         forces_svg: &forces_svg,
         spectrum_svg: &spectrum_svg,
+        mode_shapes_svg: modes.as_deref(),
         frames: &frames.to_json(model),
     });
     let hp = dir.dest("report.html");

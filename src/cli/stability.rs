@@ -1,5 +1,5 @@
-//! `squeal stability SCENE [--mu FROM:TO:STEP]`: complex eigenvalue analysis about the
-//! static equilibrium with friction, and the eigenvalue loci over mu.
+//! `squeal stability SCENE [--mu FROM:TO:STEP] [--plot]`: complex eigenvalue analysis about
+//! the static equilibrium with friction, the eigenvalue loci over mu, the mode shapes drawn.
 
 use super::{default_out, Failure, OutDir};
 use crate::analysis::stability;
@@ -14,6 +14,7 @@ pub(super) fn stability(
     path: &Path,
     out: Option<PathBuf>,
     mu: Option<&str>,
+    plot: bool,
 ) -> Result<(), Failure> {
     let scene = Scene::load(path)?;
     let dir = OutDir::create(&out.unwrap_or_else(|| default_out(path, "")))?;
@@ -35,6 +36,14 @@ pub(super) fn stability(
         figures::loci(&dir.file("loci.svg"), &scene, l)?;
     }
     let lp = dir.dest("loci.svg");
+    let mp = dir.dest("modes.svg");
+    let modes = match (&an, plot) {
+        (Ok(an), true) => crate::report::modes::svg(model, an),
+        _ => None,
+    };
+    if let Some(svg) = &modes {
+        write_atomic(&dir.file("modes.svg"), svg.as_bytes()).map_err(Failure::write(&mp))?;
+    }
     // All files in place before anything is printed (a closed stdout ends the process).
     dir.commit()?;
     match &an {
@@ -44,6 +53,11 @@ pub(super) fn stability(
     if let Some(l) = &loci {
         print!("{}", text::loci(l));
         println!("plot: {}", lp.display());
+    }
+    if modes.is_some() {
+        println!("mode shapes: {}", mp.display());
+    } else if plot {
+        println!("no mode shapes to draw (no analysis at the scene's friction)");
     }
     println!("wrote {}", jp.display());
     Ok(())

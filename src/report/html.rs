@@ -47,6 +47,8 @@ pub struct Content<'a> {
     /// Inline SVG documents: the force histories and the spectra.
     pub forces_svg: &'a str,
     pub spectrum_svg: &'a str,
+    /// The mode-shape figure ([`crate::report::modes::svg`]), `None` without an analysis.
+    pub mode_shapes_svg: Option<&'a str>,
     /// The animation's data ([`crate::report::animation::Frames::to_json`]).
     pub frames: &'a serde_json::Value,
 }
@@ -110,7 +112,16 @@ pub fn page(c: &Content) -> String {
         svg_element(c.spectrum_svg)
     );
     eigenvalues(&mut o, &c.stability);
-    o.push_str("<h2>Mode shapes</h2>\n<p id=\"mode-shapes\">Not shown yet: the mode shapes come with the damped eigenvalue analysis (squeal issue 9), which writes them to stability.json; this section will draw them.</p>\n");
+    match c.mode_shapes_svg {
+        Some(svg) => {
+            let _ = writeln!(
+                o,
+                "<h2>Mode shapes</h2>\n<div id=\"mode-shapes\">\n<p>Each mode of the eigenvalue analysis at eight phases of one cycle about the static equilibrium (dashed): pads and bodies coloured, support springs dark, contact springs orange, the disc face grey; the displacements are exaggerated by the factor stated above each row.</p>\n{}</div>",
+                svg_element(svg)
+            );
+        }
+        None => o.push_str("<h2>Mode shapes</h2>\n<p id=\"mode-shapes\">None: there is no eigenvalue analysis at the scene's friction (see Eigenvalues).</p>\n"),
+    }
     let data = c.frames.to_string().replace("</", "<\\/");
     let _ = write!(
         o,

@@ -9,7 +9,8 @@
 //!   scales, [`loci_plot`]: the loci figure; [`figures`]: plots assembled from runs and analyses;
 //! - [`history`]: the bounded force envelope kept during a run for plotting;
 //! - [`maps`]: heat maps of sweep metrics;
-//! - [`animation`]: the decimated poses of a run; [`html`]: the self-contained report page.
+//! - [`animation`]: the decimated poses of a run; [`html`]: the self-contained report page;
+//! - [`modes`]: the mode-shape figure (eight phases of each mode).
 
 pub mod animation;
 pub mod axes;
@@ -20,6 +21,7 @@ pub mod html;
 pub mod labels;
 pub mod loci_plot;
 pub mod maps;
+pub mod modes;
 pub mod plot;
 pub mod stability;
 pub mod text;
