@@ -663,3 +663,96 @@ fn stability_plot_draws_every_mode_shape() {
     assert!(!page.contains("Not shown yet"));
     std::fs::remove_dir_all(&base).ok();
 }
+
+/// The step check counts the dashpots: an RK4 step fine for the spring alone
+/// (h sqrt(k/m) = 0.02) is refused when a dashpot makes the fast rate c/m = 1e4 1/s
+/// (h |lambda| = 2 > 0.5 x 2.83).
+#[test]
+fn the_step_check_counts_dashpot_rates() {
+    use squeal::settings::Method;
+    let mut model = oscillator(1e4, 1.0, Vector2::new(1.0, 0.0), 1e-4, true, 1.0);
+    let mut st = settings(0.01, 2e-4);
+    st.solver.method = Method::Rk4;
+    st.solver.dt = 2e-4;
+    let sim = |m: &squeal::Model| {
+        squeal::Simulation::new(m)
+            .settings(st.clone())
+            .check(Backend::Ode)
+    };
+    assert!(sim(&model).is_ok());
+    model.springs[0].c = 1e4;
+    let err = sim(&model).unwrap_err().to_string();
+    assert!(err.contains("solver.dt"), "{err}");
+}
+
+/// Two particles in a chain: `a` on a ground spring, `b` on a spring with a dashpot to `a`
+/// (an `Anchor::Body` dashpot), released together from a displacement along the chain.
+fn chain(c: f64) -> squeal::Model {
+    use squeal::model::builder::{BodySpec, Corner, ModelBuilder, SpringSpec};
+    ModelBuilder::new("chain")
+        .pretension(1.0)
+        .body(BodySpec::new("a", 1.0, 0.01, 0.01).y(0.0).locked_rotation())
+        .body(
+            BodySpec::new("b", 1.0, 0.01, 0.01)
+                .x(0.05)
+                .y(0.0)
+                .locked_rotation(),
+        )
+        .spring(SpringSpec::new("ka", "a", Corner::Centre, 1.0e4, 0.05).to_ground(180.0))
+        .spring(
+            SpringSpec::new("kb", "b", Corner::Centre, 2.0e4, 0.05)
+                .to_body("a", 180.0)
+                .damping(c),
+        )
+        .perturbation([A, 0.0, 0.0, 0.0, 0.0, 0.0])
+        .start(squeal::model::Start::Reference)
+        .build()
+        .unwrap()
+}
+
+/// The body-to-body dashpot on the engine, in force mode (the hook, with the anchor body's
+/// point velocity) and in joint mode (rapier's spring joint with damping), against the ODE.
+/// Joint mode integrates the joint by backward Euler at the substep h = dt / substeps, whose
+/// numerical damping of a mode of angular frequency w over T is about w^2 h T / 2 of the
+/// amplitude: that bound, not the ODE, limits its agreement.
+#[test]
+fn a_body_to_body_dashpot_agrees_across_backends_and_spring_modes() {
+    use squeal::settings::SpringMode;
+    let model = chain(20.0);
+    let t_end = 0.1;
+    let mut st = settings(t_end, 1.0e-4);
+    st.solver.rtol = 1e-11;
+    st.solver.atol = 1e-16;
+    let (ode, _) = record(&model, &st, Backend::Ode);
+    let xb = |r: &common::Recorder| -> Vec<f64> { r.y.iter().map(|y| y[6]).collect() };
+    let diff = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .map(|(p, q)| (p - q).abs())
+            .fold(0.0, f64::max)
+    };
+    // The dashpot acts: the undamped chain differs by far more than the tolerances below.
+    let (bare, _) = record(&chain(0.0), &st, Backend::Ode);
+    let effect = diff(&xb(&ode), &xb(&bare));
+    // Force mode: leapfrog plus the dashpot's dt/2 lag.
+    st.engine.dt = 1e-6;
+    let (force, _) = record(&model, &st, Backend::Engine);
+    let d_force = diff(&xb(&force), &xb(&ode));
+    // Joint mode, 4 substeps.
+    st.engine.springs = SpringMode::Joint;
+    st.engine.half_step_start = false;
+    st.engine.substeps = 4;
+    let (joint, _) = record(&model, &st, Backend::Engine);
+    let d_joint = diff(&xb(&joint), &xb(&ode));
+    // The chain's higher mode: w^2 = the larger eigenvalue of [[3e4, -2e4], [-2e4, 2e4]].
+    let w2 = 2.5e4 + (0.5e4f64.powi(2) + 4e8).sqrt();
+    let bound = w2 * (1e-6 / 4.0) * t_end / 2.0 * A;
+    eprintln!(
+        "chain: dashpot effect {effect:e} m; engine force mode {d_force:e} m, joint mode \
+         {d_joint:e} m (backward-Euler bound {bound:e} m)"
+    );
+    assert!(effect > 1e-2 * A, "{effect}");
+    assert!(d_force < 1e-4 * A, "force mode {d_force:e}");
+    assert!(d_joint < bound, "joint mode {d_joint:e} vs {bound:e}");
+    assert!(d_joint < 1e-2 * effect);
+}

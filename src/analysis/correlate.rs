@@ -86,6 +86,9 @@ pub enum CorrelateError {
     /// The linear prediction found no oscillatory root.
     #[error("the force history has no oscillatory component to fit")]
     Degenerate,
+    /// The eigenvalue analysis has no mode (a model whose every coordinate is locked).
+    #[error("the eigenvalue analysis has no mode to correlate")]
+    NoModes,
 }
 
 /// Fit the exponentials of the samples of `x` with `from <= t <= to` (uniform step `t[1] -
@@ -153,8 +156,9 @@ pub fn fit(
 }
 
 /// The dominant mode of `an`: the largest growth rate (the fastest-growing mode when unstable,
-/// the slowest-decaying one when stable); among equal rates the lowest frequency.
-pub fn dominant(an: &Analysis) -> Cea {
+/// the slowest-decaying one when stable); among equal rates the lowest frequency. Fails
+/// with [`CorrelateError::NoModes`] on an analysis without modes.
+pub fn dominant(an: &Analysis) -> Result<Cea, CorrelateError> {
     let m = an
         .modes
         .iter()
@@ -162,11 +166,11 @@ pub fn dominant(an: &Analysis) -> Cea {
             Some(b) if b.growth_rate >= m.growth_rate => Some(b),
             _ => Some(m),
         })
-        .expect("a model has modes");
-    Cea {
+        .ok_or(CorrelateError::NoModes)?;
+    Ok(Cea {
         growth_rate: m.growth_rate,
         frequency_hz: m.frequency_hz,
-    }
+    })
 }
 
 /// Contact forces of every sample.
@@ -196,7 +200,7 @@ pub fn correlate(
         return Err(CorrelateError::NoContacts);
     }
     let an = stability::analyse(model, model.friction)?;
-    let cea = dominant(&an);
+    let cea = dominant(&an)?;
     let mut obs = Forces {
         t: Vec::new(),
         f: vec![Vec::new(); model.contacts.len()],
@@ -239,4 +243,44 @@ pub fn correlate(
         cea,
         transient,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_analysis_without_modes_is_an_error_not_a_panic() {
+        let model = crate::model::Model::pad3(
+            "pad",
+            &crate::model::PaperParams {
+                width: 0.1,
+                height: 0.06,
+                mass: 1.0,
+                inertia: None,
+                a1_deg: 135.0,
+                a2_deg: 135.0,
+                support_k: [1e7; 2],
+                support_free_length: [0.05; 2],
+                support_c: [0.0; 2],
+                contact_k: [1e7; 2],
+                contact_free_length: [0.005; 2],
+                contact_c: [0.0; 2],
+                pretension: 1000.0,
+                switch: crate::laws::Switch::Smooth { sigma: 1e6 },
+                friction: crate::laws::Friction::Coulomb { mu: 0.1 },
+                slip: crate::model::Slip::Centre,
+                disc_speed: 1.0,
+                initial: crate::model::Initial {
+                    start: crate::model::Start::FrictionlessEquilibrium,
+                    perturbation: [0.0; 6],
+                },
+            },
+        );
+        let mut an = stability::analyse(&model, model.friction).unwrap();
+        let top = dominant(&an).unwrap();
+        assert_eq!(top.growth_rate, an.max_growth_rate);
+        an.modes.clear();
+        assert!(matches!(dominant(&an), Err(CorrelateError::NoModes)));
+    }
 }

@@ -4,7 +4,11 @@
 //! The frequency is the largest eigenfrequency of the linearised undamped system at a state:
 //! `omega_max = sqrt(max |mu|)` over the eigenvalues `mu` of `M^-1 K`, with `K = -dQ/dq` the
 //! tangent stiffness of the loads (support springs, contact springs engaged as they are at
-//! that state, friction included), by central differences. Velocity terms are left out.
+//! that state, friction included), by central differences. With velocity terms (dashpots,
+//! Rayleigh damping, speed-dependent friction: `C = -dQ/dv`, also by central differences) it
+//! is the largest `|lambda|` of the first-order system `[[0, I], [-M^-1 K, -M^-1 C]]`
+//! instead: a heavily damped element has a fast real rate of about `c / m` that limits an
+//! explicit step as a stiff spring does (for C = 0 the two definitions agree).
 
 use super::System;
 use crate::model::{Model, BODY_DOF};
@@ -77,8 +81,42 @@ pub fn highest_frequency(model: &Model, y: &[f64], springs: bool) -> f64 {
             kmat[(i, j)] = -(qp[3 * bi + ki] - qm[3 * bi + ki]) / h2 / inertia;
         }
     }
-    spectral_radius(kmat).sqrt()
+    // Velocity terms: C = -dQ/dv, row i of M^-1 C.
+    let mut cmat = DMatrix::<f64>::zeros(n, n);
+    for (j, &(b, k)) in coords.iter().enumerate() {
+        let idx = BODY_DOF * b + 3 + k;
+        let (mut yp, mut ym) = (y.to_vec(), y.to_vec());
+        yp[idx] += VELOCITY_STEP;
+        ym[idx] -= VELOCITY_STEP;
+        let h2 = yp[idx] - ym[idx];
+        sys.loads(&yp, &engaged, &mut qp);
+        sys.loads(&ym, &engaged, &mut qm);
+        for (i, &(bi, ki)) in coords.iter().enumerate() {
+            let inertia = if ki == 2 {
+                m.bodies[bi].inertia
+            } else {
+                m.bodies[bi].mass
+            };
+            cmat[(i, j)] = -(qp[3 * bi + ki] - qm[3 * bi + ki]) / h2 / inertia;
+        }
+    }
+    if cmat.iter().all(|&c| c == 0.0) {
+        return spectral_radius(kmat).sqrt();
+    }
+    let mut a = DMatrix::<f64>::zeros(2 * n, 2 * n);
+    for i in 0..n {
+        a[(i, n + i)] = 1.0;
+        for j in 0..n {
+            a[(n + i, j)] = -kmat[(i, j)];
+            a[(n + i, n + j)] = -cmat[(i, j)];
+        }
+    }
+    spectral_radius(a)
 }
+
+/// Velocity step of the damping matrix's central differences, m/s (rad/s): dashpot forces
+/// are linear in it, so the difference is exact up to rounding.
+const VELOCITY_STEP: f64 = 1e-6;
 
 /// Largest eigenvalue modulus of `a`, from a bounded real Schur decomposition; if that does
 /// not converge, the infinity norm (an upper bound of it).
@@ -147,5 +185,36 @@ mod tests {
             highest_frequency(&model, &model.reference_state(), false),
             0.0
         );
+    }
+
+    /// An overdamped particle (k = 1e4 N/m, c = 1e4 N s/m, m = 1 kg): its fast rate
+    /// (c + sqrt(c^2 - 4 k m)) / 2m = 9999 1/s, not sqrt(k/m) = 100, limits the step.
+    #[test]
+    fn an_overdamped_particle_is_limited_by_its_dashpot_rate() {
+        use crate::model::builder::{BodySpec, Corner, ModelBuilder, SpringSpec};
+        let (k, c, m) = (1e4, 1e4, 1.0);
+        let build = |c: f64| {
+            ModelBuilder::new("overdamped")
+                .pretension(1.0)
+                .body(
+                    BodySpec::new("mass", m, 0.01, 0.01)
+                        .y(0.0)
+                        .locked_rotation(),
+                )
+                .spring(
+                    SpringSpec::new("k", "mass", Corner::Centre, k, 0.05)
+                        .to_ground(0.0)
+                        .damping(c),
+                )
+                .build()
+                .unwrap()
+        };
+        let model = build(c);
+        let w = highest_frequency(&model, &model.reference_state(), true);
+        let exact = (c + (c * c - 4.0 * k * m).sqrt()) / (2.0 * m);
+        assert!((w / exact - 1.0).abs() < 1e-6, "{w} vs {exact}");
+        let undamped = build(0.0);
+        let w0 = highest_frequency(&undamped, &undamped.reference_state(), true);
+        assert!((w0 / (k / m).sqrt() - 1.0).abs() < 1e-6, "{w0}");
     }
 }
