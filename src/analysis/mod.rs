@@ -3,6 +3,7 @@
 
 pub mod compare;
 pub mod correlate;
+pub mod impacts;
 pub mod spectrum;
 pub mod stability;
 pub mod sweep;
@@ -54,6 +55,8 @@ pub struct Statistics {
     states: Vec<[u64; 4]>,
     /// The first sample time after which samples count (transient cut).
     t_from: f64,
+    /// Impacts of each contact (hammering).
+    impacts: impacts::Impacts,
 }
 
 impl Statistics {
@@ -76,6 +79,7 @@ impl Statistics {
             max: vec![f64::NEG_INFINITY; nc],
             touching: vec![0; nc],
             t_from,
+            impacts: impacts::Impacts::new(model),
         }
     }
 
@@ -113,6 +117,16 @@ impl Statistics {
             .map(|(_, s)| s)
     }
 
+    /// Impact statistics of each contact, by contact name (in model order); see
+    /// [`impacts`] for what counts as an impact.
+    pub fn impacts(&self) -> Vec<(String, impacts::ImpactStats)> {
+        self.names
+            .iter()
+            .cloned()
+            .zip(self.impacts.stats())
+            .collect()
+    }
+
     /// Contact-state fractions of each pad, by body name.
     pub fn states(&self) -> BTreeMap<String, StateFractions> {
         let n = self.n.max(1) as f64;
@@ -135,11 +149,12 @@ impl Statistics {
 }
 
 impl Observer for Statistics {
-    fn sample(&mut self, t: f64, _state: &[f64], forces: &[f64]) -> std::io::Result<()> {
+    fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> std::io::Result<()> {
         if t < self.t_from {
             return Ok(());
         }
         self.n += 1;
+        self.impacts.sample(t, state, forces);
         for (j, &f) in forces.iter().enumerate() {
             self.sum[j] += f;
             self.min[j] = self.min[j].min(f);

@@ -202,6 +202,11 @@ pub struct Summary {
     /// A contact is "in contact" while N/P0 exceeds this.
     pub in_contact_threshold: f64,
     pub contacts: BTreeMap<String, ContactStats>,
+    /// An impact is a re-contact after a separation of at least this long, s.
+    pub impact_min_separation_s: f64,
+    /// Impacts of each contact (hammering: count, rate, speed, peak force, intervals), by
+    /// contact name; see `analysis::impacts`.
+    pub impacts: BTreeMap<String, crate::analysis::impacts::ImpactStats>,
     /// The single pad's contact states (a-d), when the model has exactly one pad.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub states: Option<StateFractions>,
@@ -231,6 +236,8 @@ impl Summary {
             rhs_evals: run.rhs_evals,
             in_contact_threshold: IN_CONTACT_THRESHOLD,
             contacts: stats.contacts().into_iter().collect(),
+            impact_min_separation_s: crate::analysis::impacts::MIN_SEPARATION,
+            impacts: stats.impacts().into_iter().collect(),
             states: (body_states.len() == 1).then(|| *body_states.values().next().unwrap()),
             body_states,
             spectrum: BTreeMap::new(),
