@@ -208,7 +208,10 @@ fn summary_json_reports_the_impacts() {
     for c in ["leading", "trailing"] {
         // Case 3 keeps both edges on the disc: no impact.
         assert_eq!(s["impacts"][c]["count"].as_u64(), Some(0), "{c}");
-        assert!(s["impacts"][c]["speed_max"].is_null());
+        // No impact: the speed, peak and interval fields are left out (summary.json has no
+        // null).
+        assert!(s["impacts"][c].get("speed_max").is_none(), "{c}");
+        assert_eq!(s["impacts"][c]["rate_per_s"].as_f64(), Some(0.0), "{c}");
     }
     std::fs::remove_dir_all(&dir).ok();
 }

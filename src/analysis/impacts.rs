@@ -39,14 +39,20 @@ pub struct ImpactStats {
     pub count: u64,
     /// Impacts per second of the counted time.
     pub rate_per_s: f64,
-    /// Approach speed at re-contact, m/s (`null` without impacts).
+    /// Approach speed at re-contact, m/s (left out of the JSON without impacts).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub speed_mean: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub speed_max: Option<f64>,
     /// Peak N/P0 of each impact's contact episode.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub peak_force_mean: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub peak_force_max: Option<f64>,
-    /// Time between successive impacts, s: mean and standard deviation (`null` below two).
+    /// Time between successive impacts, s: mean and standard deviation (left out below two).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub interval_mean_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub interval_std_s: Option<f64>,
 }
 

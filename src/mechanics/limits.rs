@@ -4,8 +4,9 @@
 //! The frequency is the largest eigenfrequency of the linearised undamped system at a state:
 //! `omega_max = sqrt(max |mu|)` over the eigenvalues `mu` of `M^-1 K`, with `K = -dQ/dq` the
 //! tangent stiffness of the loads (support springs, contact springs engaged as they are at
-//! that state, friction included), by central differences. With velocity terms (dashpots,
-//! Rayleigh damping, speed-dependent friction: `C = -dQ/dv`, also by central differences) it
+//! that state, friction included), by central differences. With velocity terms (dashpots and
+//! Rayleigh damping, `C = -dQ/dv` with friction off, also by central differences: a friction
+//! law's jump at zero slip is not a rate; a custom law's normal dashpot counts) it
 //! is the largest `|lambda|` of the first-order system `[[0, I], [-M^-1 K, -M^-1 C]]`
 //! instead: a heavily damped element has a fast real rate of about `c / m` that limits an
 //! explicit step as a stiff spring does (for C = 0 the two definitions agree).
@@ -81,7 +82,8 @@ pub fn highest_frequency(model: &Model, y: &[f64], springs: bool) -> f64 {
             kmat[(i, j)] = -(qp[3 * bi + ki] - qm[3 * bi + ki]) / h2 / inertia;
         }
     }
-    // Velocity terms: C = -dQ/dv, row i of M^-1 C.
+    // Velocity terms: C = -dQ/dv, row i of M^-1 C, friction off.
+    let sys = System::with_friction(m, m.friction.off());
     let mut cmat = DMatrix::<f64>::zeros(n, n);
     for (j, &(b, k)) in coords.iter().enumerate() {
         let idx = BODY_DOF * b + 3 + k;
