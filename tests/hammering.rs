@@ -151,8 +151,8 @@ fn case1_impacts_are_robust_to_the_tolerance_and_agree_across_backends() {
             let j = model.contacts.iter().position(|c| &c.name == name).unwrap();
             // The sample where the contact force returns (the last crossing in the span).
             let k = (1..ode.t.len())
-                .filter(|&i| ode.t[i] < agree && ode.f[i][j] > 1e-3 && ode.f[i - 1][j] <= 1e-3)
-                .last()
+                .rev()
+                .find(|&i| ode.t[i] < agree && ode.f[i][j] > 1e-3 && ode.f[i - 1][j] <= 1e-3)
                 .unwrap();
             let dl = |y: &[f64]| {
                 let c = &model.contacts[j];

@@ -69,13 +69,12 @@ impl Damping {
     #[inline]
     pub fn add_force(&self, y: &[f64], out: &mut [f64]) {
         let n = self.n;
-        for i in 0..n {
-            let row = &self.c[i * n..(i + 1) * n];
+        for (row, o) in self.c.chunks_exact(n).zip(out.iter_mut()) {
             let mut f = 0.0;
             for (j, cij) in row.iter().enumerate() {
                 f += cij * y[BODY_DOF * (j / 3) + 3 + j % 3];
             }
-            out[i] -= f;
+            *o -= f;
         }
     }
 }
