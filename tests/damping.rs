@@ -464,3 +464,295 @@ fn a_support_dashpot_alone_destabilises_case4_below_its_threshold() {
     let d = stability::analyse(&damped, damped.friction).unwrap();
     assert_eq!(d.mechanism, Some(stability::Mechanism::ModeCoupling));
 }
+
+/// The damped oscillator with Rayleigh damping instead of the dashpot: along the spring
+/// C = alpha m + beta k, so alpha = C / m or beta = C / k gives the dashpot's closed form.
+fn rayleigh_oscillator(alpha: f64, beta: f64) -> squeal::Model {
+    let mut m = oscillator(K, M, Vector2::new(1.0, 0.0), A, true, 1.0);
+    m.rayleigh = Some(squeal::model::Rayleigh { alpha, beta });
+    m
+}
+
+#[test]
+fn rayleigh_damped_oscillator_matches_the_closed_form_on_both_backends() {
+    let (s0, wd0) = closed_form();
+    for (alpha, beta) in [(C / M, 0.0), (0.0, C / K)] {
+        let model = rayleigh_oscillator(alpha, beta);
+        let mut st = settings(T_END, 1.0e-5);
+        st.solver.rtol = 1e-10;
+        st.solver.atol = 1e-16;
+        let (r, _) = record(&model, &st, Backend::Ode);
+        let x: Vec<f64> = r.y.iter().map(|y| y[0]).collect();
+        let err = max_error(&r.t, &x);
+        let (s, wd) = fit_peaks(&r.t, &x);
+        eprintln!("rayleigh alpha {alpha} beta {beta}: ODE error {err:e} m, decay {s}, wd {wd}");
+        assert!(err < 1e-7 * A, "ODE error {err:e} m");
+        assert!((s - s0).abs() < 1e-4 * s0, "decay {s} vs {s0}");
+        assert!((wd - wd0).abs() < 1e-6 * wd0, "wd {wd} vs {wd0}");
+        let mut st = settings(T_END, 2.0e-5);
+        st.engine.dt = 1e-6;
+        let (r, _) = record(&model, &st, Backend::Engine);
+        let x: Vec<f64> = r.y.iter().map(|y| y[0]).collect();
+        let (s, wd) = fit_peaks(&r.t, &x);
+        eprintln!("rayleigh alpha {alpha} beta {beta}: engine decay {s}, wd {wd}");
+        assert!((s - s0).abs() < 1e-4 * s0, "engine decay {s} vs {s0}");
+        // The same half-step lag as the dashpot's: wd rises by c dt / 4m relative.
+        let lag = C * 1e-6 / (4.0 * M);
+        let rel = (wd - wd0) / wd0;
+        assert!(
+            (rel - lag).abs() < 0.2 * lag,
+            "engine wd: {rel:e} vs {lag:e}"
+        );
+        // Rayleigh's force is the dashpot's: the engine's two runs agree to rounding.
+        let (t_d, x_d) = engine_run(1e-6);
+        assert_eq!(t_d, r.t);
+        let d = x
+            .iter()
+            .zip(&x_d)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(d < 1e-9 * A, "engine Rayleigh vs dashpot {d:e} m");
+    }
+}
+
+/// Proportional damping of a frictionless pad: every mode's damping ratio is
+/// alpha / (2 omega) + beta omega / 2 with omega = |s| its undamped natural frequency.
+#[test]
+fn rayleigh_damping_ratios_follow_the_proportional_closed_form() {
+    let scene = Scene::load(&scene_path("damping/case3-rayleigh.toml")).unwrap();
+    for (alpha, beta) in [(20.0, 1.0e-6), (300.0, 0.0), (0.0, 4.0e-6)] {
+        let mut m = scene.model.clone();
+        m.rayleigh = Some(squeal::model::Rayleigh { alpha, beta });
+        let off = m.friction.off();
+        let an = stability::analyse(&m, off).unwrap();
+        assert!(!an.unstable && !an.undamped);
+        assert_eq!(an.modes.len(), 3);
+        for mode in &an.modes {
+            let s =
+                nalgebra::Complex::new(mode.growth_rate, mode.frequency_hz * std::f64::consts::TAU);
+            let w = s.norm();
+            let zeta = alpha / (2.0 * w) + beta * w / 2.0;
+            eprintln!(
+                "alpha {alpha} beta {beta}: {:.2} Hz, zeta {:e} (closed form {zeta:e})",
+                mode.frequency_hz, mode.damping_ratio
+            );
+            assert!(
+                (mode.damping_ratio / zeta - 1.0).abs() < 1e-6,
+                "{} vs {zeta}",
+                mode.damping_ratio
+            );
+        }
+    }
+}
+
+#[test]
+fn engine_and_ode_agree_with_rayleigh_damping() {
+    let scene = Scene::load(&scene_path("damping/case3-rayleigh.toml")).unwrap();
+    let st = settings_of(&scene);
+    let (ode, _) = record(&scene.model, &st, Backend::Ode);
+    let (eng, _) = record(&scene.model, &st, Backend::Engine);
+    let d = max_force_difference(&ode, &eng);
+    let mut bare = scene.model.clone();
+    bare.rayleigh = None;
+    let (undamped, _) = record(&bare, &st, Backend::Ode);
+    let effect = max_force_difference(&ode, &undamped);
+    eprintln!("case 3 Rayleigh: engine vs ODE {d:e} P0, damping's own effect {effect:e} P0");
+    assert!(d < 1e-3, "{d}");
+    assert!(
+        effect > 10.0 * d,
+        "the damping changes the forces by {effect}"
+    );
+}
+
+#[test]
+fn bad_rayleigh_damping_is_rejected_with_key_and_line() {
+    let src = std::fs::read_to_string(scene_path("damping/case3-rayleigh.toml")).unwrap();
+    let dir = std::env::temp_dir().join(format!("squeal-rayleigh-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (i, (from, to, key)) in [
+        ("alpha = 20.0", "alpha = -1.0", "damping.alpha"),
+        ("alpha = 20.0", "alpha = nan", "damping.alpha"),
+        ("beta = 1.0e-6", "beta = inf", "damping.beta"),
+        ("beta = 1.0e-6", "beta = -1e-6", "damping.beta"),
+    ]
+    .iter()
+    .enumerate()
+    {
+        let text = src.replacen(from, to, 1);
+        assert_ne!(text, src);
+        let line = text.lines().position(|l| l.starts_with(to)).unwrap() + 1;
+        let path = dir.join(format!("bad{i}.toml"));
+        std::fs::write(&path, &text).unwrap();
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_squeal"))
+            .arg("check")
+            .arg(&path)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{to}: {err}");
+        assert!(err.contains(key), "{to}: {err}");
+        assert!(
+            err.contains(&format!(":{line}:")),
+            "{to}: line {line}: {err}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `squeal stability --plot` draws every mode at eight phases, states the exaggeration, and
+/// writes the same bytes twice; report.html carries the same figure.
+#[test]
+fn stability_plot_draws_every_mode_shape() {
+    let scene = scene_path("damping/case4-k1-dashpot.toml");
+    let base = std::env::temp_dir().join(format!("squeal-modes-{}", std::process::id()));
+    let mut svgs = Vec::new();
+    for k in 0..2 {
+        let dir = base.join(format!("run{k}"));
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_squeal"))
+            .arg("stability")
+            .arg(&scene)
+            .arg("--plot")
+            .arg("--out")
+            .arg(&dir)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(String::from_utf8_lossy(&o.stdout).contains("modes.svg"));
+        svgs.push(std::fs::read_to_string(dir.join("modes.svg")).unwrap());
+    }
+    assert_eq!(svgs[0], svgs[1], "deterministic");
+    let svg = &svgs[0];
+    let model = Scene::load(&scene).unwrap().model;
+    let an = stability::analyse(&model, model.friction).unwrap();
+    assert_eq!(an.modes.len(), 3);
+    // One filled outline per mode and phase (one body), a line per spring and contact.
+    assert_eq!(svg.matches("fill-opacity").count(), 3 * 8);
+    assert_eq!(svg.matches("<polyline").count(), 3 * 8 * 4);
+    assert_eq!(svg.matches("Displacements exaggerated").count(), 3);
+    for (k, m) in an.modes.iter().enumerate() {
+        let f = squeal::text::num(m.frequency_hz, 6);
+        assert!(svg.contains(&format!("Mode {}: {f} Hz", k + 1)), "mode {k}");
+    }
+    // Without --plot no figure.
+    let dir = base.join("noplot");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_squeal"))
+        .arg("stability")
+        .arg(&scene)
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    assert!(!dir.join("modes.svg").exists());
+    // report.html draws the modes in place of its former placeholder.
+    let dir = base.join("report");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_squeal"))
+        .arg("report")
+        .arg(&scene)
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let page = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    let i = page
+        .find("id=\"mode-shapes\"")
+        .expect("mode-shapes section");
+    let figure = &page[i..];
+    assert!(figure.contains("<svg") && figure.contains("Displacements exaggerated"));
+    assert!(!page.contains("Not shown yet"));
+    std::fs::remove_dir_all(&base).ok();
+}
+
+/// The step check counts the dashpots: an RK4 step fine for the spring alone
+/// (h sqrt(k/m) = 0.02) is refused when a dashpot makes the fast rate c/m = 1e4 1/s
+/// (h |lambda| = 2 > 0.5 x 2.83).
+#[test]
+fn the_step_check_counts_dashpot_rates() {
+    use squeal::settings::Method;
+    let mut model = oscillator(1e4, 1.0, Vector2::new(1.0, 0.0), 1e-4, true, 1.0);
+    let mut st = settings(0.01, 2e-4);
+    st.solver.method = Method::Rk4;
+    st.solver.dt = 2e-4;
+    let sim = |m: &squeal::Model| {
+        squeal::Simulation::new(m)
+            .settings(st.clone())
+            .check(Backend::Ode)
+    };
+    assert!(sim(&model).is_ok());
+    model.springs[0].c = 1e4;
+    let err = sim(&model).unwrap_err().to_string();
+    assert!(err.contains("solver.dt"), "{err}");
+}
+
+/// Two particles in a chain: `a` on a ground spring, `b` on a spring with a dashpot to `a`
+/// (an `Anchor::Body` dashpot), released together from a displacement along the chain.
+fn chain(c: f64) -> squeal::Model {
+    use squeal::model::builder::{BodySpec, Corner, ModelBuilder, SpringSpec};
+    ModelBuilder::new("chain")
+        .pretension(1.0)
+        .body(BodySpec::new("a", 1.0, 0.01, 0.01).y(0.0).locked_rotation())
+        .body(
+            BodySpec::new("b", 1.0, 0.01, 0.01)
+                .x(0.05)
+                .y(0.0)
+                .locked_rotation(),
+        )
+        .spring(SpringSpec::new("ka", "a", Corner::Centre, 1.0e4, 0.05).to_ground(180.0))
+        .spring(
+            SpringSpec::new("kb", "b", Corner::Centre, 2.0e4, 0.05)
+                .to_body("a", 180.0)
+                .damping(c),
+        )
+        .perturbation([A, 0.0, 0.0, 0.0, 0.0, 0.0])
+        .start(squeal::model::Start::Reference)
+        .build()
+        .unwrap()
+}
+
+/// The body-to-body dashpot on the engine, in force mode (the hook, with the anchor body's
+/// point velocity) and in joint mode (rapier's spring joint with damping), against the ODE.
+/// Joint mode integrates the joint by backward Euler at the substep h = dt / substeps, whose
+/// numerical damping of a mode of angular frequency w over T is about w^2 h T / 2 of the
+/// amplitude: that bound, not the ODE, limits its agreement.
+#[test]
+fn a_body_to_body_dashpot_agrees_across_backends_and_spring_modes() {
+    use squeal::settings::SpringMode;
+    let model = chain(20.0);
+    let t_end = 0.1;
+    let mut st = settings(t_end, 1.0e-4);
+    st.solver.rtol = 1e-11;
+    st.solver.atol = 1e-16;
+    let (ode, _) = record(&model, &st, Backend::Ode);
+    let xb = |r: &common::Recorder| -> Vec<f64> { r.y.iter().map(|y| y[6]).collect() };
+    let diff = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .map(|(p, q)| (p - q).abs())
+            .fold(0.0, f64::max)
+    };
+    // The dashpot acts: the undamped chain differs by far more than the tolerances below.
+    let (bare, _) = record(&chain(0.0), &st, Backend::Ode);
+    let effect = diff(&xb(&ode), &xb(&bare));
+    // Force mode: leapfrog plus the dashpot's dt/2 lag.
+    st.engine.dt = 1e-6;
+    let (force, _) = record(&model, &st, Backend::Engine);
+    let d_force = diff(&xb(&force), &xb(&ode));
+    // Joint mode, 4 substeps.
+    st.engine.springs = SpringMode::Joint;
+    st.engine.half_step_start = false;
+    st.engine.substeps = 4;
+    let (joint, _) = record(&model, &st, Backend::Engine);
+    let d_joint = diff(&xb(&joint), &xb(&ode));
+    // The chain's higher mode: w^2 = the larger eigenvalue of [[3e4, -2e4], [-2e4, 2e4]].
+    let w2 = 2.5e4 + (0.5e4f64.powi(2) + 4e8).sqrt();
+    let bound = w2 * (1e-6 / 4.0) * t_end / 2.0 * A;
+    eprintln!(
+        "chain: dashpot effect {effect:e} m; engine force mode {d_force:e} m, joint mode \
+         {d_joint:e} m (backward-Euler bound {bound:e} m)"
+    );
+    assert!(effect > 1e-2 * A, "{effect}");
+    assert!(d_force < 1e-4 * A, "force mode {d_force:e}");
+    assert!(d_joint < bound, "joint mode {d_joint:e} vs {bound:e}");
+    assert!(d_joint < 1e-2 * effect);
+}

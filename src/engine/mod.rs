@@ -47,6 +47,7 @@
 //! mutable body access needed to set user forces pushes onto a modified-bodies list that the
 //! pipeline drops each step); a test with a counting allocator pins that count.
 
+mod rayleigh;
 mod step;
 mod stick;
 pub use stick::StickSwitch;
@@ -216,6 +217,8 @@ pub struct EngineWorld {
     model: Model,
     /// Stick-slip friction's phases (`stick.rs`), when the model has that law.
     stick: Option<stick::Stick>,
+    /// Rayleigh damping (`engine::rayleigh`), set by [`EngineWorld::start`].
+    rayleigh: Option<rayleigh::Damping>,
 }
 
 impl EngineWorld {
@@ -395,6 +398,7 @@ impl EngineWorld {
             evals: 0,
             model: model.clone(),
             stick,
+            rayleigh: None,
         })
     }
 
@@ -418,9 +422,11 @@ impl EngineWorld {
         self.fresh = false;
     }
 
-    /// Start a run from `y0`: set the state, evaluate the hook at x0 and, with the half-step
-    /// start, shift the velocities to `v0 - dt/2 a(x0)`.
+    /// Start a run from `y0`: Rayleigh damping's matrix at `y0` (if any), set the state,
+    /// evaluate the hook at x0 and, with the half-step start, shift the velocities to
+    /// `v0 - dt/2 a(x0)`.
     pub fn start(&mut self, y0: &[f64]) -> Result<(), RunError> {
+        self.rayleigh = rayleigh::Damping::of(&self.model, y0)?;
         self.set_state(y0);
         self.evaluate()?;
         if self.half_step {
@@ -523,6 +529,10 @@ impl EngineWorld {
             self.normal[j] = n;
             self.length[j] = l;
         }
+        if let Some(d) = &self.rayleigh {
+            d.add_force(bodies, &self.bodies, &mut self.loads);
+        }
+        // Last: a stuck body's holding friction balances every other force, damping included.
         self.apply_stick();
         self.evals += 1;
         self.fresh = true;

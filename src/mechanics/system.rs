@@ -20,6 +20,9 @@ pub struct System<'m> {
     slide: bool,
     /// Every contact has the paper's law: the load assembly takes the branch-free loop.
     all_paper: bool,
+    /// Rayleigh damping matrix at the start state (`None` without it, or where the start
+    /// state cannot be found: `Simulation` and the stability analysis report that first).
+    rayleigh: Option<std::sync::Arc<super::rayleigh::Damping>>,
     /// Which right-hand side `derivative` takes, decided once here rather than per call.
     path: Path,
 }
@@ -32,7 +35,7 @@ enum Path {
     Undamped,
     /// As `Undamped`, with dashpots (Kelvin-Voigt rates in every element law).
     Damped,
-    /// Anything else: custom laws or more bodies.
+    /// Anything else: custom laws, more bodies, Rayleigh damping.
     General,
 }
 
@@ -175,7 +178,12 @@ impl<'m> System<'m> {
         let all_paper = model.contacts.iter().all(|c| c.law == Law::Paper);
         let undamped = model.springs.iter().all(|s| s.c == 0.0)
             && model.contacts.iter().all(|c| c.spring.c == 0.0);
-        let path = match (all_paper && model.bodies.len() <= FAST_BODIES, undamped) {
+        let rayleigh = super::rayleigh::Damping::of(model)
+            .ok()
+            .flatten()
+            .map(std::sync::Arc::new);
+        let fast = all_paper && model.bodies.len() <= FAST_BODIES && rayleigh.is_none();
+        let path = match (fast, undamped) {
             (true, true) => Path::Undamped,
             (true, false) => Path::Damped,
             (false, _) => Path::General,
@@ -187,6 +195,7 @@ impl<'m> System<'m> {
             friction,
             slide: !friction.is_off(),
             all_paper,
+            rayleigh,
             path,
         }
     }
@@ -325,7 +334,11 @@ impl<'m> System<'m> {
     /// Generalised forces (Fx, Fy, moment) on every body at state `y`, written into `out`
     /// (3 per body). Hard switches are frozen at `engaged` (see `laws::ContactLaw`).
     pub fn loads(&self, y: &[f64], engaged: &[bool], out: &mut [f64]) {
-        self.with_frames(y, |fr| self.assemble(fr, engaged, out))
+        self.with_frames(y, |fr| self.assemble(fr, engaged, out));
+        // Rayleigh damping -C v (mechanics::rayleigh), off the fast path.
+        if let Some(c) = &self.rayleigh {
+            c.add_force(y, out);
+        }
     }
 
     /// Load assembly on the frames `fr`.
