@@ -12,6 +12,7 @@ use std::fmt;
 use std::sync::Arc;
 
 pub mod builder;
+pub mod spec;
 pub mod validate;
 pub use builder::ModelBuilder;
 pub use validate::{validate, Element, ModelError};
