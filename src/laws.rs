@@ -12,7 +12,7 @@ use std::fmt;
 ///
 /// Kinematically exact: the force acts along the current spring axis, so its direction
 /// turns as the body moves (the paper's kinematic nonlinearity).
-#[inline]
+#[inline(always)]
 pub fn spring_force(p: Vector2<f64>, a: Vector2<f64>, k: f64, free_length: f64) -> Vector2<f64> {
     let d = p - a;
     let l = d.norm();
@@ -25,7 +25,7 @@ pub fn spring_force(p: Vector2<f64>, a: Vector2<f64>, k: f64, free_length: f64) 
 /// With `c = 0` or at rest (`v = 0`) the result is bit-for-bit [`spring_force`]: the
 /// dashpot term is subtracted from Hooke's `-k (l - L) / l` (and `1 / l` is computed beside
 /// that division, not after it, as both lie on the right-hand side's critical path).
-#[inline]
+#[inline(always)]
 pub fn spring_damper_force(
     p: Vector2<f64>,
     a: Vector2<f64>,
@@ -70,7 +70,7 @@ pub struct ContactSpring {
 impl ContactSpring {
     /// Normal force (N, pushing the pad off the disc) at spring length `l`, at rest
     /// (`dl/dt = 0`, e.g. for statics): the dashpot does not enter.
-    #[inline]
+    #[inline(always)]
     pub fn normal_force(&self, l: f64) -> f64 {
         let elastic = self.k * (self.free_length - l);
         match self.switch {
@@ -90,7 +90,7 @@ impl ContactSpring {
     /// Normal force at length `l` and rate `dl_dt`: `h(l - L) (k (L - l) - c dl/dt)`. With the
     /// smooth switch a fast-separating dashpot can make it briefly negative (a pull), as the
     /// smooth spring's tail already can.
-    #[inline]
+    #[inline(always)]
     pub fn normal_force_at(&self, l: f64, dl_dt: f64) -> f64 {
         let elastic = self.k * (self.free_length - l) - self.c * dl_dt;
         match self.switch {
@@ -110,7 +110,7 @@ impl ContactSpring {
     /// Normal force with the hard switch's state frozen (`engaged`), used by an integrator
     /// that locates contact changes as events and must not see the jump inside a step.
     /// For the smooth switch `engaged` is ignored. At rest: the dashpot does not enter.
-    #[inline]
+    #[inline(always)]
     pub fn normal_force_frozen(&self, l: f64, engaged: bool) -> f64 {
         match self.switch {
             Switch::Hard => {
@@ -125,7 +125,7 @@ impl ContactSpring {
     }
 
     /// [`ContactSpring::normal_force_frozen`] at rate `dl_dt` (the dashpot term included).
-    #[inline]
+    #[inline(always)]
     pub fn normal_force_frozen_at(&self, l: f64, dl_dt: f64, engaged: bool) -> f64 {
         match self.switch {
             Switch::Hard => {
@@ -191,7 +191,7 @@ pub enum Friction {
 
 impl Friction {
     /// Signed friction coefficient at sliding speed `v_rel`.
-    #[inline]
+    #[inline(always)]
     pub fn mu(&self, v_rel: f64) -> f64 {
         let s = if v_rel > 0.0 {
             1.0

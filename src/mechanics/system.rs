@@ -52,7 +52,7 @@ struct Frame {
 }
 
 impl Frame {
-    #[inline]
+    #[inline(always)]
     fn at(y: &[f64], b: usize) -> Frame {
         let o = BODY_DOF * b;
         let (s, c) = y[o + 2].sin_cos();
@@ -67,13 +67,13 @@ impl Frame {
         }
     }
     /// Body point -> (world point, lever arm from the centre).
-    #[inline]
+    #[inline(always)]
     fn point(&self, p: Vector2<f64>) -> (Vector2<f64>, Vector2<f64>) {
         let r = Vector2::new(self.c * p.x - self.s * p.y, self.s * p.x + self.c * p.y);
         (Vector2::new(self.x + r.x, self.y + r.y), r)
     }
     /// Velocity of the body point with lever arm `r`: `v + omega x r`.
-    #[inline]
+    #[inline(always)]
     fn velocity(&self, r: Vector2<f64>) -> Vector2<f64> {
         Vector2::new(self.vx - self.w * r.y, self.vy + self.w * r.x)
     }
@@ -146,7 +146,7 @@ fn add_supports_undamped(springs: &[Spring], fr: &[Frame], out: &mut [f64]) {
     }
 }
 
-#[inline]
+#[inline(always)]
 fn cross(r: Vector2<f64>, f: Vector2<f64>) -> f64 {
     r.x * f.y - r.y * f.x
 }
@@ -384,7 +384,7 @@ impl<'m> System<'m> {
     /// dy/dt at state `y` (paper eq. 4): velocities, then accelerations. Small enough to
     /// inline into an integrator's stages: only the paper-law fast path is inline, the
     /// general paths are one call away.
-    #[inline]
+    #[inline(always)]
     pub fn derivative(&self, y: &[f64], engaged: &[bool], dy: &mut [f64]) {
         let mut q = [0.0; 3 * FAST_BODIES];
         match self.path {
