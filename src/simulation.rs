@@ -149,6 +149,19 @@ impl<'m> Simulation<'m> {
     /// ([`Simulation::check_at`]), every sample under the physics rule of [`Guard`].
     pub fn run(&self, backend: Backend, obs: &mut dyn Observer) -> Result<RunStats, RunError> {
         let y0 = self.initial_state()?;
+        self.run_from(backend, &y0, obs)
+    }
+
+    /// Run on `backend` from the state `y0` (6 per body) instead of `model.initial`, for
+    /// `settings.t_end` (time counted from 0): the flow map of the autonomous model, with the
+    /// same checks, events and physics rule as [`Simulation::run`].
+    pub fn run_from(
+        &self,
+        backend: Backend,
+        y0: &[f64],
+        obs: &mut dyn Observer,
+    ) -> Result<RunStats, RunError> {
+        let y0 = y0.to_vec();
         self.check_at(backend, &y0)?;
         let mut guard = Guard::new(self.model, obs);
         let r = match backend {

@@ -1,8 +1,10 @@
 //! Analyses of runs: streaming statistics of the contact forces (the paper's mean and
 //! peak-to-peak, contact-loss fractions, the four contact states) and Table 1.
 
+pub mod bifurcation;
 pub mod compare;
 pub mod correlate;
+pub mod cycle;
 pub mod spectrum;
 pub mod stability;
 pub mod sweep;

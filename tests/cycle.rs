@@ -1,0 +1,178 @@
+//! Periodic orbits by shooting: Van der Pol's limit cycle (a reference problem with a
+//! published period), and the damped case-4 pad whose squeal cycle a long transient reaches.
+
+mod common;
+
+use nalgebra::{DMatrix, SVector};
+use squeal::analysis::cycle::{self, floquet, shoot, Flow, ShootOptions};
+use squeal::ode::{Dop853, Options, Stepper};
+
+/// Van der Pol's period at mu = 1 (Hairer, Norsett & Wanner; Strogatz quotes 6.6633).
+const VDP_PERIOD: f64 = 6.663_286_859_323_1;
+const MU: f64 = 1.0;
+
+fn vdp(y: &[f64]) -> [f64; 2] {
+    [y[1], MU * (1.0 - y[0] * y[0]) * y[1] - y[0]]
+}
+
+/// Integrate `f` from `y0` to `t` with DOP853 at `rtol`.
+fn integrate<const N: usize>(
+    f: impl Fn(&SVector<f64, N>) -> SVector<f64, N>,
+    y0: SVector<f64, N>,
+    t: f64,
+    rtol: f64,
+) -> Result<SVector<f64, N>, String> {
+    let opts = Options {
+        rtol,
+        atol: rtol,
+        ..Options::default()
+    };
+    let mut st = Dop853::new(0.0, y0, opts);
+    let mut g = |_t: f64, y: &SVector<f64, N>| f(y);
+    while st.t() < t {
+        st.step(&mut g, t).map_err(|e| format!("{e:?}"))?;
+    }
+    Ok(*st.y())
+}
+
+/// A start near the cycle and its period guess: the return time to the section v = 0
+/// through (2.1, 0), from samples of the trajectory 0.01 apart.
+fn guess(f: &mut VanDerPol) -> (Vec<f64>, f64) {
+    let y0 = vec![2.1, 0.0];
+    let samples: Vec<(f64, Vec<f64>)> = (0..=1000)
+        .map(|k| {
+            let t = 0.01 * k as f64;
+            (t, if k == 0 { y0.clone() } else { f.flow(&y0, t).unwrap() })
+        })
+        .collect();
+    let t = cycle::return_time(&samples, &y0, &vdp(&y0)).unwrap();
+    assert!((t - VDP_PERIOD).abs() < 0.5, "return time {t}");
+    (y0, t)
+}
+
+/// Van der Pol's flow; with `variational`, the monodromy from its variational equations.
+struct VanDerPol {
+    variational: bool,
+    rtol: f64,
+}
+
+impl Flow for VanDerPol {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn field(&mut self, y: &[f64]) -> Result<Vec<f64>, String> {
+        Ok(vdp(y).to_vec())
+    }
+    fn flow(&mut self, y0: &[f64], t: f64) -> Result<Vec<f64>, String> {
+        let f = |y: &SVector<f64, 2>| SVector::<f64, 2>::from(vdp(y.as_slice()));
+        let y = integrate(f, SVector::<f64, 2>::from_column_slice(y0), t, self.rtol)?;
+        Ok(y.as_slice().to_vec())
+    }
+    fn flow_with_jacobian(
+        &mut self,
+        y0: &[f64],
+        t: f64,
+    ) -> Option<Result<(Vec<f64>, DMatrix<f64>), String>> {
+        if !self.variational {
+            return None;
+        }
+        // State (x, v, Phi column-major): dPhi/dt = J(x, v) Phi.
+        let f = |z: &SVector<f64, 6>| {
+            let (x, v) = (z[0], z[1]);
+            let j = [[0.0, 1.0], [-2.0 * MU * x * v - 1.0, MU * (1.0 - x * x)]];
+            let d = vdp(&[x, v]);
+            let mut out = SVector::<f64, 6>::zeros();
+            out[0] = d[0];
+            out[1] = d[1];
+            for c in 0..2 {
+                for r in 0..2 {
+                    out[2 + 2 * c + r] = j[r][0] * z[2 + 2 * c] + j[r][1] * z[3 + 2 * c];
+                }
+            }
+            out
+        };
+        let z0 = SVector::<f64, 6>::from_column_slice(&[y0[0], y0[1], 1.0, 0.0, 0.0, 1.0]);
+        Some(integrate(f, z0, t, self.rtol).map(|z| {
+            (
+                vec![z[0], z[1]],
+                DMatrix::from_column_slice(2, 2, &z.as_slice()[2..]),
+            )
+        }))
+    }
+    fn scale(&self) -> Vec<f64> {
+        vec![1.0, 1.0]
+    }
+}
+
+#[test]
+fn van_der_pol_period_and_trivial_multiplier_by_variational_equations() {
+    let mut f = VanDerPol {
+        variational: true,
+        rtol: 1e-13,
+    };
+    // Start off the cycle (it crosses v = 0 at x = 2.0086) at the trajectory's return time.
+    let (y0, t0) = guess(&mut f);
+    let orbit = shoot(&mut f, &y0, t0, &ShootOptions::default()).unwrap();
+    let fl = floquet(&orbit.monodromy).unwrap();
+    assert!(
+        (orbit.period - VDP_PERIOD).abs() < 1e-9,
+        "period {} vs {VDP_PERIOD} ({orbit:?})",
+        orbit.period
+    );
+    assert!(fl.trivial_error < 1e-8, "trivial multiplier off by {}", fl.trivial_error);
+    // The other multiplier is exp(integral of the divergence mu (1 - x^2) over a period):
+    // the cycle attracts, and det M equals it (Liouville), so it is positive and < 1.
+    let other = fl.multipliers[1 - fl.trivial];
+    let det = orbit.monodromy.determinant();
+    assert!(fl.stable && other.im == 0.0 && other.re > 0.0 && other.re < 1e-2);
+    assert!((other.re - det).abs() < 1e-8 * det.abs().max(1e-12) + 1e-12);
+}
+
+#[test]
+fn van_der_pol_by_finite_differences_of_the_flow() {
+    let mut f = VanDerPol {
+        variational: false,
+        rtol: 1e-13,
+    };
+    let (y0, t0) = guess(&mut f);
+    let orbit = shoot(&mut f, &y0, t0, &ShootOptions::default()).unwrap();
+    let fl = floquet(&orbit.monodromy).unwrap();
+    assert!(
+        (orbit.period - VDP_PERIOD).abs() < 1e-9,
+        "period {}",
+        orbit.period
+    );
+    assert!(fl.trivial_error < 1e-8, "trivial multiplier off by {}", fl.trivial_error);
+    assert!(fl.stable);
+}
+
+#[test]
+fn a_point_is_not_a_cycle() {
+    // Started at the equilibrium (0, 0) the field vanishes: no section, a clear error.
+    let mut f = VanDerPol {
+        variational: true,
+        rtol: 1e-12,
+    };
+    let e = shoot(&mut f, &[0.0, 0.0], 6.0, &ShootOptions::default()).unwrap_err();
+    assert!(matches!(e, cycle::ShootError::Singular), "{e}");
+    // Started close to it with a wrong period, Newton falls onto the equilibrium: refused.
+    let e = shoot(&mut f, &[2.1, 0.0], 0.5 * VDP_PERIOD, &ShootOptions::default()).unwrap_err();
+    assert!(matches!(e, cycle::ShootError::Point { .. }), "{e}");
+}
+
+#[test]
+fn damped_case4_cycle() {
+    let scene = squeal::Scene::load(&common::scene_path("cycle/case4-c30.toml")).unwrap();
+    let s = squeal::simulation::scene_settings(&scene);
+    let t0 = std::time::Instant::now();
+    let c = cycle::find_cycle(&scene.model, &s, 2.0).unwrap();
+    eprintln!(
+        "period {} res {} it {} mult {:?} stats {:?} wall {:?}",
+        c.orbit.period,
+        c.orbit.residual,
+        c.orbit.iterations,
+        c.floquet,
+        c.stats,
+        t0.elapsed()
+    );
+}
