@@ -42,7 +42,14 @@ fn guess(f: &mut VanDerPol) -> (Vec<f64>, f64) {
     let samples: Vec<(f64, Vec<f64>)> = (0..=1000)
         .map(|k| {
             let t = 0.01 * k as f64;
-            (t, if k == 0 { y0.clone() } else { f.flow(&y0, t).unwrap() })
+            (
+                t,
+                if k == 0 {
+                    y0.clone()
+                } else {
+                    f.flow(&y0, t).unwrap()
+                },
+            )
         })
         .collect();
     let t = cycle::return_time(&samples, &y0, &vdp(&y0)).unwrap();
@@ -119,7 +126,11 @@ fn van_der_pol_period_and_trivial_multiplier_by_variational_equations() {
         "period {} vs {VDP_PERIOD} ({orbit:?})",
         orbit.period
     );
-    assert!(fl.trivial_error < 1e-8, "trivial multiplier off by {}", fl.trivial_error);
+    assert!(
+        fl.trivial_error < 1e-8,
+        "trivial multiplier off by {}",
+        fl.trivial_error
+    );
     // The other multiplier is exp(integral of the divergence mu (1 - x^2) over a period):
     // the cycle attracts, and det M equals it (Liouville), so it is positive and < 1.
     let other = fl.multipliers[1 - fl.trivial];
@@ -142,7 +153,11 @@ fn van_der_pol_by_finite_differences_of_the_flow() {
         "period {}",
         orbit.period
     );
-    assert!(fl.trivial_error < 1e-8, "trivial multiplier off by {}", fl.trivial_error);
+    assert!(
+        fl.trivial_error < 1e-8,
+        "trivial multiplier off by {}",
+        fl.trivial_error
+    );
     assert!(fl.stable);
 }
 
@@ -156,7 +171,13 @@ fn a_point_is_not_a_cycle() {
     let e = shoot(&mut f, &[0.0, 0.0], 6.0, &ShootOptions::default()).unwrap_err();
     assert!(matches!(e, cycle::ShootError::Singular), "{e}");
     // Started close to it with a wrong period, Newton falls onto the equilibrium: refused.
-    let e = shoot(&mut f, &[2.1, 0.0], 0.5 * VDP_PERIOD, &ShootOptions::default()).unwrap_err();
+    let e = shoot(
+        &mut f,
+        &[2.1, 0.0],
+        0.5 * VDP_PERIOD,
+        &ShootOptions::default(),
+    )
+    .unwrap_err();
     assert!(matches!(e, cycle::ShootError::Point { .. }), "{e}");
 }
 

@@ -39,7 +39,9 @@ pub enum CycleError {
         from: f64,
     },
     /// The trajectory did not come back to the section within the window.
-    #[error("no cycle: the trajectory did not return to its Poincare section within {window_s:.3e} s")]
+    #[error(
+        "no cycle: the trajectory did not return to its Poincare section within {window_s:.3e} s"
+    )]
     NoReturn { window_s: f64 },
     #[error("no bounded cycle: {0}")]
     Shoot(#[from] ShootError),
@@ -205,10 +207,15 @@ pub fn find_cycle(model: &Model, settings: &Settings, from: f64) -> Result<Cycle
         s.t_end = from;
         s.solver.output_dt = from;
         let mut last = Samples(&flow, Vec::new());
-        crate::Simulation::new(model)
-            .settings(s)
-            .run_from(crate::Backend::Ode, &y_init, &mut last)?;
-        last.1.pop().map(|x| x.1).unwrap_or_else(|| flow.reduce(&y_init))
+        crate::Simulation::new(model).settings(s).run_from(
+            crate::Backend::Ode,
+            &y_init,
+            &mut last,
+        )?;
+        last.1
+            .pop()
+            .map(|x| x.1)
+            .unwrap_or_else(|| flow.reduce(&y_init))
     } else {
         flow.reduce(&y_init)
     };
@@ -230,9 +237,11 @@ pub fn cycle_from(
     let s = flow.scale();
     let amplitude = (0..flow.dim())
         .map(|i| {
-            let (lo, hi) = samples.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, x| {
-                (a.0.min(x.1[i]), a.1.max(x.1[i]))
-            });
+            let (lo, hi) = samples
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |a, x| {
+                    (a.0.min(x.1[i]), a.1.max(x.1[i]))
+                });
             (hi - lo) / s[i]
         })
         .fold(0.0, f64::max);
@@ -243,7 +252,9 @@ pub fn cycle_from(
             from,
         });
     }
-    let f_ref = flow.field(y_ref).map_err(|e| CycleError::Shoot(ShootError::Flow(e)))?;
+    let f_ref = flow
+        .field(y_ref)
+        .map_err(|e| CycleError::Shoot(ShootError::Flow(e)))?;
     let fz: Vec<f64> = f_ref.iter().zip(&s).map(|(f, s)| f / (s * s)).collect();
     let t0 = return_time(&samples, y_ref, &fz).ok_or(CycleError::NoReturn { window_s: window })?;
     let orbit = shoot(&mut flow, y_ref, t0, &ShootOptions::default())?;

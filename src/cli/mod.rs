@@ -3,9 +3,11 @@
 //! 3 simulation failure, 4 `compare`: the backends disagree beyond the tolerance). Each command checks its arguments, calls the library and hands
 //! the results to [`crate::report`] for presentation.
 
+mod bifurcation;
 mod check;
 mod compare;
 mod correlate;
+mod cycle;
 mod merge;
 mod progress;
 mod report;
@@ -185,6 +187,37 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Find the limit cycle the scene settles into (shooting after a transient, Floquet
+    /// multipliers); writes DIR/cycle.json and DIR/cycle.csv (one period).
+    Cycle {
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// Transient before the shooting, s [default: 2].
+        #[arg(long)]
+        from: Option<f64>,
+        /// Output directory [default: out/<scene file stem>-cycle].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Also write DIR/cycle.svg: phase portraits and the forces over one period.
+        #[arg(long)]
+        plot: bool,
+    },
+    /// Bifurcation diagram over one numeric scene key: the static equilibrium and its
+    /// stability, Hopf points, the limit-cycle branches born there; writes
+    /// DIR/bifurcation.csv, DIR/bifurcation.json and DIR/bifurcation.svg.
+    Bifurcation {
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// The parameter: KEY=FROM:TO:STEP (the sweep's key syntax), e.g. friction.mu=0.1:0.5:0.01.
+        #[arg(long, value_name = "KEY=FROM:TO:STEP")]
+        param: String,
+        /// Output directory [default: out/<scene file stem>-bifurcation].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads [default: all cores].
+        #[arg(long, value_parser = clap::value_parser!(u16).range(1..))]
+        jobs: Option<u16>,
+    },
 }
 
 /// A failure of a command, with the data to say what went wrong; [`Failure::code`] maps it
@@ -248,6 +281,9 @@ pub enum Failure {
     /// A plot could not be drawn or written (exit 1).
     #[error(transparent)]
     Plot(#[from] PlotError),
+    /// `cycle`: no bounded cycle was found, and why (exit 3).
+    #[error("{}: {reason}", .path.display())]
+    NoCycle { path: PathBuf, reason: String },
     /// `compare`: the backends disagree beyond the tolerance (exit 4).
     #[error(
         "{}: the backends disagree beyond the tolerance {} (N/P0) after t = {} s: max |engine - ode| = {}",
@@ -292,7 +328,10 @@ impl Failure {
             | Failure::Shards(_)
             | Failure::Table(TableError::Scene(_))
             | Failure::Map(MapError::UnknownMetric(_)) => 2,
-            Failure::Run { .. } | Failure::Stability { .. } | Failure::Table(_) => 3,
+            Failure::Run { .. }
+            | Failure::Stability { .. }
+            | Failure::NoCycle { .. }
+            | Failure::Table(_) => 3,
         }
     }
 
@@ -421,6 +460,18 @@ fn dispatch(cmd: Command) -> Result<(), Failure> {
         ),
         Command::Check { scene } => check::check(&scene),
         Command::Correlate { scene, t_end, out } => correlate::correlate(&scene, out, t_end),
+        Command::Cycle {
+            scene,
+            from,
+            out,
+            plot,
+        } => cycle::cycle(&scene, from, out, plot),
+        Command::Bifurcation {
+            scene,
+            param,
+            out,
+            jobs,
+        } => bifurcation::bifurcation(&scene, &param, out, jobs.map(usize::from)),
     }
 }
 

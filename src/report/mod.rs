@@ -13,6 +13,8 @@
 
 pub mod animation;
 pub mod axes;
+pub mod bifurcation;
+pub mod cycle;
 pub mod figures;
 pub mod heat;
 pub mod history;

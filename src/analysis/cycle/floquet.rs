@@ -18,7 +18,14 @@ pub struct Floquet {
     pub max_nontrivial: f64,
     /// Every non-trivial multiplier strictly inside the unit circle.
     pub stable: bool,
+    /// The largest non-trivial modulus is 1 to within the accuracy of the monodromy
+    /// (NEUTRAL_FACTOR x the trivial multiplier's error, at least 1e-6): an orbit of a
+    /// conservative-like system, neither attracting nor repelling at this accuracy.
+    pub neutral: bool,
 }
+
+/// See [`Floquet::neutral`].
+pub const NEUTRAL_FACTOR: f64 = 10.0;
 
 /// The Floquet multipliers of the monodromy `m`; the error says why the eigenvalues failed.
 pub fn floquet(m: &DMatrix<f64>) -> Result<Floquet, String> {
@@ -32,8 +39,11 @@ pub fn floquet(m: &DMatrix<f64>) -> Result<Floquet, String> {
         .filter(|&i| i != trivial)
         .map(|i| mu[i].norm())
         .fold(0.0, f64::max);
+    let trivial_error = (mu[trivial] - one).norm();
+    let neutral = (max_nontrivial - 1.0).abs() <= (NEUTRAL_FACTOR * trivial_error).max(1e-6);
     Ok(Floquet {
-        trivial_error: (mu[trivial] - one).norm(),
+        neutral,
+        trivial_error,
         trivial,
         max_nontrivial,
         stable: max_nontrivial < 1.0,

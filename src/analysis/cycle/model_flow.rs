@@ -78,7 +78,10 @@ impl ModelFlow {
         let mut scale = vec![0.0; 2 * n];
         for (i, &(b, k)) in coords.iter().enumerate() {
             let size = if k == 2 {
-                l / model.bodies[b].half_width.max(model.bodies[b].half_height).max(1e-3)
+                l / model.bodies[b]
+                    .half_width
+                    .max(model.bodies[b].half_height)
+                    .max(1e-3)
             } else {
                 l
             };

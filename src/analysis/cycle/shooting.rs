@@ -76,7 +76,9 @@ pub enum ShootError {
         iterations: usize,
     },
     /// Newton converged to an equilibrium (a fixed point of the flow), not an orbit.
-    #[error("the shooting converged to an equilibrium, not a cycle (|f| T = {motion:.1e} of the scale)")]
+    #[error(
+        "the shooting converged to an equilibrium, not a cycle (|f| T = {motion:.1e} of the scale)"
+    )]
     Point { motion: f64 },
     /// The Newton matrix is singular (e.g. the orbit is an equilibrium).
     #[error("the shooting matrix is singular (is the orbit a point, or a multiplier 1 double?)")]
@@ -122,7 +124,10 @@ const POINT_MOTION: f64 = 1e-6;
 const LINE_SEARCH: usize = 12;
 
 fn max_scaled(r: &[f64], s: &[f64]) -> f64 {
-    r.iter().zip(s).map(|(a, b)| (a / b).abs()).fold(0.0, f64::max)
+    r.iter()
+        .zip(s)
+        .map(|(a, b)| (a / b).abs())
+        .fold(0.0, f64::max)
 }
 
 /// The periodic orbit through the section at `y_ref` (normal to f(y_ref)), by Newton from
@@ -153,7 +158,11 @@ pub fn shoot(
         if res < opt.tol {
             // A fixed point of the flow is a solution too: refuse it.
             let f0 = flow.field(&y).map_err(ShootError::Flow)?;
-            let moves = f0.iter().zip(&s).map(|(f, s)| (f * t / s).abs()).fold(0.0, f64::max);
+            let moves = f0
+                .iter()
+                .zip(&s)
+                .map(|(f, s)| (f * t / s).abs())
+                .fold(0.0, f64::max);
             if moves < POINT_MOTION {
                 return Err(ShootError::Point { motion: moves });
             }
@@ -228,7 +237,13 @@ pub fn shoot(
 /// direction) in sampled states `(t, y)` starting at `y_ref`, by linear interpolation between
 /// the samples that bracket it; `None` when the samples never return.
 pub fn return_time(samples: &[(f64, Vec<f64>)], y_ref: &[f64], f_ref: &[f64]) -> Option<f64> {
-    let side = |y: &[f64]| -> f64 { y.iter().zip(y_ref).zip(f_ref).map(|((a, b), f)| (a - b) * f).sum() };
+    let side = |y: &[f64]| -> f64 {
+        y.iter()
+            .zip(y_ref)
+            .zip(f_ref)
+            .map(|((a, b), f)| (a - b) * f)
+            .sum()
+    };
     // Skip the start: wait until the trajectory has left to the negative side.
     let mut armed = false;
     let mut prev: Option<(f64, f64)> = None;
