@@ -1,11 +1,77 @@
-//! `squeal bifurcation SCENE --param KEY=FROM:TO:STEP`: placeholder.
-use super::Failure;
+//! `squeal bifurcation SCENE --param KEY=FROM:TO:STEP [--out DIR] [--jobs N]`: the
+//! equilibrium and its stability over the parameter, Hopf points and the cycle branches born
+//! there; writes bifurcation.csv, bifurcation.json and bifurcation.svg.
+
+use super::{default_out, read_scene, Failure, OutDir};
+use crate::analysis::bifurcation::{self, Problem};
+use crate::analysis::sweep::parse_values;
+use crate::output::write_atomic;
+use crate::report::bifurcation::{csv, figure, BifurcationReport};
+use crate::scene::Scene;
 use std::path::{Path, PathBuf};
+
 pub(super) fn bifurcation(
-    _p: &Path,
-    _param: &str,
-    _out: Option<PathBuf>,
-    _jobs: Option<usize>,
+    path: &Path,
+    param: &str,
+    out: Option<PathBuf>,
+    jobs: Option<usize>,
 ) -> Result<(), Failure> {
+    let arg = || format!("--param `{param}`");
+    let (key, range) = param
+        .split_once('=')
+        .ok_or_else(|| Failure::argument(arg(), "expected KEY=FROM:TO:STEP"))?;
+    let key = key.trim();
+    if key.is_empty() {
+        return Err(Failure::argument(arg(), "empty key"));
+    }
+    let values = parse_values(range).map_err(|e| Failure::argument(key, e))?;
+    if values.is_empty() {
+        return Err(Failure::argument(key, format!("`{range}`: an empty range")));
+    }
+    let src = read_scene(path)?;
+    let base = Scene::parse(&src, path)?;
+    // An unknown key or a bad value fails here, naming the key (exit 2).
+    Scene::parse_with(&src, path, &[(key.to_string(), values[0])])?;
+    let problem = Problem {
+        src,
+        path: path.to_path_buf(),
+        key: key.to_string(),
+        values,
+    };
+    let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let t0 = std::time::Instant::now();
+    let d = bifurcation::diagram(&problem, jobs).map_err(|e| Failure::argument("--jobs", e))?;
+    let wall = t0.elapsed().as_secs_f64();
+    let dir = OutDir::create(&out.unwrap_or_else(|| default_out(path, "-bifurcation")))?;
+    let report = BifurcationReport::new(&base.name, &problem, &d);
+    write_atomic(&dir.file("bifurcation.csv"), csv(&base.model, &d).as_bytes())
+        .map_err(Failure::write(&dir.dest("bifurcation.csv")))?;
+    write_atomic(&dir.file("bifurcation.json"), report.to_json().as_bytes())
+        .map_err(Failure::write(&dir.dest("bifurcation.json")))?;
+    let title = format!("{}: bifurcation diagram over {key}", base.name);
+    figure(&dir.file("bifurcation.svg"), &title, &report, &d)?;
+    let shown = dir.path().to_path_buf();
+    dir.commit()?;
+    println!(
+        "{}: {} grid points of {key}, {} Hopf point(s), {} fold(s), in {wall:.2} s on {jobs} thread(s)",
+        base.name,
+        problem.values.len(),
+        report.hopf_points.len(),
+        report.folds.len()
+    );
+    for (k, h) in report.hopf_points.iter().enumerate() {
+        println!(
+            "  Hopf {}: {key} = {} ({} Hz, {}, unstable for {} {key})",
+            k + 1,
+            crate::text::num(h.param, 10),
+            crate::text::num(h.frequency_hz, 6),
+            h.criticality,
+            h.unstable_for
+        );
+    }
+    for b in report.branches.iter().skip(1) {
+        println!("  cycle branch {}: {} points; ends: {}", b.index, b.points, b.end);
+    }
+    println!("wrote {}", shown.display());
     Ok(())
 }
