@@ -181,19 +181,139 @@ fn a_point_is_not_a_cycle() {
     assert!(matches!(e, cycle::ShootError::Point { .. }), "{e}");
 }
 
+/// Range (max - min) of each contact force over the samples with t >= `from`.
+struct Window {
+    from: f64,
+    min: Vec<f64>,
+    max: Vec<f64>,
+}
+
+impl squeal::Observer for Window {
+    fn sample(&mut self, t: f64, _: &[f64], f: &[f64]) -> std::io::Result<()> {
+        if t >= self.from {
+            for (j, v) in f.iter().enumerate() {
+                self.min[j] = self.min[j].min(*v);
+                self.max[j] = self.max[j].max(*v);
+            }
+        }
+        Ok(())
+    }
+}
+
 #[test]
-fn damped_case4_cycle() {
+fn a_long_transient_settles_to_the_cycle_amplitude() {
     let scene = squeal::Scene::load(&common::scene_path("cycle/case4-c30.toml")).unwrap();
     let s = squeal::simulation::scene_settings(&scene);
-    let t0 = std::time::Instant::now();
-    let c = cycle::find_cycle(&scene.model, &s, 2.0).unwrap();
-    eprintln!(
-        "period {} res {} it {} mult {:?} stats {:?} wall {:?}",
-        c.orbit.period,
-        c.orbit.residual,
-        c.orbit.iterations,
-        c.floquet,
-        c.stats,
-        t0.elapsed()
+    // The cycle from a 1.5 s transient, then a 4 s run from the start, its last 50 periods.
+    let c = cycle::find_cycle(&scene.model, &s, 1.5).unwrap();
+    assert!(c.floquet.stable, "{:?}", c.floquet);
+    assert!(c.floquet.trivial_error < 1e-5, "{:?}", c.floquet);
+    let t_end = 4.0;
+    let mut long = s.clone();
+    long.t_end = t_end;
+    let nc = scene.model.contacts.len();
+    let mut w = Window {
+        from: t_end - 50.0 * c.orbit.period,
+        min: vec![f64::INFINITY; nc],
+        max: vec![f64::NEG_INFINITY; nc],
+    };
+    squeal::Simulation::new(&scene.model)
+        .settings(long)
+        .run(squeal::Backend::Ode, &mut w)
+        .unwrap();
+    for (j, (name, st)) in c.stats.contacts.iter().enumerate() {
+        let pp = w.max[j] - w.min[j];
+        assert!(
+            (pp - st.pp).abs() < 1e-3 * st.pp,
+            "{name}: transient pp {pp} vs cycle pp {}",
+            st.pp
+        );
+        assert!((w.min[j] - st.min).abs() < 1e-3 * st.pp, "{name} min");
+    }
+}
+
+const BIN: &str = env!("CARGO_BIN_EXE_squeal");
+
+#[test]
+fn the_cycle_command_writes_json_and_one_period_of_csv() {
+    let scene = common::scene_path("cycle/case4-c30.toml");
+    let dir = std::env::temp_dir().join(format!("squeal-cycle-{}", std::process::id()));
+    let o = std::process::Command::new(BIN)
+        .args([
+            "cycle",
+            scene.to_str().unwrap(),
+            "--out",
+            dir.to_str().unwrap(),
+            "--plot",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("cycle.json")).unwrap()).unwrap();
+    for key in [
+        "period_s",
+        "frequency_hz",
+        "floquet_multipliers",
+        "stable",
+        "contacts",
+        "contact_states",
+        "stick_fraction",
+        "start_state",
+    ] {
+        assert!(json.get(key).is_some(), "cycle.json lacks {key}");
+    }
+    let period = json["period_s"].as_f64().unwrap();
+    assert!((json["frequency_hz"].as_f64().unwrap() * period - 1.0).abs() < 1e-12);
+    assert_eq!(json["stable"], true);
+    assert_eq!(json["floquet_multipliers"].as_array().unwrap().len(), 6);
+    assert_eq!(json["contacts"]["leading"]["in_contact"], 1.0);
+    assert_eq!(json["start_state"].as_array().unwrap().len(), 6);
+    let csv = std::fs::read_to_string(dir.join("cycle.csv")).unwrap();
+    let scene_model = squeal::Scene::load(&scene).unwrap().model;
+    assert_eq!(csv.lines().next().unwrap(), scene_model.columns().join(","));
+    // Rows at the output step 1 us from 0 to just below one period.
+    let last: f64 = csv
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(
+        last < period && last > period - 1.01e-6,
+        "{last} vs {period}"
     );
+    assert!(std::fs::read_to_string(dir.join("cycle.svg"))
+        .unwrap()
+        .starts_with("<svg"));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn no_cycle_exits_3_and_says_why() {
+    // Contact damping of 100 N s/m makes the equilibrium stable: the transient decays.
+    let scene = common::scene_path("damping/case4-contact-damped.toml");
+    let dir = std::env::temp_dir().join(format!("squeal-nocycle-{}", std::process::id()));
+    let o = std::process::Command::new(BIN)
+        .args([
+            "cycle",
+            scene.to_str().unwrap(),
+            "--out",
+            dir.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    assert!(err.contains("cycle"), "{err}");
+    assert!(!dir.join("cycle.json").exists());
+    let o = std::process::Command::new(BIN)
+        .args(["cycle", scene.to_str().unwrap(), "--from=-1"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--from"));
 }

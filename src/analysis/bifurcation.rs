@@ -46,7 +46,11 @@ impl Problem {
     /// Lowest and highest grid values.
     pub fn bounds(&self) -> (f64, f64) {
         let lo = self.values.iter().copied().fold(f64::INFINITY, f64::min);
-        let hi = self.values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let hi = self
+            .values
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max);
         (lo, hi)
     }
 }
@@ -58,7 +62,10 @@ pub fn scene_value(src: &str, key: &str) -> Option<f64> {
     let mut cur = toml::Value::Table(table);
     for part in key.split('.') {
         let (name, idx) = match part.find('[') {
-            Some(o) => (&part[..o], part[o + 1..].trim_end_matches(']').parse::<usize>().ok()),
+            Some(o) => (
+                &part[..o],
+                part[o + 1..].trim_end_matches(']').parse::<usize>().ok(),
+            ),
             None => (part, None),
         };
         cur = cur.get(name)?.clone();
@@ -123,7 +130,11 @@ pub fn locate_hopf(
         return None;
     }
     // lo: stable end, hi: unstable end.
-    let (mut lo, mut hi) = if sa { (a.param, b.param) } else { (b.param, a.param) };
+    let (mut lo, mut hi) = if sa {
+        (a.param, b.param)
+    } else {
+        (b.param, a.param)
+    };
     let mut hi_an = if sa { b } else { a }.analysis.clone().ok()?;
     let tol = HOPF_TOLERANCE * lo.abs().max(hi.abs()).max(1.0);
     while (hi - lo).abs() > tol {
@@ -173,13 +184,17 @@ pub fn diagram(problem: &Problem, jobs: usize) -> Result<Diagram, String> {
     pool.install(|| {
         let mut grid = problem.values.clone();
         grid.sort_by(f64::total_cmp);
-        let equilibria: Vec<EquilibriumPoint> =
-            grid.par_iter().map(|&p| equilibrium_at(problem, p)).collect();
+        let equilibria: Vec<EquilibriumPoint> = grid
+            .par_iter()
+            .map(|&p| equilibrium_at(problem, p))
+            .collect();
         let pairs: Vec<usize> = (1..equilibria.len())
-            .filter(|&i| match (equilibria[i - 1].stable(), equilibria[i].stable()) {
-                (Some(a), Some(b)) => a != b,
-                _ => false,
-            })
+            .filter(
+                |&i| match (equilibria[i - 1].stable(), equilibria[i].stable()) {
+                    (Some(a), Some(b)) => a != b,
+                    _ => false,
+                },
+            )
             .collect();
         let located: Vec<(usize, Option<(Hopf, Analysis)>)> = pairs
             .par_iter()

@@ -23,7 +23,11 @@ pub const DEFAULT_FROM: f64 = 2.0;
 /// Output samples per period for the period statistics (when not written to a CSV).
 pub const STAT_SAMPLES: usize = 2000;
 /// Below this scaled amplitude (of P0/k) the transient is taken to have decayed to a point.
-pub const MIN_AMPLITUDE: f64 = 1e-6;
+pub const MIN_AMPLITUDE: f64 = 1e-4;
+
+/// Restarts of a stalled shooting, each RETRY_PERIODS periods further along the trajectory.
+pub const RETRIES: usize = 8;
+pub const RETRY_PERIODS: f64 = 100.0;
 
 /// Why no bounded cycle was found.
 #[derive(Debug, thiserror::Error)]
@@ -157,6 +161,9 @@ pub struct Cycle {
     pub floquet: Floquet,
     /// The start state on the section, full (6 per body).
     pub start: Vec<f64>,
+    /// Time of the section's reference state from the run's start, s: the transient plus
+    /// any periods followed after a stalled Newton.
+    pub from: f64,
     pub stats: PeriodStats,
 }
 
@@ -257,10 +264,33 @@ pub fn cycle_from(
         .map_err(|e| CycleError::Shoot(ShootError::Flow(e)))?;
     let fz: Vec<f64> = f_ref.iter().zip(&s).map(|(f, s)| f / (s * s)).collect();
     let t0 = return_time(&samples, y_ref, &fz).ok_or(CycleError::NoReturn { window_s: window })?;
-    let orbit = shoot(&mut flow, y_ref, t0, &ShootOptions::default())?;
+    // Newton from a state still far from the cycle can stall short of the tolerance (or
+    // slide onto the unstable equilibrium, also a fixed point of the flow): then
+    // the trajectory is followed RETRY_PERIODS more periods (nearer an attracting cycle)
+    // and the shooting restarted there, at most RETRIES times.
+    let mut y_ref = y_ref.to_vec();
+    let mut extra = 0.0;
+    let mut attempt = 0;
+    let orbit = loop {
+        match shoot(&mut flow, &y_ref, t0, &ShootOptions::default()) {
+            Ok(o) => break o,
+            Err(ShootError::NoConvergence { .. } | ShootError::Point { .. })
+                if attempt < RETRIES =>
+            {
+                let dt = RETRY_PERIODS * t0;
+                y_ref = flow
+                    .flow(&y_ref, dt)
+                    .map_err(|e| CycleError::Shoot(ShootError::Flow(e)))?;
+                extra += dt;
+                attempt += 1;
+            }
+            Err(e) => return Err(e.into()),
+        }
+    };
     let fl = floquet(&orbit.monodromy).map_err(CycleError::Floquet)?;
     let stats = period_stats(&flow, &orbit)?;
     Ok(Cycle {
+        from: from + extra,
         start: flow.full(&orbit.y0),
         orbit,
         floquet: fl,

@@ -44,8 +44,11 @@ pub(super) fn bifurcation(
     let wall = t0.elapsed().as_secs_f64();
     let dir = OutDir::create(&out.unwrap_or_else(|| default_out(path, "-bifurcation")))?;
     let report = BifurcationReport::new(&base.name, &problem, &d);
-    write_atomic(&dir.file("bifurcation.csv"), csv(&base.model, &d).as_bytes())
-        .map_err(Failure::write(&dir.dest("bifurcation.csv")))?;
+    write_atomic(
+        &dir.file("bifurcation.csv"),
+        csv(&base.model, &d).as_bytes(),
+    )
+    .map_err(Failure::write(&dir.dest("bifurcation.csv")))?;
     write_atomic(&dir.file("bifurcation.json"), report.to_json().as_bytes())
         .map_err(Failure::write(&dir.dest("bifurcation.json")))?;
     let title = format!("{}: bifurcation diagram over {key}", base.name);
@@ -70,7 +73,10 @@ pub(super) fn bifurcation(
         );
     }
     for b in report.branches.iter().skip(1) {
-        println!("  cycle branch {}: {} points; ends: {}", b.index, b.points, b.end);
+        println!(
+            "  cycle branch {}: {} points; ends: {}",
+            b.index, b.points, b.end
+        );
     }
     println!("wrote {}", shown.display());
     Ok(())

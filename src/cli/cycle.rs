@@ -69,7 +69,7 @@ pub(super) fn cycle(
         .map_err(Failure::run(path))?;
     }
     csv.commit().map_err(Failure::write(&shown))?;
-    let report = CycleReport::new(&scene, &c, from);
+    let report = CycleReport::new(&scene, &c);
     write_atomic(&dir.file("cycle.json"), report.to_json().as_bytes())
         .map_err(Failure::write(&dir.dest("cycle.json")))?;
     if plot {
@@ -85,8 +85,9 @@ pub(super) fn cycle(
     let shown_dir = dir.path().to_path_buf();
     dir.commit()?;
     println!(
-        "{}: limit cycle after {from} s: period {} s ({} Hz), {} (largest non-trivial Floquet multiplier {}), found in {wall:.2} s",
+        "{}: limit cycle after {} s: period {} s ({} Hz), {} (largest non-trivial Floquet multiplier {}), found in {wall:.2} s",
         scene.name,
+        crate::text::num(c.from, 6),
         crate::text::num(period, 8),
         crate::text::num(1.0 / period, 8),
         match (c.floquet.stable, c.floquet.neutral) {

@@ -6,7 +6,9 @@ use crate::analysis::bifurcation::{Diagram, Hopf, Problem};
 use crate::analysis::cycle::STICK_TOLERANCE;
 use crate::analysis::IN_CONTACT_THRESHOLD;
 use crate::model::Model;
-use crate::report::plot::{e2s, keyed, legend, range, render, PlotError, Style, FAMILY, LEGEND_WIDTH, PALETTE};
+use crate::report::plot::{
+    e2s, keyed, legend, range, render, PlotError, Style, FAMILY, LEGEND_WIDTH, PALETTE,
+};
 use crate::text::num;
 use plotters::prelude::*;
 use serde::Serialize;
@@ -31,7 +33,11 @@ pub fn columns(model: &Model) -> Vec<String> {
     .map(String::from)
     .to_vec();
     for (b, k) in crate::mechanics::statics::free_coords(model) {
-        c.push(format!("pp.{}.{}", model.bodies[b].name, ["x", "y", "theta"][k]));
+        c.push(format!(
+            "pp.{}.{}",
+            model.bodies[b].name,
+            ["x", "y", "theta"][k]
+        ));
     }
     for ct in &model.contacts {
         c.push(format!("pp.{}", ct.name));
@@ -177,11 +183,19 @@ impl BifurcationReport {
             points: d.equilibria.len(),
             param_from: ok.first().copied(),
             param_to: ok.last().copied(),
-            stable_points: d.equilibria.iter().filter(|e| e.stable() == Some(true)).count(),
+            stable_points: d
+                .equilibria
+                .iter()
+                .filter(|e| e.stable() == Some(true))
+                .count(),
             end: if ok.len() == d.equilibria.len() {
                 "followed over the whole grid".into()
             } else {
-                format!("{} of {} grid points have no equilibrium analysis", d.equilibria.len() - ok.len(), d.equilibria.len())
+                format!(
+                    "{} of {} grid points have no equilibrium analysis",
+                    d.equilibria.len() - ok.len(),
+                    d.equilibria.len()
+                )
             },
         }];
         let mut folds = Vec::new();
@@ -237,12 +251,17 @@ fn amplitude(p: &crate::analysis::bifurcation::CyclePoint) -> Option<f64> {
 }
 
 /// bifurcation.svg: amplitude (largest contact-force peak to peak) against the parameter.
-pub fn figure(path: &Path, title: &str, r: &BifurcationReport, d: &Diagram) -> Result<(), PlotError> {
-    let xs = d
-        .equilibria
-        .iter()
-        .map(|e| e.param)
-        .chain(d.cycles.iter().flat_map(|b| b.points.iter().map(|p| p.param)));
+pub fn figure(
+    path: &Path,
+    title: &str,
+    r: &BifurcationReport,
+    d: &Diagram,
+) -> Result<(), PlotError> {
+    let xs = d.equilibria.iter().map(|e| e.param).chain(
+        d.cycles
+            .iter()
+            .flat_map(|b| b.points.iter().map(|p| p.param)),
+    );
     let xr = range(xs);
     let yr = range(
         d.cycles
@@ -251,12 +270,48 @@ pub fn figure(path: &Path, title: &str, r: &BifurcationReport, d: &Diagram) -> R
             .chain([0.0]),
     );
     let entries = vec![
-        ("equilibrium".to_string(), Style { colour: PALETTE[6], dash: None }),
-        ("cycles".to_string(), Style { colour: PALETTE[0], dash: None }),
-        ("stable: solid".to_string(), Style { colour: PALETTE[6], dash: None }),
-        ("unstable: dashed".to_string(), Style { colour: PALETTE[6], dash: Some((6, 4)) }),
-        ("Hopf point".to_string(), Style { colour: PALETTE[1], dash: None }),
-        ("scene's value".to_string(), Style { colour: RGBColor(150, 150, 150), dash: None }),
+        (
+            "equilibrium".to_string(),
+            Style {
+                colour: PALETTE[6],
+                dash: None,
+            },
+        ),
+        (
+            "cycles".to_string(),
+            Style {
+                colour: PALETTE[0],
+                dash: None,
+            },
+        ),
+        (
+            "stable: solid".to_string(),
+            Style {
+                colour: PALETTE[6],
+                dash: None,
+            },
+        ),
+        (
+            "unstable: dashed".to_string(),
+            Style {
+                colour: PALETTE[6],
+                dash: Some((6, 4)),
+            },
+        ),
+        (
+            "Hopf point".to_string(),
+            Style {
+                colour: PALETTE[1],
+                dash: None,
+            },
+        ),
+        (
+            "scene's value".to_string(),
+            Style {
+                colour: RGBColor(150, 150, 150),
+                dash: None,
+            },
+        ),
     ];
     render(path, (1000 + LEGEND_WIDTH + 40, 560), |root| {
         let root = root.titled(title, (FAMILY, 20)).map_err(e2s)?;
@@ -276,16 +331,19 @@ pub fn figure(path: &Path, title: &str, r: &BifurcationReport, d: &Diagram) -> R
             .light_line_style(WHITE.mix(0.0))
             .draw()
             .map_err(e2s)?;
-        let mut seg = |a: (f64, f64), b: (f64, f64), stable: bool, c: RGBColor| -> Result<(), String> {
-            if stable {
-                chart.draw_series(LineSeries::new(vec![a, b], c.stroke_width(2))).map_err(e2s)?;
-            } else {
-                chart
-                    .draw_series(DashedLineSeries::new(vec![a, b], 6, 4, c.stroke_width(2)))
-                    .map_err(e2s)?;
-            }
-            Ok(())
-        };
+        let mut seg =
+            |a: (f64, f64), b: (f64, f64), stable: bool, c: RGBColor| -> Result<(), String> {
+                if stable {
+                    chart
+                        .draw_series(LineSeries::new(vec![a, b], c.stroke_width(2)))
+                        .map_err(e2s)?;
+                } else {
+                    chart
+                        .draw_series(DashedLineSeries::new(vec![a, b], 6, 4, c.stroke_width(2)))
+                        .map_err(e2s)?;
+                }
+                Ok(())
+            };
         for w in d.equilibria.windows(2) {
             if let (Some(a), Some(b)) = (w[0].stable(), w[1].stable()) {
                 seg((w[0].param, 0.0), (w[1].param, 0.0), a && b, PALETTE[6])?;
@@ -295,21 +353,37 @@ pub fn figure(path: &Path, title: &str, r: &BifurcationReport, d: &Diagram) -> R
             let col = PALETTE[k % 6];
             for w in b.points.windows(2) {
                 if let (Some(ya), Some(yb)) = (amplitude(&w[0]), amplitude(&w[1])) {
-                    seg((w[0].param, ya), (w[1].param, yb), w[0].stable && w[1].stable, col)?;
+                    seg(
+                        (w[0].param, ya),
+                        (w[1].param, yb),
+                        w[0].stable && w[1].stable,
+                        col,
+                    )?;
                 }
             }
         }
         if let Some(v) = r.scene_value.filter(|v| *v >= xr.0 && *v <= xr.1) {
             chart
-                .draw_series(LineSeries::new(vec![(v, yr.0), (v, yr.1)], RGBColor(150, 150, 150).stroke_width(1)))
+                .draw_series(LineSeries::new(
+                    vec![(v, yr.0), (v, yr.1)],
+                    RGBColor(150, 150, 150).stroke_width(1),
+                ))
                 .map_err(e2s)?;
         }
         chart
-            .draw_series(r.hopf_points.iter().map(|h| Circle::new((h.param, 0.0), 5, PALETTE[1].filled())))
+            .draw_series(
+                r.hopf_points
+                    .iter()
+                    .map(|h| Circle::new((h.param, 0.0), 5, PALETTE[1].filled())),
+            )
             .map_err(e2s)?;
         chart
             .draw_series(r.hopf_points.iter().map(|h| {
-                Text::new(format!("Hopf {} Hz", num(h.frequency_hz, 5)), (h.param, 0.0), (FAMILY, 12))
+                Text::new(
+                    format!("Hopf {} Hz", num(h.frequency_hz, 5)),
+                    (h.param, 0.0),
+                    (FAMILY, 12),
+                )
             }))
             .map_err(e2s)?;
         legend(&strip, &entries)

@@ -15,7 +15,8 @@ use std::path::Path;
 /// How the orbit was found (section, tolerances, accuracy).
 #[derive(Clone, Debug, Serialize)]
 pub struct Shooting {
-    /// The transient before the shooting, s.
+    /// Time of the section's reference state, s: the transient (--from) plus any periods
+    /// followed after a stalled Newton.
     pub from_s: f64,
     pub section: &'static str,
     /// Final residual |phi(y0, T) - y0| relative to each component's scale (max norm).
@@ -61,7 +62,7 @@ pub struct CycleReport {
 
 impl CycleReport {
     /// The report of `c`, found after a transient of `from` s.
-    pub fn new(scene: &Scene, c: &Cycle, from: f64) -> CycleReport {
+    pub fn new(scene: &Scene, c: &Cycle) -> CycleReport {
         let m = &scene.model;
         let cols = m.columns();
         CycleReport {
@@ -82,7 +83,7 @@ impl CycleReport {
             start_columns: cols[1..=m.state_len()].to_vec(),
             start_state: c.start.clone(),
             shooting: Shooting {
-                from_s: from,
+                from_s: c.from,
                 section: "the hyperplane through the state reached at t = from_s, normal to \
                           the (scaled) vector field there",
                 residual: c.orbit.residual,

@@ -28,6 +28,8 @@ pub const TOL: f64 = 1e-8;
 pub const FD_STEP: f64 = 1e-5;
 const MAX_CHORD: usize = 12;
 const MAX_NEWTON: usize = 20;
+/// See [`CycleBranch::param_resolution`]: ten parameter difference steps.
+pub const RESOLUTION: f64 = 10.0 * FD_STEP;
 /// Samples per period of each point's statistics.
 const SAMPLES: usize = 1000;
 
@@ -58,6 +60,10 @@ pub struct Fold {
 #[derive(Clone, Debug)]
 pub struct CycleBranch {
     pub hopf_param: f64,
+    /// Parameter differences below this are not resolved by the continuation
+    /// ([`RESOLUTION`] times the parameter scale): folds and the branch direction are
+    /// only read from larger excursions.
+    pub param_resolution: f64,
     pub points: Vec<CyclePoint>,
     pub folds: Vec<Fold>,
     pub end: String,
@@ -67,7 +73,7 @@ impl CycleBranch {
     /// From the branch direction: the first point off the Hopf parameter on the
     /// equilibrium's unstable side makes it supercritical, on the stable side subcritical.
     pub fn criticality(&self, h: &Hopf) -> &'static str {
-        let tol = 1e3 * h.param_tolerance.max(1e-12);
+        let tol = self.param_resolution.max(1e3 * h.param_tolerance);
         for p in &self.points {
             let d = p.param - h.param;
             if d.abs() > tol {
@@ -209,6 +215,7 @@ fn pad(g: &[f64]) -> Vec<f64> {
 pub fn from_hopf(problem: &Problem, h: &Hopf, an: &Analysis) -> CycleBranch {
     let mut branch = CycleBranch {
         hopf_param: h.param,
+        param_resolution: 0.0,
         points: Vec::new(),
         folds: Vec::new(),
         end: String::new(),
@@ -227,7 +234,12 @@ fn follow(problem: &Problem, h: &Hopf, an: &Analysis, br: &mut CycleBranch) -> R
         .unwrap_or_else(|_| an.clone());
     let base = equilibrium_state(&model, &eq);
     let omega = 2.0 * std::f64::consts::PI * h.frequency_hz;
-    let template = ModelFlow::new(model.clone(), crate::settings::Settings::default(), &base, omega);
+    let template = ModelFlow::new(
+        model.clone(),
+        crate::settings::Settings::default(),
+        &base,
+        omega,
+    );
     let n = template.dim();
     let nq = n / 2;
     let (lo, hi) = problem.bounds();
@@ -245,6 +257,9 @@ fn follow(problem: &Problem, h: &Hopf, an: &Analysis, br: &mut CycleBranch) -> R
         p_s: (hi - lo).max(h.param.abs() * 1e-3).max(1e-12),
         omega,
     };
+    br.param_resolution = RESOLUTION * c.p_s;
+    // Parameter of the last turning candidate and the direction before it.
+    let mut turn: Option<(usize, f64)> = None;
     let mode = eq
         .modes
         .iter()
@@ -337,12 +352,18 @@ fn follow(problem: &Problem, h: &Hopf, an: &Analysis, br: &mut CycleBranch) -> R
                 ok = true;
                 break;
             }
-            why = format!("the corrector did not converge (residual {:.2e})", max_abs(&r));
+            why = format!(
+                "the corrector did not converge (residual {:.2e})",
+                max_abs(&r)
+            );
         }
         if !ok {
             ds *= 0.5;
             if ds < DS_MIN {
-                br.end = format!("{why} at step ds = {ds:.1e} after param = {}", x[n + 1] * c.p_s);
+                br.end = format!(
+                    "{why} at step ds = {ds:.1e} after param = {}",
+                    x[n + 1] * c.p_s
+                );
                 return Ok(());
             }
             continue;
@@ -362,18 +383,32 @@ fn follow(problem: &Problem, h: &Hopf, an: &Analysis, br: &mut CycleBranch) -> R
         })?;
         tn /= tn.norm();
         let point = c.record(&xn, &mn)?;
+        // A fold: the parameter turns, by more than the resolution on both sides.
         if tn[n + 1] * t[n + 1] < 0.0 {
-            br.folds.push(Fold {
-                param: point.param,
-                period_s: point.period,
-                index: br.points.len(),
-            });
+            let prev = br.points.last().map_or(point.param, |q| q.param);
+            turn = Some((br.points.len(), prev));
+        }
+        if let Some((i, at)) = turn {
+            let before = br.points[..i]
+                .iter()
+                .map(|q| (q.param - at).abs())
+                .fold(0.0, f64::max);
+            if (point.param - at).abs() > br.param_resolution && before > br.param_resolution {
+                let q = &br.points[i - 1];
+                br.folds.push(Fold {
+                    param: q.param,
+                    period_s: q.period,
+                    index: i - 1,
+                });
+                turn = None;
+            }
         }
         let p = point.param;
-        let small = point
-            .stats
-            .as_ref()
-            .is_some_and(|s| s.contacts.iter().all(|(_, c)| c.pp < 1e-3 * FIRST_AMPLITUDE));
+        let small = point.stats.as_ref().is_some_and(|s| {
+            s.contacts
+                .iter()
+                .all(|(_, c)| c.pp < 1e-3 * FIRST_AMPLITUDE)
+        });
         br.points.push(point);
         (x, j, g, t) = (xn, jn, gn, tn);
         ds = (ds * 1.5).min(DS_MAX);
@@ -382,11 +417,17 @@ fn follow(problem: &Problem, h: &Hopf, an: &Analysis, br: &mut CycleBranch) -> R
             return Ok(());
         }
         if small {
-            br.end = format!("the cycle shrinks back to the equilibrium at {} = {p}", problem.key);
+            br.end = format!(
+                "the cycle shrinks back to the equilibrium at {} = {p}",
+                problem.key
+            );
             return Ok(());
         }
         if x[n] > 10.0 {
-            br.end = format!("the period grew past 10 Hopf periods at {} = {p}", problem.key);
+            br.end = format!(
+                "the period grew past 10 Hopf periods at {} = {p}",
+                problem.key
+            );
             return Ok(());
         }
     }

@@ -69,7 +69,7 @@ pub enum ShootError {
     #[error("{0}")]
     Flow(String),
     /// Newton did not bring the residual below the tolerance.
-    #[error("the shooting did not converge: residual {residual:.3e} (tolerance {tol:.1e}) after {iterations} Newton iterations")]
+    #[error("the shooting did not converge: residual {residual:.3e} (tolerance {tol:.1e}, relative to the orbit's size) after {iterations} Newton iterations")]
     NoConvergence {
         residual: f64,
         tol: f64,
@@ -150,19 +150,23 @@ pub fn shoot(
     g.iter_mut().for_each(|v| *v /= gn);
     let (mut y, mut t) = (y_ref.to_vec(), t_guess);
     let mut last = f64::INFINITY;
+    let mut last_tol = opt.tol;
     for it in 0..opt.max_iter {
         let (end, m) = monodromy(flow, &y, t, opt.fd_step).map_err(ShootError::Flow)?;
         let r: Vec<f64> = end.iter().zip(&y).map(|(a, b)| a - b).collect();
         let res = max_scaled(&r, &s);
         last = res;
-        if res < opt.tol {
+        // The tolerance is relative to the orbit's size (|f| T / 2 pi, scaled) when that is
+        // below 1, so a slowly decaying spiral of tiny amplitude is not taken for a cycle.
+        let f0 = flow.field(&y).map_err(ShootError::Flow)?;
+        let moves = f0
+            .iter()
+            .zip(&s)
+            .map(|(f, s)| (f * t / s).abs())
+            .fold(0.0, f64::max);
+        last_tol = opt.tol * (moves / std::f64::consts::TAU).min(1.0);
+        if res < last_tol {
             // A fixed point of the flow is a solution too: refuse it.
-            let f0 = flow.field(&y).map_err(ShootError::Flow)?;
-            let moves = f0
-                .iter()
-                .zip(&s)
-                .map(|(f, s)| (f * t / s).abs())
-                .fold(0.0, f64::max);
             if moves < POINT_MOTION {
                 return Err(ShootError::Point { motion: moves });
             }
@@ -220,7 +224,7 @@ pub fn shoot(
             None => {
                 return Err(ShootError::NoConvergence {
                     residual: res,
-                    tol: opt.tol,
+                    tol: last_tol,
                     iterations: it + 1,
                 })
             }
@@ -228,7 +232,7 @@ pub fn shoot(
     }
     Err(ShootError::NoConvergence {
         residual: last,
-        tol: opt.tol,
+        tol: last_tol,
         iterations: opt.max_iter,
     })
 }
