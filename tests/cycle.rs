@@ -170,7 +170,9 @@ fn a_point_is_not_a_cycle() {
     };
     let e = shoot(&mut f, &[0.0, 0.0], 6.0, &ShootOptions::default()).unwrap_err();
     assert!(matches!(e, cycle::ShootError::Singular), "{e}");
-    // Started close to it with a wrong period, Newton falls onto the equilibrium: refused.
+    // Started with half the period, Newton slides towards the equilibrium: it is refused
+    // (as a point, or as a residual that never falls below the tolerance relative to the
+    // shrinking orbit's size), never returned as a cycle.
     let e = shoot(
         &mut f,
         &[2.1, 0.0],
@@ -178,7 +180,13 @@ fn a_point_is_not_a_cycle() {
         &ShootOptions::default(),
     )
     .unwrap_err();
-    assert!(matches!(e, cycle::ShootError::Point { .. }), "{e}");
+    assert!(
+        matches!(
+            e,
+            cycle::ShootError::Point { .. } | cycle::ShootError::NoConvergence { .. }
+        ),
+        "{e}"
+    );
 }
 
 /// Range (max - min) of each contact force over the samples with t >= `from`.
