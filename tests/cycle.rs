@@ -171,8 +171,8 @@ fn a_point_is_not_a_cycle() {
     let e = shoot(&mut f, &[0.0, 0.0], 6.0, &ShootOptions::default()).unwrap_err();
     assert!(matches!(e, cycle::ShootError::Singular), "{e}");
     // Started with half the period, Newton slides towards the equilibrium: it is refused
-    // (as a point, or as a residual that never falls below the tolerance relative to the
-    // shrinking orbit's size), never returned as a cycle.
+    // (as a point, a singular Newton matrix at it, or a residual that never falls below
+    // the tolerance relative to the shrinking orbit's size), never returned as a cycle.
     let e = shoot(
         &mut f,
         &[2.1, 0.0],
@@ -183,7 +183,9 @@ fn a_point_is_not_a_cycle() {
     assert!(
         matches!(
             e,
-            cycle::ShootError::Point { .. } | cycle::ShootError::NoConvergence { .. }
+            cycle::ShootError::Point { .. }
+                | cycle::ShootError::NoConvergence { .. }
+                | cycle::ShootError::Singular
         ),
         "{e}"
     );
