@@ -283,5 +283,34 @@ fn accuracy(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, rhs, steps, runs, accuracy);
+/// `squeal cycle` and `squeal bifurcation` on the damped case 4 (scenes/cycle/case4-c30.toml),
+/// in-process: the transient plus shooting, and the 60-point diagram over mu on one thread.
+fn nonlinear(c: &mut Criterion) {
+    let path = format!("{}/scenes/cycle/case4-c30.toml", env!("CARGO_MANIFEST_DIR"));
+    let s = Scene::load(Path::new(&path)).unwrap();
+    let settings = squeal::simulation::scene_settings(&s);
+    let mut g = c.benchmark_group("nonlinear");
+    g.sample_size(10);
+    g.bench_function("cycle_case4_c30", |b| {
+        b.iter(|| {
+            let c = squeal::analysis::cycle::find_cycle(&s.model, &settings, 2.0).unwrap();
+            black_box(c.orbit.period)
+        })
+    });
+    let problem = squeal::analysis::bifurcation::Problem {
+        src: std::fs::read_to_string(&path).unwrap(),
+        path: path.clone().into(),
+        key: "friction.mu".into(),
+        values: squeal::analysis::sweep::parse_values("0.1:0.69:0.01").unwrap(),
+    };
+    g.bench_function("bifurcation_case4_c30_60pt", |b| {
+        b.iter(|| {
+            let d = squeal::analysis::bifurcation::diagram(&problem, 1).unwrap();
+            black_box(d.cycles.len())
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, rhs, steps, runs, accuracy, nonlinear);
 criterion_main!(benches);
