@@ -135,6 +135,12 @@ fn van_der_pol_period_and_trivial_multiplier_by_variational_equations() {
     // the cycle attracts, and det M equals it (Liouville), so it is positive and < 1.
     let other = fl.multipliers[1 - fl.trivial];
     let det = orbit.monodromy.determinant();
+    eprintln!(
+        "Van der Pol, variational: period error {:.2e}, |trivial - 1| = {:.2e}, other {:.6e}",
+        orbit.period - VDP_PERIOD,
+        fl.trivial_error,
+        other.re
+    );
     assert!(fl.stable && other.im == 0.0 && other.re > 0.0 && other.re < 1e-2);
     assert!((other.re - det).abs() < 1e-8 * det.abs().max(1e-12) + 1e-12);
 }
@@ -159,6 +165,11 @@ fn van_der_pol_by_finite_differences_of_the_flow() {
         fl.trivial_error
     );
     assert!(fl.stable);
+    eprintln!(
+        "Van der Pol, differences: period error {:.2e}, |trivial - 1| = {:.2e}",
+        orbit.period - VDP_PERIOD,
+        fl.trivial_error
+    );
 }
 
 #[test]
@@ -233,6 +244,11 @@ fn a_long_transient_settles_to_the_cycle_amplitude() {
         .unwrap();
     for (j, (name, st)) in c.stats.contacts.iter().enumerate() {
         let pp = w.max[j] - w.min[j];
+        eprintln!(
+            "{name}: transient pp {pp:.6} vs cycle pp {:.6} (rel {:.1e})",
+            st.pp,
+            (pp - st.pp).abs() / st.pp
+        );
         assert!(
             (pp - st.pp).abs() < 1e-3 * st.pp,
             "{name}: transient pp {pp} vs cycle pp {}",
