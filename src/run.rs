@@ -397,8 +397,9 @@ impl<'a, O: Observer + ?Sized> Guard<'a, O> {
         }
         for (j, c) in self.model.contacts.iter().enumerate() {
             if c.law == Law::Paper && self.slip(j, state).abs() <= 1e-6 * v.abs().max(1e-3) {
-                let (force, holding) = self.holds(c.body, state, &forces).unwrap_or((0.0, 0.0));
-                if matches!(reason, Diverged::Sticking { .. }) || force <= holding {
+                // Only where friction can hold the body is it sticking; otherwise the step
+                // error (or chatter) stands as it is, with its own numbers.
+                if let Some((force, holding)) = self.holds(c.body, state, &forces) {
                     return RunError::Sticks {
                         t: *t,
                         body: self.model.bodies[c.body].name.clone(),
