@@ -294,6 +294,10 @@ fn the_cycle_command_writes_json_and_one_period_of_csv() {
     assert_eq!(json["stable"], true);
     assert_eq!(json["floquet_multipliers"].as_array().unwrap().len(), 6);
     assert_eq!(json["contacts"]["leading"]["in_contact"], 1.0);
+    // Both edges stay on the disc over the period: no impacts in it.
+    for c in ["leading", "trailing"] {
+        assert_eq!(json["impacts"][c]["count"], 0, "{c}");
+    }
     assert_eq!(json["start_state"].as_array().unwrap().len(), 6);
     let csv = std::fs::read_to_string(dir.join("cycle.csv")).unwrap();
     let scene_model = squeal::Scene::load(&scene).unwrap().model;

@@ -215,3 +215,44 @@ fn summary_json_reports_the_impacts() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A window's impacts (as `squeal cycle` counts one period after a period of priming): the
+/// tracker keeps each contact's state across `restart_counts`, so a separation begun before
+/// the window is timed from its true start, and an impact before the window is not counted.
+#[test]
+fn restarted_counts_keep_the_contact_state_from_before_the_window() {
+    use squeal::analysis::impacts::Impacts;
+    let model = drop();
+    let mut st = settings(0.01, 1e-6);
+    st.solver.rtol = 1e-12;
+    st.solver.atol = 1e-16;
+    let (r, _) = record(&model, &st, Backend::Ode);
+    // The mass re-contacts at GAP / V0 = 2 ms, after 2 ms of separation.
+    let window = |restart: f64, fresh: bool| {
+        let mut imp = Impacts::new(&model);
+        let mut restarted = false;
+        for ((t, y), f) in r.t.iter().zip(&r.y).zip(&r.f) {
+            if *t >= restart && !restarted {
+                if fresh {
+                    imp = Impacts::new(&model);
+                } else {
+                    imp.restart_counts(*t);
+                }
+                restarted = true;
+            }
+            imp.sample(*t, y, f);
+        }
+        imp.stats()[0]
+    };
+    let whole = window(0.0, false);
+    assert_eq!(whole.count, 1);
+    // Restarted 5 us before the re-contact: still the impact of a 2 ms separation.
+    let primed = window(1.995e-3, false);
+    assert_eq!(primed.count, 1);
+    assert_eq!(primed.speed_max, whole.speed_max);
+    assert_eq!(primed.peak_force_max, whole.peak_force_max);
+    // A fresh tracker there sees only 5 us of separation: below the 10 us an impact needs.
+    assert_eq!(window(1.995e-3, true).count, 0);
+    // Restarted after the impact: none in the window.
+    assert_eq!(window(3e-3, false).count, 0);
+}

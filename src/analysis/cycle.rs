@@ -67,6 +67,32 @@ pub struct PeriodStats {
     /// Peak to peak of each free coordinate (names like `pad.x`) and velocity.
     pub coordinate_pp: Vec<(String, f64)>,
     pub samples: u64,
+    /// Per contact, the impacts whose re-contact falls in the period (`analysis::impacts`;
+    /// counted over the second of two periods, so a separation begun before the section
+    /// is timed from its true start).
+    pub impacts: Vec<(String, crate::analysis::impacts::ImpactStats)>,
+}
+
+/// Feeds an impact tracker over two periods and restarts its counts at the second.
+struct PeriodImpacts {
+    impacts: crate::analysis::impacts::Impacts,
+    from: f64,
+    to: f64,
+    restarted: bool,
+}
+
+impl Observer for PeriodImpacts {
+    fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> std::io::Result<()> {
+        if t >= self.to {
+            return Ok(());
+        }
+        if t >= self.from && !self.restarted {
+            self.impacts.restart_counts(t);
+            self.restarted = true;
+        }
+        self.impacts.sample(t, state, forces);
+        Ok(())
+    }
 }
 
 /// Collects [`PeriodStats`] from the samples of a run over one period (t < `t_stop`).
@@ -124,6 +150,7 @@ impl<'a> PeriodObserver<'a> {
                 .map(|(name, (lo, hi))| (name.replace(".vtheta", ".omega"), hi - lo))
                 .collect(),
             samples: self.n,
+            impacts: Vec::new(),
         }
     }
 }
@@ -172,7 +199,17 @@ pub fn period_stats(flow: &ModelFlow, orbit: &Orbit) -> Result<PeriodStats, RunE
     let dt = orbit.period / STAT_SAMPLES as f64;
     let mut obs = PeriodObserver::new(flow, orbit.period - 0.5 * dt);
     flow.observe(&orbit.y0, orbit.period, dt, &mut obs)?;
-    Ok(obs.finish())
+    let mut stats = obs.finish();
+    let mut imp = PeriodImpacts {
+        impacts: crate::analysis::impacts::Impacts::new(&flow.model),
+        from: orbit.period - 0.5 * dt,
+        to: 2.0 * orbit.period - 0.5 * dt,
+        restarted: false,
+    };
+    flow.observe(&orbit.y0, 2.0 * orbit.period, dt, &mut imp)?;
+    let names = flow.model.contacts.iter().map(|c| c.name.clone());
+    stats.impacts = names.zip(imp.impacts.stats()).collect();
+    Ok(stats)
 }
 
 /// Keeps every sample of a run (for the section's return time).

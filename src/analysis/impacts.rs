@@ -172,6 +172,31 @@ impl Impacts {
         }
     }
 
+    /// Forget the impacts counted so far but keep every contact's state (in contact or since
+    /// when separated, the last samples): the statistics of a window that starts at `t`,
+    /// primed by what came before it (one period of a cycle, after a period of priming).
+    pub fn restart_counts(&mut self, t: f64) {
+        for tr in &mut self.tracks {
+            *tr = Track {
+                touching: tr.touching,
+                lost_at: tr.lost_at,
+                touch: tr.touch,
+                in_impact: tr.in_impact,
+                peak: tr.peak,
+                peak_left: tr.peak_left,
+                peak_right: tr.peak_right,
+                prev: tr.prev,
+                prev2: tr.prev2,
+                ..Track::default()
+            };
+        }
+        // Before any sample there is nothing to keep: the next sample starts the window.
+        if self.first.is_some() {
+            self.first = Some(t);
+            self.last = t;
+        }
+    }
+
     /// Impact statistics of each contact, in model order.
     pub fn stats(&self) -> Vec<ImpactStats> {
         let span = self.first.map_or(0.0, |f| self.last - f);

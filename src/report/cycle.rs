@@ -54,6 +54,10 @@ pub struct CycleReport {
     pub stick_tolerance_m_s: f64,
     /// Peak to peak over the period of each free coordinate and velocity (SI).
     pub coordinate_pp: BTreeMap<String, f64>,
+    /// Per contact, its impacts in one period (re-contacts after at least
+    /// `impact_min_separation_s` of separation; see docs/analysis.md).
+    pub impact_min_separation_s: f64,
+    pub impacts: BTreeMap<String, crate::analysis::impacts::ImpactStats>,
     /// The start state on the section: column names as in cycle.csv, and values.
     pub start_columns: Vec<String>,
     pub start_state: Vec<f64>,
@@ -80,6 +84,8 @@ impl CycleReport {
             stick: c.stats.stick.iter().cloned().collect(),
             stick_tolerance_m_s: STICK_TOLERANCE * m.disc_speed.abs(),
             coordinate_pp: c.stats.coordinate_pp.iter().cloned().collect(),
+            impact_min_separation_s: crate::analysis::impacts::MIN_SEPARATION,
+            impacts: c.stats.impacts.iter().cloned().collect(),
             start_columns: cols[1..=m.state_len()].to_vec(),
             start_state: c.start.clone(),
             shooting: Shooting {
