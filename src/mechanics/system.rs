@@ -280,10 +280,12 @@ impl<'m> System<'m> {
     pub fn slip_speed(&self, j: usize, y: &[f64]) -> f64 {
         let m = self.model;
         let ct = &m.contacts[j];
-        let f = Frame::at(y, ct.body);
         let vx = match m.slip {
-            Slip::Centre => f.vx,
-            Slip::ContactPoint => f.vx - f.w * f.point(ct.point).1.y,
+            Slip::Centre => y[BODY_DOF * ct.body + 3],
+            Slip::ContactPoint => {
+                let f = Frame::at(y, ct.body);
+                f.vx - f.w * f.point(ct.point).1.y
+            }
         };
         m.disc_speed - vx
     }
