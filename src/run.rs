@@ -212,12 +212,11 @@ pub enum Diverged {
     /// rapier quarantined a body.
     #[error("rapier quarantined a body with non-finite state")]
     Quarantined,
-    /// Between two output samples a contact's slip speed changed sign more often than a
-    /// real oscillation can, or the steps crawled along its zero slip: friction's jump at
-    /// zero slip chatters.
+    /// Within 10 us a contact's slip speed changed sign more often than a real oscillation
+    /// can, or the steps crawled along its zero slip: friction's jump at zero slip chatters.
     #[error(
         "friction chatter at contact `{contact}`: {steps} steps and {flips} slip reversals \
-         between two output samples"
+         within 10 us of simulated time"
     )]
     Chatter {
         contact: String,

@@ -267,7 +267,7 @@ fn drive<const N: usize, S: Stepper<N>>(
             let reason = sticking(model, st.y().as_slice(), reason);
             RunError::diverged(model, t, reason, st.y().as_slice())
         })?;
-        if let Some(reason) = chatter.step(sys, st.y().as_slice()) {
+        if let Some(reason) = chatter.step(sys, st.t(), st.y().as_slice()) {
             return Err(RunError::diverged(model, st.t(), reason, st.y().as_slice()));
         }
         // A hard contact whose gap crossed to the other side: stop the step at the crossing.
@@ -291,7 +291,6 @@ fn drive<const N: usize, S: Stepper<N>>(
             let y = if ts == st.t() { *st.y() } else { st.dense(ts) };
             emit(ts, &y, &ev.engaged, obs)?;
             sampler.advance();
-            chatter.sampled();
         }
         if let Some((te, _)) = event {
             let y = st.dense(te);
