@@ -166,10 +166,13 @@ fn locate<const N: usize, S: Stepper<N>>(
 ) -> Option<f64> {
     // Normalise so that "after" the event g > 0.
     let sgn = if engaged { 1.0 } else { -1.0 };
-    let mut g = |t: f64| sgn * gap_at(sys, st, j, t, gaps);
-    let (t0, t1) = (st.t_prev(), st.t());
-    let mut a = t0;
-    let mut ga = g(a);
+    first_positive(st.t_prev(), st.t(), |t| sgn * gap_at(sys, st, j, t, gaps))
+}
+
+/// Earliest time in `[t0, t1]` where `g` turns positive, if it does (the end of the final
+/// bracket on the positive side): `EVENT_CHECKS` evenly spaced points, then Illinois.
+fn first_positive(t0: f64, t1: f64, mut g: impl FnMut(f64) -> f64) -> Option<f64> {
+    let (mut a, mut ga) = (t0, g(t0));
     if ga > 0.0 {
         return Some(a);
     }
@@ -199,15 +202,13 @@ fn locate<const N: usize, S: Stepper<N>>(
         }
         let gt = g(t);
         if gt > 0.0 {
-            b = t;
-            gb = gt;
+            (b, gb) = (t, gt);
             if side == 1 {
                 ga *= 0.5;
             }
             side = 1;
         } else {
-            a = t;
-            ga = gt;
+            (a, ga) = (t, gt);
             if side == -1 {
                 gb *= 0.5;
             }

@@ -11,7 +11,7 @@
 //! `EVENT_CHECKS` points, then Illinois regula falsi) and the integration restarts there, so
 //! no step straddles a switch, and the kinetic friction's sign is frozen within a step.
 
-use super::{engaged_at, locate, sticking, Events, EVENT_CHECKS};
+use super::{engaged_at, first_positive, locate, sticking, Events};
 use super::{Dop853, Dopri5, Options, Rk4, StepError, Stepper};
 use crate::mechanics::stick::{Phase, StickSlip};
 use crate::mechanics::System;
@@ -122,55 +122,6 @@ struct Driver<'a, 'm> {
     /// Phase of every body (frozen for the RHS within a step).
     phases: Vec<Phase>,
     log: &'a mut Vec<Transition>,
-}
-
-/// Earliest time in `[t0, t1]` where `g` turns positive, if it does (the end of the final
-/// bracket on the positive side): `EVENT_CHECKS` evenly spaced points, then Illinois.
-fn first_positive(t0: f64, t1: f64, mut g: impl FnMut(f64) -> f64) -> Option<f64> {
-    let (mut a, mut ga) = (t0, g(t0));
-    if ga > 0.0 {
-        return Some(a);
-    }
-    let mut bracket = None;
-    for i in 1..=EVENT_CHECKS {
-        let b = if i == EVENT_CHECKS {
-            t1
-        } else {
-            t0 + (t1 - t0) * i as f64 / EVENT_CHECKS as f64
-        };
-        let gb = g(b);
-        if gb > 0.0 {
-            bracket = Some((b, gb));
-            break;
-        }
-        (a, ga) = (b, gb);
-    }
-    let (mut b, mut gb) = bracket?;
-    let mut side = 0;
-    for _ in 0..200 {
-        if b - a <= 4.0 * f64::EPSILON * b.abs().max(1e-300) {
-            break;
-        }
-        let mut t = (a * gb - b * ga) / (gb - ga);
-        if !(t > a && t < b) {
-            t = 0.5 * (a + b);
-        }
-        let gt = g(t);
-        if gt > 0.0 {
-            (b, gb) = (t, gt);
-            if side == 1 {
-                ga *= 0.5;
-            }
-            side = 1;
-        } else {
-            (a, ga) = (t, gt);
-            if side == -1 {
-                gb *= 0.5;
-            }
-            side = -1;
-        }
-    }
-    Some(b)
 }
 
 impl Driver<'_, '_> {
