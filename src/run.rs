@@ -296,7 +296,7 @@ pub struct Guard<'a, O: Observer + ?Sized> {
 }
 
 use crate::mechanics::System;
-use crate::model::{Law, Model, Slip};
+use crate::model::{Law, Model};
 
 /// mu(0+) of a friction law with a jump at zero slip (None: continuous, e.g. regularised).
 fn friction_jump(f: &crate::laws::Friction) -> Option<f64> {
@@ -321,18 +321,9 @@ impl<'a, O: Observer + ?Sized> Guard<'a, O> {
         }
     }
 
-    /// Slip speed of contact `j` at state `y` (the model's [`Slip`] choice).
+    /// Slip speed of contact `j` at state `y` (the model's [`crate::model::Slip`] choice).
     fn slip(&self, j: usize, y: &[f64]) -> f64 {
-        let c = &self.model.contacts[j];
-        let o = crate::model::BODY_DOF * c.body;
-        let vx = match self.model.slip {
-            Slip::Centre => y[o + 3],
-            Slip::ContactPoint => {
-                let (s, co) = y[o + 2].sin_cos();
-                y[o + 3] - y[o + 5] * (s * c.point.x + co * c.point.y)
-            }
-        };
-        self.model.disc_speed - vx
+        self.frictionless.slip_speed(j, y)
     }
 
     /// Whether friction can hold body `b` at state `y` with normal forces `forces` (N/P0):

@@ -82,7 +82,7 @@ impl Frame {
 /// Support spring `s`'s force on its body (Kelvin-Voigt: Hooke plus dashpot), the body's
 /// lever arm, and the anchoring body with its lever arm if any.
 #[inline(always)]
-fn support(
+fn support<const DAMPED: bool>(
     s: &Spring,
     fr: &[Frame],
 ) -> (Vector2<f64>, Vector2<f64>, Option<(usize, Vector2<f64>)>) {
@@ -96,16 +96,21 @@ fn support(
             (a, fa.velocity(ra), Some((*body, ra)))
         }
     };
-    let force = crate::laws::spring_damper_force(p, a, f.velocity(r) - va, s.k, s.c, s.free_length);
+    let force = if DAMPED {
+        crate::laws::spring_damper_force(p, a, f.velocity(r) - va, s.k, s.c, s.free_length)
+    } else {
+        crate::laws::spring_force(p, a, s.k, s.free_length)
+    };
     (force, r, ra)
 }
 
 /// Add every support spring's force and moment to `out` (3 per body), with the reaction on
-/// the anchoring body if any (paper eq. 2).
+/// the anchoring body if any (paper eq. 2). With `DAMPED` false no spring has a dashpot:
+/// Hooke's law alone, no velocities (the same numbers as with `c = 0`).
 #[inline(always)]
-fn add_supports(springs: &[Spring], fr: &[Frame], out: &mut [f64]) {
+fn add_supports<const DAMPED: bool>(springs: &[Spring], fr: &[Frame], out: &mut [f64]) {
     for s in springs {
-        let (f, r, ra) = support(s, fr);
+        let (f, r, ra) = support::<DAMPED>(s, fr);
         let o = 3 * s.body;
         out[o] += f.x;
         out[o + 1] += f.y;
@@ -115,33 +120,6 @@ fn add_supports(springs: &[Spring], fr: &[Frame], out: &mut [f64]) {
             out[o] -= f.x;
             out[o + 1] -= f.y;
             out[o + 2] -= cross(ra, f);
-        }
-    }
-}
-
-/// [`add_supports`] for springs without dashpots: Hooke's law only, no velocities.
-#[inline(always)]
-fn add_supports_undamped(springs: &[Spring], fr: &[Frame], out: &mut [f64]) {
-    for s in springs {
-        let f = &fr[s.body];
-        let (p, r) = f.point(s.point);
-        let (a, ra) = match &s.anchor {
-            Anchor::Ground(a) => (*a, None),
-            Anchor::Body { body, point } => {
-                let (a, ra) = fr[*body].point(*point);
-                (a, Some((*body, ra)))
-            }
-        };
-        let force = crate::laws::spring_force(p, a, s.k, s.free_length);
-        let o = 3 * s.body;
-        out[o] += force.x;
-        out[o + 1] += force.y;
-        out[o + 2] += cross(r, force);
-        if let Some((b2, ra)) = ra {
-            let o = 3 * b2;
-            out[o] -= force.x;
-            out[o + 1] -= force.y;
-            out[o + 2] -= cross(ra, force);
         }
     }
 }
@@ -349,7 +327,7 @@ impl<'m> System<'m> {
         let m = self.model;
         out[..3 * fr.len()].fill(0.0);
         // Support springs (paper eq. 2), reaction on the anchoring body if any.
-        add_supports(&m.springs, &fr[..], out);
+        add_supports::<true>(&m.springs, &fr[..], out);
         // Contact springs (eqs. 5, 6) and friction (eq. 3) at the contact points: the paper's
         // law inline when every contact has it (no per-contact branch), else through `contact`.
         if self.all_paper {
@@ -425,11 +403,7 @@ impl<'m> System<'m> {
             *f = Frame::at(y, b);
         }
         out[..3 * nb].fill(0.0);
-        if DAMPED {
-            add_supports(&m.springs, &fr[..], out);
-        } else {
-            add_supports_undamped(&m.springs, &fr[..], out);
-        }
+        add_supports::<DAMPED>(&m.springs, &fr[..], out);
         for (j, ct) in m.contacts.iter().enumerate() {
             let f = &fr[ct.body];
             let (p, r) = f.point(ct.point);
