@@ -23,8 +23,7 @@ pub fn spring_force(p: Vector2<f64>, a: Vector2<f64>, k: f64, free_length: f64) 
 /// `v` the velocity of `p` relative to `a`: `-(k (l - L) + c dl/dt) e`, `dl/dt = e . v`.
 ///
 /// With `c = 0` or at rest (`v = 0`) the result is bit-for-bit [`spring_force`]: the
-/// dashpot term is subtracted from Hooke's `-k (l - L) / l` (and `1 / l` is computed beside
-/// that division, not after it, as both lie on the right-hand side's critical path).
+/// dashpot term `c (d . v) / l^2` is subtracted from Hooke's `-k (l - L) / l`.
 #[inline(always)]
 pub fn spring_damper_force(
     p: Vector2<f64>,
@@ -35,10 +34,9 @@ pub fn spring_damper_force(
     free_length: f64,
 ) -> Vector2<f64> {
     let d = p - a;
-    let l = d.norm();
-    let inv_l = 1.0 / l;
-    let dl_dt = d.dot(&v) * inv_l;
-    d * (-k * (l - free_length) / l - c * dl_dt * inv_l)
+    let ll = d.norm_squared();
+    let l = ll.sqrt();
+    d * (-k * (l - free_length) / l - c * d.dot(&v) / ll)
 }
 
 /// Elastic potential energy of a spring of length `l` (for energy checks).

@@ -30,7 +30,7 @@ pub struct System<'m> {
 /// The right-hand side's code path for a model.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Path {
-    /// At most [`FAST_BODIES`] bodies with the paper's law and no dashpot: the paper's own
+    /// One body on ground springs with the paper's law and no dashpot: the paper's own
     /// equations, with no velocity terms in the element laws.
     Undamped,
     /// As `Undamped`, with dashpots (Kelvin-Voigt rates in every element law).
@@ -160,7 +160,13 @@ impl<'m> System<'m> {
             .ok()
             .flatten()
             .map(std::sync::Arc::new);
-        let fast = all_paper && model.bodies.len() <= FAST_BODIES && rayleigh.is_none();
+        let fast = all_paper
+            && model.bodies.len() == 1
+            && model
+                .springs
+                .iter()
+                .all(|s| matches!(s.anchor, Anchor::Ground(_)))
+            && rayleigh.is_none();
         let path = match (fast, undamped) {
             (true, true) => Path::Undamped,
             (true, false) => Path::Damped,
@@ -366,13 +372,15 @@ impl<'m> System<'m> {
     /// general paths are one call away.
     #[inline(always)]
     pub fn derivative(&self, y: &[f64], engaged: &[bool], dy: &mut [f64]) {
-        let mut q = [0.0; 3 * FAST_BODIES];
-        match self.path {
-            Path::Undamped => self.loads_fast::<false>(y, engaged, &mut q),
-            Path::Damped => self.loads_fast::<true>(y, engaged, &mut q),
+        let q = match self.path {
+            Path::Undamped => self.loads_one::<false>(y, engaged),
+            Path::Damped => self.loads_one::<true>(y, engaged),
             Path::General => return self.derivative_general(y, engaged, dy),
-        }
-        self.accelerate(y, &q, dy);
+        };
+        dy[..3].copy_from_slice(&y[3..6]);
+        dy[3] = q[0] * self.inv_mass[0];
+        dy[4] = q[1] * self.inv_mass[0];
+        dy[5] = q[2] * self.inv_inertia[0];
     }
 
     /// [`System::derivative`] off the paper-law fast path.
@@ -390,40 +398,49 @@ impl<'m> System<'m> {
         }
     }
 
-    /// [`System::loads`] for the fast path (at most [`FAST_BODIES`] bodies, every contact
-    /// with the paper's law): frames built in place on the stack, the law inline. With
-    /// `DAMPED` false no element has a dashpot and the velocity terms are left out (the
-    /// same numbers as with `c = 0`, at the undamped cost).
+    /// [`System::loads`] for the fast path (one body, supports to the ground, every contact
+    /// with the paper's law): the frame and the three load sums stay in registers, the law
+    /// inline. With `DAMPED` false no element has a dashpot and the velocity terms are left
+    /// out (the same numbers as with `c = 0`, at the undamped cost). The sums run in the
+    /// general assembly's order, so the results are the same bits.
     #[inline(always)]
-    fn loads_fast<const DAMPED: bool>(&self, y: &[f64], engaged: &[bool], out: &mut [f64]) {
+    fn loads_one<const DAMPED: bool>(&self, y: &[f64], engaged: &[bool]) -> [f64; 3] {
         let m = self.model;
-        let nb = m.bodies.len();
-        let mut fr = [Frame::default(); FAST_BODIES];
-        for (b, f) in fr.iter_mut().enumerate().take(nb) {
-            *f = Frame::at(y, b);
+        let f = Frame::at(y, 0);
+        let (mut fx, mut fy, mut mz) = (0.0, 0.0, 0.0);
+        for s in &m.springs {
+            let Anchor::Ground(a) = s.anchor else {
+                unreachable!("the fast path has only ground anchors")
+            };
+            let (p, r) = f.point(s.point);
+            let force = if DAMPED {
+                crate::laws::spring_damper_force(p, a, f.velocity(r), s.k, s.c, s.free_length)
+            } else {
+                crate::laws::spring_force(p, a, s.k, s.free_length)
+            };
+            fx += force.x;
+            fy += force.y;
+            mz += cross(r, force);
         }
-        out[..3 * nb].fill(0.0);
-        add_supports::<DAMPED>(&m.springs, &fr[..], out);
-        for (j, ct) in m.contacts.iter().enumerate() {
-            let f = &fr[ct.body];
+        for (ct, &engaged) in m.contacts.iter().zip(engaged) {
             let (p, r) = f.point(ct.point);
             let l = ct.face.length(p.y);
             let n = if DAMPED {
                 let dl_dt = ct.face.normal * (f.vy + f.w * r.x);
-                ct.spring.normal_force_frozen_at(l, dl_dt, engaged[j])
+                ct.spring.normal_force_frozen_at(l, dl_dt, engaged)
             } else {
-                ct.spring.normal_force_frozen(l, engaged[j])
+                ct.spring.normal_force_frozen(l, engaged)
             };
             let vx = match m.slip {
                 Slip::Centre => f.vx,
                 Slip::ContactPoint => f.vx - f.w * r.y,
             };
             let force = Vector2::new(self.friction.mu(m.disc_speed - vx) * n, ct.face.normal * n);
-            let o = 3 * ct.body;
-            out[o] += force.x;
-            out[o + 1] += force.y;
-            out[o + 2] += cross(r, force);
+            fx += force.x;
+            fy += force.y;
+            mz += cross(r, force);
         }
+        [fx, fy, mz]
     }
 
     #[inline(always)]
