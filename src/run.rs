@@ -424,9 +424,11 @@ impl<'a, O: Observer + ?Sized> Guard<'a, O> {
         let start = self.start.get_or_insert_with(|| y.to_vec());
         for (b, body) in m.bodies.iter().enumerate() {
             let o = crate::model::BODY_DOF * b;
-            let moved = (y[o] - start[o]).hypot(y[o + 1] - start[o + 1]);
+            let (dx, dy) = (y[o] - start[o], y[o + 1] - start[o + 1]);
             let size = 2.0 * body.half_width.max(body.half_height);
-            if moved > size {
+            // Squared lengths per sample (no hypot); the distance only for the message.
+            if dx * dx + dy * dy > size * size {
+                let moved = dx.hypot(dy);
                 return Some(RunError::LeftPhysics {
                     t,
                     what: format!(

@@ -298,6 +298,15 @@ impl<'m> System<'m> {
     /// Normal force of each contact at state `y` (N), hard switches frozen at `engaged`.
     #[inline]
     pub fn contact_forces(&self, y: &[f64], engaged: &[bool], out: &mut [f64]) {
+        if self.path == Path::Undamped {
+            // One body, no dashpot: the rate does not enter (the same bits as below).
+            let f = Frame::at(y, 0);
+            for ((ct, o), &e) in self.model.contacts.iter().zip(out).zip(engaged) {
+                let (p, _) = f.point(ct.point);
+                *o = ct.spring.normal_force_frozen(ct.face.length(p.y), e);
+            }
+            return;
+        }
         if self.all_paper {
             return self.with_frames(y, |fr| {
                 for (j, ct) in self.model.contacts.iter().enumerate() {
@@ -406,9 +415,29 @@ impl<'m> System<'m> {
     #[inline(always)]
     fn loads_one<const DAMPED: bool>(&self, y: &[f64], engaged: &[bool]) -> [f64; 3] {
         let m = self.model;
+        // The paper's pad (two supports, two contacts) with its loops unrolled.
+        if let (Ok(springs), Ok(contacts)) = (
+            <&[Spring; 2]>::try_from(&m.springs[..]),
+            <&[Contact; 2]>::try_from(&m.contacts[..]),
+        ) {
+            return self.loads_of::<DAMPED>(y, springs, contacts, engaged);
+        }
+        self.loads_of::<DAMPED>(y, &m.springs, &m.contacts, engaged)
+    }
+
+    /// [`System::loads_one`] on these springs and contacts (fixed-size when the caller knows).
+    #[inline(always)]
+    fn loads_of<const DAMPED: bool>(
+        &self,
+        y: &[f64],
+        springs: &[Spring],
+        contacts: &[Contact],
+        engaged: &[bool],
+    ) -> [f64; 3] {
+        let m = self.model;
         let f = Frame::at(y, 0);
         let (mut fx, mut fy, mut mz) = (0.0, 0.0, 0.0);
-        for s in &m.springs {
+        for s in springs {
             let Anchor::Ground(a) = s.anchor else {
                 unreachable!("the fast path has only ground anchors")
             };
@@ -422,7 +451,7 @@ impl<'m> System<'m> {
             fy += force.y;
             mz += cross(r, force);
         }
-        for (ct, &engaged) in m.contacts.iter().zip(engaged) {
+        for (ct, &engaged) in contacts.iter().zip(engaged) {
             let (p, r) = f.point(ct.point);
             let l = ct.face.length(p.y);
             let n = if DAMPED {
