@@ -405,7 +405,7 @@ impl<'a, O: Observer + ?Sized> Guard<'a, O> {
     /// The rule at one sample: the failure, if the run breaks it here.
     fn check(&mut self, t: f64, y: &[f64], forces: &[f64]) -> Option<RunError> {
         let m = self.model;
-        if !(y.iter().chain(forces).all(|v| v.is_finite())) {
+        if !(y.iter().all(|v| v.is_finite()) && forces.iter().all(|v| v.is_finite())) {
             return Some(RunError::diverged(m, t, Diverged::NonFinite, y));
         }
         for (c, f) in m.contacts.iter().zip(forces) {
