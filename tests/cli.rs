@@ -374,6 +374,22 @@ fn check_describes_the_scene() {
         s.contains("rotation locked") && s.contains("contact contact"),
         "{s}"
     );
+    // Damping is described: the dashpots per element and Rayleigh's coefficients.
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/damping/case3-rayleigh.toml");
+    let o = Command::new(BIN).arg("check").arg(&scene).output().unwrap();
+    assert_eq!(o.status.code(), Some(0));
+    let s = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        s.contains("Rayleigh damping C = alpha M + beta K: alpha = "),
+        "{s}"
+    );
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/damping/case3-damped.toml");
+    let o = Command::new(BIN).arg("check").arg(&scene).output().unwrap();
+    let s = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        s.contains("dashpot c = 20 N s/m") && !s.contains("Rayleigh"),
+        "{s}"
+    );
 }
 
 #[test]

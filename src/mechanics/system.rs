@@ -261,7 +261,7 @@ impl<'m> System<'m> {
 
     /// Slip speed `V - v_x` of contact `j` at state `y` (the model's [`Slip`] choice): the
     /// argument of the friction law.
-    #[inline]
+    #[inline(always)]
     pub fn slip_speed(&self, j: usize, y: &[f64]) -> f64 {
         let m = self.model;
         let ct = &m.contacts[j];

@@ -228,26 +228,14 @@ fn drive<const N: usize, S: Stepper<N>>(
 ) -> Result<Stats, RunError> {
     let model = sys.model();
     let nc = model.contacts.len();
-    let mut forces = vec![0.0; nc];
     let mut frozen = vec![true; nc];
-    let p0 = model.pretension;
+    let mut batch = Batch::<N>::new(nc, model.pretension);
     let mut chatter = chatter::Chatter::new(sys);
-    let mut emit = |t: f64,
-                    y: &SVector<f64, N>,
-                    engaged: &[bool],
-                    obs: &mut dyn Observer|
-     -> Result<(), RunError> {
-        sys.contact_forces(y.as_slice(), engaged, &mut forces);
-        for f in forces.iter_mut() {
-            *f /= p0;
-        }
-        Ok(obs.sample(t, y.as_slice(), &forces)?)
-    };
     // The first sample is the initial state.
     if sampler.next_time().is_some_and(|t| t <= 0.0) {
-        let y = *st.y();
-        emit(0.0, &y, &ev.engaged, obs)?;
+        batch.push(0.0, *st.y());
         sampler.advance();
+        batch.emit(sys, &ev.engaged, obs)?;
     }
     while st.t() < t_end {
         frozen.copy_from_slice(&ev.engaged);
@@ -290,9 +278,13 @@ fn drive<const N: usize, S: Stepper<N>>(
                 break;
             }
             let y = if ts == st.t() { *st.y() } else { st.dense(ts) };
-            emit(ts, &y, &ev.engaged, obs)?;
+            batch.push(ts, y);
             sampler.advance();
+            if batch.full() {
+                batch.emit(sys, &ev.engaged, obs)?;
+            }
         }
+        batch.emit(sys, &ev.engaged, obs)?;
         if let Some((te, _)) = event {
             let y = st.dense(te);
             // Re-decide every hard contact at the event point (simultaneous events included).
@@ -301,6 +293,69 @@ fn drive<const N: usize, S: Stepper<N>>(
         }
     }
     Ok(st.stats())
+}
+
+/// Output samples of one step, gathered before their contact forces are evaluated in one
+/// loop (independent evaluations overlap; one at a time each waits for its sin_cos) and
+/// handed to the observer in time order.
+struct Batch<const N: usize> {
+    t: [f64; BATCH],
+    y: [SVector<f64, N>; BATCH],
+    /// N/P0 of every contact, `nc` per sample.
+    forces: Vec<f64>,
+    len: usize,
+    nc: usize,
+    p0: f64,
+}
+
+/// Samples per batch.
+const BATCH: usize = 16;
+
+impl<const N: usize> Batch<N> {
+    fn new(nc: usize, p0: f64) -> Self {
+        Batch {
+            t: [0.0; BATCH],
+            y: [SVector::zeros(); BATCH],
+            forces: vec![0.0; nc * BATCH],
+            len: 0,
+            nc,
+            p0,
+        }
+    }
+
+    fn push(&mut self, t: f64, y: SVector<f64, N>) {
+        self.t[self.len] = t;
+        self.y[self.len] = y;
+        self.len += 1;
+    }
+
+    fn full(&self) -> bool {
+        self.len == BATCH
+    }
+
+    /// Contact forces of the gathered samples (hard switches at `engaged`), then each sample
+    /// to `obs`; empties the batch.
+    fn emit(
+        &mut self,
+        sys: &System,
+        engaged: &[bool],
+        obs: &mut dyn Observer,
+    ) -> Result<(), RunError> {
+        let (n, nc) = (std::mem::take(&mut self.len), self.nc);
+        for (y, f) in self.y[..n]
+            .iter()
+            .zip(self.forces.chunks_exact_mut(nc.max(1)))
+        {
+            sys.contact_forces(y.as_slice(), engaged, &mut f[..nc]);
+            for f in &mut f[..nc] {
+                *f /= self.p0;
+            }
+        }
+        for (i, (t, y)) in self.t[..n].iter().zip(&self.y[..n]).enumerate() {
+            obs.sample(*t, y.as_slice(), &self.forces[i * nc..(i + 1) * nc])?;
+        }
+        Ok(())
+    }
 }
 
 /// A stalled run's reason, explained when a body slides at the disc speed under Coulomb

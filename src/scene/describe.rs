@@ -88,6 +88,14 @@ pub(super) fn describe(sc: &Scene) -> String {
         m.slip,
         m.initial.start
     );
+    if let Some(ry) = &m.rayleigh {
+        let _ = writeln!(
+            s,
+            "  Rayleigh damping C = alpha M + beta K: alpha = {} 1/s, beta = {} s (K at the start state)",
+            r(ry.alpha),
+            r(ry.beta)
+        );
+    }
     let (sv, en) = (&sc.solver, &sc.engine);
     let method = match sv.method {
         Method::Rk4 => format!("RK4, dt {} s", r(sv.dt)),
