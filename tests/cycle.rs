@@ -347,3 +347,25 @@ fn no_cycle_exits_3_and_says_why() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--from"));
 }
+
+#[test]
+fn an_early_start_follows_the_transient_on_to_the_same_cycle() {
+    // At 0.5 s case4-c30's transient is still growing towards the cycle: the shooting stalls
+    // there and restarts further along the trajectory until it converges.
+    let scene = squeal::Scene::load(&common::scene_path("cycle/case4-c30.toml")).unwrap();
+    let s = squeal::simulation::scene_settings(&scene);
+    let late = cycle::find_cycle(&scene.model, &s, 2.0).unwrap();
+    let early = cycle::find_cycle(&scene.model, &s, 0.5).unwrap();
+    assert!(
+        early.from > 0.5,
+        "the shooting restarted later: {}",
+        early.from
+    );
+    let rel = (early.orbit.period - late.orbit.period).abs() / late.orbit.period;
+    eprintln!(
+        "period from 0.5 s {} vs from 2 s {} (rel {rel:.1e}), shot at {} s",
+        early.orbit.period, late.orbit.period, early.from
+    );
+    assert!(rel < 1e-9, "{rel}");
+    assert!(early.floquet.stable && late.floquet.stable);
+}

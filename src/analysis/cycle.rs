@@ -25,8 +25,9 @@ pub const STAT_SAMPLES: usize = 2000;
 /// Below this scaled amplitude (of P0/k) the transient is taken to have decayed to a point.
 pub const MIN_AMPLITUDE: f64 = 1e-4;
 
-/// Restarts of a stalled shooting, each RETRY_PERIODS periods further along the trajectory.
-pub const RETRIES: usize = 8;
+/// Restarts of a stalled shooting, each RETRY_PERIODS periods further along the trajectory
+/// (20: case4-c30 from 0.5 s, still far inside its cycle, converges after 14).
+pub const RETRIES: usize = 20;
 pub const RETRY_PERIODS: f64 = 100.0;
 
 /// Why no bounded cycle was found.
