@@ -61,6 +61,15 @@ pub enum Scheme {
     /// Yoshida's symmetric composition of three Verlet substeps, fourth order, three force
     /// evaluations per step.
     Yoshida4,
+    /// Ruth's splitting: third order, three force evaluations per step.
+    Ruth3,
+    /// McLachlan's Runge-Kutta-Nystrom splitting: fourth order, four force evaluations per
+    /// step, an error constant far below Yoshida's.
+    McLachlan4,
+    /// Blanes and Moan's Runge-Kutta-Nystrom splitting SRKN_11^b: sixth order, eleven force
+    /// evaluations per step.
+    #[serde(rename = "blanes-moan6")]
+    BlanesMoan6,
 }
 
 /// Settings of the rapier engine backend.

@@ -12,7 +12,7 @@ use squeal::analysis::compare::{compare, Comparison, Recorder};
 use squeal::engine::EngineWorld;
 use squeal::laws::{CompliantContact, ContactKinematics, ContactLaw};
 use squeal::model::Model;
-use squeal::settings::{EngineSettings, Settings, SolverSettings, SpringMode};
+use squeal::settings::{EngineSettings, Scheme, Settings, SolverSettings, SpringMode};
 use squeal::{Backend, Observer, Scene, Simulation};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -653,4 +653,114 @@ fn sixteen_pads_have_the_single_pads_modes() {
         "{} vs {top}",
         all.max_growth_rate
     );
+}
+
+// ---------------------------------------------------------------- higher-order schemes
+
+/// Largest contact-force difference (N/P0) of case 3 over its first 4 ms, sampled every
+/// `output_dt`, between the engine with `scheme` at step `dt` and `reference`.
+fn scheme_error(scheme: Scheme, dt: f64, output_dt: f64, reference: &common::Recorder) -> f64 {
+    let sc = scene("case3", &[]);
+    let mut s = common::settings_of(&sc);
+    s.t_end = 4e-3;
+    s.solver.output_dt = output_dt;
+    s.engine.dt = dt;
+    s.engine.scheme = scheme;
+    let (r, _) = common::record(&sc.model, &s, Backend::Engine);
+    common::max_force_difference(&r, reference)
+}
+
+/// The measured convergence order of each splitting on case 3 (log2 of the error ratio per
+/// halving of dt), each at steps where its error stands well above the reference's own
+/// (ODE at rtol 1e-12, about 1e-11 N/P0).
+#[test]
+fn each_scheme_converges_at_its_order() {
+    let out = 1.6e-4;
+    let sc = scene("case3", &[]);
+    let mut s = common::settings_of(&sc);
+    s.t_end = 4e-3;
+    s.solver.output_dt = out;
+    s.solver.rtol = 1e-12;
+    s.solver.atol = 1e-16;
+    let (reference, _) = common::record(&sc.model, &s, Backend::Ode);
+    for (scheme, dt, order, tol) in [
+        (Scheme::Verlet, 1e-5, 2.0, 0.3),
+        (Scheme::Ruth3, 4e-5, 3.0, 0.3),
+        (Scheme::Yoshida4, 2e-5, 4.0, 0.5),
+        (Scheme::McLachlan4, 4e-5, 4.0, 0.5),
+        (Scheme::BlanesMoan6, 8e-5, 6.0, 0.5),
+    ] {
+        let (e1, e2) = (
+            scheme_error(scheme, dt, out, &reference),
+            scheme_error(scheme, 0.5 * dt, out, &reference),
+        );
+        let p = (e1 / e2).log2();
+        eprintln!("{scheme:?}: error {e1:.3e} at dt {dt:e}, {e2:.3e} at half: order {p:.2}");
+        assert!(
+            e2 > 2e-10,
+            "{scheme:?}: {e2:e} too close to the reference's error"
+        );
+        assert!(
+            (p - order).abs() < tol,
+            "{scheme:?} order {p} (expected {order})"
+        );
+    }
+}
+
+/// `engine.scheme` names each splitting in a scene file (a bad name lists the good ones), and
+/// every scheme but Verlet needs force springs and the half-step start.
+#[test]
+fn scheme_names_parse_and_need_force_springs() {
+    let path = scene_path("paper/case3.toml");
+    let src = std::fs::read_to_string(&path).unwrap();
+    let with = |name: &str| {
+        let s = src.replace(
+            "half_step_start = true",
+            &format!("half_step_start = true\nscheme = \"{name}\""),
+        );
+        Scene::parse(&s, &path)
+    };
+    for scheme in [
+        Scheme::Verlet,
+        Scheme::Yoshida4,
+        Scheme::Ruth3,
+        Scheme::McLachlan4,
+        Scheme::BlanesMoan6,
+    ] {
+        let sc = with(scheme.name()).unwrap();
+        assert_eq!(sc.engine.scheme, scheme);
+        if scheme == Scheme::Verlet {
+            continue;
+        }
+        let mut e = sc.engine.clone();
+        e.springs = SpringMode::Joint;
+        let msg = EngineWorld::new(&sc.model, &e)
+            .err()
+            .expect("refused")
+            .to_string();
+        assert!(msg.contains(scheme.name()), "{msg}");
+    }
+    let msg = with("rk4").err().expect("refused").to_string();
+    assert!(
+        msg.contains("engine.scheme") && msg.contains("blanes-moan6"),
+        "{msg}"
+    );
+}
+
+/// A higher-order scheme at the output step agrees with the ODE on case 3 far better than
+/// Verlet at a step 4 times smaller, for the same number of force evaluations.
+#[test]
+fn mclachlan4_at_40_us_beats_verlet_at_10_us_on_case3() {
+    let out = 4e-5;
+    let sc = scene("case3", &[]);
+    let mut s = common::settings_of(&sc);
+    s.t_end = 4e-3;
+    s.solver.output_dt = out;
+    s.solver.rtol = 1e-12;
+    s.solver.atol = 1e-16;
+    let (reference, _) = common::record(&sc.model, &s, Backend::Ode);
+    let e_m = scheme_error(Scheme::McLachlan4, out, out, &reference);
+    let e_v = scheme_error(Scheme::Verlet, 0.25 * out, out, &reference);
+    eprintln!("case 3, 4 ms: mclachlan4 at 40 us {e_m:.3e}, verlet at 10 us {e_v:.3e} N/P0");
+    assert!(e_m < 1e-4 && e_m < 0.01 * e_v, "{e_m:e} vs {e_v:e}");
 }

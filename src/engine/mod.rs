@@ -49,8 +49,10 @@
 
 mod hook;
 mod rayleigh;
+mod scheme;
 mod step;
 mod stick;
+pub use scheme::{Splitting, YOSHIDA4};
 pub use stick::StickSwitch;
 
 use crate::laws::{ContactKinematics, ContactLaw};
@@ -123,14 +125,6 @@ pub fn run(
     })
 }
 
-/// Yoshida's fourth-order weights (w1, w0 = 1 - 2 w1): an engine step of `dt` is Verlet
-/// substeps of w1 dt, w0 dt (negative) and w1 dt (H. Yoshida, Phys. Lett. A 150, 1990).
-pub const YOSHIDA4: [f64; 2] = {
-    // 2^(1/3) to the last bit (a const fn has no cbrt).
-    let c = 1.259_921_049_894_873_2;
-    [1.0 / (2.0 - c), -c / (2.0 - c)]
-};
-
 /// Engine steps per output sample: `output_dt / dt`, which must be a whole number.
 pub fn steps_per_sample(dt: f64, output_dt: f64) -> Result<u64, RunError> {
     if !(dt > 0.0 && dt.is_finite()) {
@@ -185,7 +179,11 @@ struct HookContact {
 pub struct EngineWorld {
     world: PhysicsWorld,
     mode: SpringMode,
-    scheme: Scheme,
+    splitting: Splitting,
+    /// Correct rapier's linearised turn (atan(w h) per drift) in the higher-order schemes,
+    /// whose order it would cap at two; `turn` holds each body's angular velocity over it.
+    exact_turn: bool,
+    turn: Vec<f64>,
     dt: f64,
     half_step: bool,
     ground: RigidBodyHandle,
@@ -261,14 +259,14 @@ impl EngineWorld {
                 settings.substeps
             )));
         }
-        if settings.scheme == Scheme::Yoshida4
+        if settings.scheme != Scheme::Verlet
             && !(settings.springs == SpringMode::Force && settings.half_step_start)
         {
-            return Err(RunError::Settings(
-                "engine.scheme = \"yoshida4\" composes Verlet steps: it needs springs = \"force\" \
-                 and half_step_start = true"
-                    .into(),
-            ));
+            return Err(RunError::Settings(format!(
+                "engine.scheme = \"{}\" splits each step into kicks and rapier drifts: it needs \
+                 springs = \"force\" and half_step_start = true",
+                settings.scheme.name()
+            )));
         }
         let stick = stick::Stick::new(model, settings)?;
         let mut world = PhysicsWorld::new();
@@ -360,7 +358,9 @@ impl EngineWorld {
         Ok(EngineWorld {
             world,
             mode: settings.springs,
-            scheme: settings.scheme,
+            splitting: settings.scheme.splitting(),
+            exact_turn: settings.scheme != Scheme::Verlet,
+            turn: vec![0.0; nb],
             dt: settings.dt,
             half_step: settings.half_step_start && settings.springs == SpringMode::Force,
             ground,

@@ -1,42 +1,34 @@
-//! The engine step: rapier steps with the hook's forces, one per step (Verlet) or three
-//! (Yoshida's fourth-order composition), and the bookkeeping after each.
+//! The engine step: rapier steps with the hook's forces, one per drift of the scheme's
+//! splitting (`engine::scheme`: one for Verlet, three for Yoshida's composition, ...), and
+//! the bookkeeping after each.
 
-use super::{EngineWorld, DISC_HALF_LENGTH, YOSHIDA4};
+use super::{EngineWorld, DISC_HALF_LENGTH};
 use crate::run::{Diverged, RunError};
-use crate::settings::Scheme;
 use rapier2d_f64::prelude::*;
 
 impl EngineWorld {
     /// Half the velocity kick between the last drift of a step and the first of the next:
-    /// dt/2 for Verlet, w1 dt/2 for Yoshida's composition (its outer substeps are w1 dt).
+    /// the splitting's closing kick, dt/2 for Verlet, w1 dt/2 for Yoshida's composition.
     pub(super) fn half_kick(&self) -> f64 {
-        0.5 * self.dt
-            * match self.scheme {
-                Scheme::Verlet => 1.0,
-                Scheme::Yoshida4 => YOSHIDA4[0],
-            }
+        self.splitting.closing * self.dt
     }
 
-    /// One engine step: the hook's forces at the current pose (evaluated if not yet), applied
-    /// for the whole step, then rapier's step; afterwards the hook is evaluated at the new pose.
-    /// With `scheme = "yoshida4"` the step is three such substeps of w1 dt, w0 dt, w1 dt.
+    /// One engine step: for each drift of the scheme, the hook's forces at the current pose
+    /// (evaluated if not yet) kick the velocities, then one rapier step drifts the bodies;
+    /// afterwards the hook is evaluated at the new pose. The first kick of a step includes the
+    /// closing kick of the previous one (the stored velocity is `v - half_kick a`).
     pub fn step(&mut self) -> Result<(), RunError> {
         if !self.fresh {
             self.evaluate()?;
         }
         // Counted first, so a divergence inside the step reports the step's end time.
         self.steps += 1;
-        match self.scheme {
-            Scheme::Verlet => self.substep(self.dt, self.dt),
-            Scheme::Yoshida4 => {
-                let ([w1, w0], dt) = (YOSHIDA4, self.dt);
-                // Each kick is the mean of the drifts on its two sides (the last drift of the
-                // previous step is w1 dt too), so the composition stays kick-drift.
-                self.substep(w1 * dt, w1 * dt)?;
-                self.substep(w0 * dt, 0.5 * (w1 + w0) * dt)?;
-                self.substep(w1 * dt, 0.5 * (w0 + w1) * dt)
-            }
+        let (sp, dt) = (self.splitting, self.dt);
+        for (i, (&a, &b)) in sp.drifts.iter().zip(sp.kicks).enumerate() {
+            let kick = if i == 0 { b + sp.closing } else { b };
+            self.substep(a * dt, kick * dt)?;
         }
+        Ok(())
     }
 
     /// Kick the velocities by `kick` times the hook's accelerations (evaluated at the current
@@ -48,7 +40,7 @@ impl EngineWorld {
         let back = h < 0.0;
         // rapier's step adds |h| F/m: scale the force to give kick a (exactly F at kick = h).
         let scale = if back { -kick / h.abs() } else { kick / h };
-        if self.scheme != Scheme::Verlet {
+        if self.splitting.stages() > 1 {
             self.world.integration_parameters.dt = h.abs();
         }
         for (b, &bh) in self.bodies.iter().enumerate() {
@@ -63,9 +55,24 @@ impl EngineWorld {
             rb.add_force(Vector::new(fx * scale, fy * scale), false);
             if !self.locked[b] {
                 rb.add_torque(m * scale, false);
+                if self.exact_turn {
+                    // rapier turns a body by atan(w |h|) in a drift; start it from the angular
+                    // velocity whose tangent turn is w |h| exactly, w being the kicked one.
+                    let (u, dt) = (rb.angvel(), h.abs());
+                    let w = u + dt * (m * scale) * self.inv_inertia[b];
+                    rb.set_angvel(u + ((w * dt).tan() / dt - w), true);
+                    self.turn[b] = w;
+                }
             }
         }
         self.world.step();
+        if self.exact_turn {
+            for (b, &bh) in self.bodies.iter().enumerate() {
+                if !self.locked[b] {
+                    self.world.bodies[bh].set_angvel(self.turn[b], true);
+                }
+            }
+        }
         if back {
             for &bh in &self.bodies {
                 let rb = &mut self.world.bodies[bh];
