@@ -12,20 +12,30 @@ use std::path::Path;
 
 fn step(c: &mut Criterion) {
     let mut g = c.benchmark_group("engine_step");
-    for (name, mode) in [
-        ("case3", SpringMode::Force),
-        ("case3", SpringMode::Joint),
-        ("prior-case1", SpringMode::Force),
+    // The higher-order schemes at the 40 us step they run at in `engine_accuracy_case3`
+    // (one engine step is 3 or 4 rapier steps).
+    for (name, mode, scheme, dt) in [
+        ("case3", SpringMode::Force, Scheme::Verlet, 1e-6),
+        ("case3", SpringMode::Joint, Scheme::Verlet, 1e-6),
+        ("prior-case1", SpringMode::Force, Scheme::Verlet, 1e-6),
+        ("case3", SpringMode::Force, Scheme::Ruth3, 4e-5),
+        ("case3", SpringMode::Force, Scheme::McLachlan4, 4e-5),
     ] {
         let p = Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("scenes/paper")
             .join(format!("{name}.toml"));
         let mut sc = Scene::load(&p).unwrap();
         sc.engine.springs = mode;
+        sc.engine.scheme = scheme;
+        sc.engine.dt = dt;
         let y0 = squeal::mechanics::statics::initial_state(&sc.model).unwrap();
         let mut w = EngineWorld::new(&sc.model, &sc.engine).unwrap();
         w.start(&y0).unwrap();
-        g.bench_function(format!("{name}/{mode:?}"), |b| {
+        let id = match scheme {
+            Scheme::Verlet => format!("{name}/{mode:?}"),
+            _ => format!("{name}/{mode:?}/{}", scheme.name()),
+        };
+        g.bench_function(id, |b| {
             b.iter(|| {
                 // Restart now and then so the pad stays in its oscillation.
                 if w.steps() % 100_000 == 99_999 {

@@ -740,7 +740,7 @@ fn scheme_names_parse_and_need_force_springs() {
             .to_string();
         assert!(msg.contains(scheme.name()), "{msg}");
     }
-    let msg = with("rk4").err().expect("refused").to_string();
+    let msg = with("rk4").expect_err("refused").to_string();
     assert!(
         msg.contains("engine.scheme") && msg.contains("blanes-moan6"),
         "{msg}"

@@ -32,6 +32,13 @@
 //! `half_step_start` is ignored there (the joint forces are not available to the hook) and
 //! the stored velocity is reported.
 //!
+//! Higher-order schemes (`engine.scheme`, force mode with the half-step start): each engine
+//! step is a kick-drift splitting of several rapier steps (`engine::scheme`: Yoshida's
+//! composition, Ruth's third order, McLachlan-Atela's fourth, Blanes-Moan's sixth). Their
+//! drifts correct rapier's linearised turn (atan(w h) per rapier step, whose O(h^3) error per
+//! drift would cap them at second order); Verlet keeps rapier's own turn (the same order as
+//! its own error) and its output stays byte for byte what it was.
+//!
 //! The hard contact switch is applied as is at each step (no event location): the step that
 //! straddles a switch uses the start-of-step contact state for the whole step. Since the
 //! normal force k (L - l) is continuous at l = L (only its slope jumps), the local error of

@@ -1,14 +1,20 @@
-//! The engine's time-stepping schemes as symmetric kick-drift splittings built from rapier
-//! steps: kick b1 dt, drift a1 dt, kick b2 dt, ..., drift a_s dt, kick b1 dt (the last kick
-//! of a step merges with the first of the next, so a step costs s rapier steps and s force
-//! evaluations). A drift is one rapier step; a kick is the hook's force held over it.
+//! The engine's time-stepping schemes as kick-drift splittings built from rapier steps:
+//! kick b1 dt, drift a1 dt, kick b2 dt, ..., drift a_s dt, then a closing kick. A drift is one
+//! rapier step, a kick the hook's force held over it, so a step costs s rapier steps and s
+//! force evaluations. In the symmetric splittings (Verlet, Yoshida, Blanes-Moan) the closing
+//! kick is b1 and merges with the next step's first; Ruth's and McLachlan-Atela's end on a
+//! drift (no closing kick: positions and velocities in step, no half-step shift).
 //!
 //! A symmetric composition of Verlet steps of weights w_i is the splitting with drifts w_i
 //! and kicks (w_(i-1) + w_i) / 2 (w_0 = w_s at the step boundary). The Runge-Kutta-Nystrom
-//! splittings (Blanes and Moan) assume a kick that depends on the positions only, as the
-//! paper's model's while it slides (Coulomb friction uses only the sign of the slip speed);
-//! a velocity-dependent force (dashpots, Rayleigh, Stribeck friction) is kicked with the
-//! stored stage velocity, which lowers every scheme's order for that force.
+//! splittings (Ruth, McLachlan-Atela, Blanes-Moan) assume a kick that depends on the
+//! positions only, as the paper's model's does while it slides (Coulomb friction uses only
+//! the sign of the slip speed); a velocity-dependent force (dashpots, Rayleigh, Stribeck
+//! friction) is kicked with the stored stage velocity, which lowers every scheme's order for
+//! that force.
+//!
+//! Measured orders on case 3 (`tests/engine.rs::each_scheme_converges_at_its_order`):
+//! Verlet 2.00, Ruth3 2.97, Yoshida4 4.01, McLachlan4 3.99, Blanes-Moan6 6.01.
 
 use crate::settings::Scheme;
 
