@@ -173,4 +173,49 @@ mod tests {
             }
         }
     }
+
+    /// The engine's step check (`Simulation::check_at`) applies the leapfrog limit, h omega
+    /// <= SAFETY * 2, to every scheme: each splitting must be stable on the harmonic
+    /// oscillator up to there (|trace| / 2 <= 1 of its step matrix; Yoshida's limit is 1.57,
+    /// Ruth's 2.5, McLachlan-Atela's 3.0, Blanes-Moan's 3.1 in units of h omega).
+    #[test]
+    fn every_splitting_is_stable_where_the_step_check_lets_it_run() {
+        use crate::mechanics::limits::{LEAPFROG_LIMIT, SAFETY};
+        let half_trace = |sp: Splitting, z: f64| {
+            // (x, v / omega) through kick b (v -= b z x) and drift a (x += a z v).
+            let mut m = [[1.0, 0.0], [0.0, 1.0]];
+            let kick = |m: &mut [[f64; 2]; 2], b: f64| {
+                for j in 0..2 {
+                    m[1][j] -= b * z * m[0][j];
+                }
+            };
+            for (&a, &b) in sp.drifts.iter().zip(sp.kicks) {
+                kick(&mut m, b);
+                for j in 0..2 {
+                    m[0][j] += a * z * m[1][j];
+                }
+            }
+            kick(&mut m, sp.closing);
+            0.5 * (m[0][0] + m[1][1])
+        };
+        for s in [
+            Scheme::Verlet,
+            Scheme::Yoshida4,
+            Scheme::Ruth3,
+            Scheme::McLachlan4,
+            Scheme::BlanesMoan6,
+        ] {
+            let n = 1000;
+            let zmax = SAFETY * LEAPFROG_LIMIT;
+            for i in 1..=n {
+                let z = zmax * f64::from(i) / f64::from(n);
+                let t = half_trace(s.splitting(), z);
+                assert!(t.abs() <= 1.0, "{s:?} unstable at h omega = {z}: {t}");
+            }
+            // And each is unstable somewhere beyond (the test sees instability).
+            let beyond = (1..=10_000)
+                .any(|i| half_trace(s.splitting(), 1e-3 * f64::from(i)).abs() > 1.0 + 1e-9);
+            assert!(beyond, "{s:?} never unstable below h omega = 10");
+        }
+    }
 }
