@@ -7,8 +7,9 @@ use crate::run::{Diverged, RunError};
 use rapier2d_f64::prelude::*;
 
 impl EngineWorld {
-    /// Half the velocity kick between the last drift of a step and the first of the next:
-    /// the splitting's closing kick, dt/2 for Verlet, w1 dt/2 for Yoshida's composition.
+    /// The closing kick after the last drift of a step, s (merged into the next step's first
+    /// kick): dt/2 for Verlet, w1 dt/2 for Yoshida's composition, zero for the splittings
+    /// that end on a drift. The stored velocity is `v - half_kick a`.
     pub(super) fn half_kick(&self) -> f64 {
         self.splitting.closing * self.dt
     }
