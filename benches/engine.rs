@@ -45,6 +45,21 @@ fn step(c: &mut Criterion) {
             })
         });
     }
+    // The split of the case-3 step: rapier's step alone with no body touched, and with the
+    // mutable body access an engine step needs to set its forces (rapier then bumps its
+    // active-set epoch and rebuilds its solver caches every step).
+    let sc = Scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper/case3.toml"))
+        .unwrap();
+    let y0 = squeal::mechanics::statics::initial_state(&sc.model).unwrap();
+    let mut w = EngineWorld::new(&sc.model, &sc.engine).unwrap();
+    w.start(&y0).unwrap();
+    g.bench_function("case3/rapier_untouched", |b| {
+        b.iter(|| w.step_rapier_only())
+    });
+    w.start(&y0).unwrap();
+    g.bench_function("case3/rapier_touched", |b| {
+        b.iter(|| w.step_rapier_touched())
+    });
     g.finish();
 }
 

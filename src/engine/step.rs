@@ -116,3 +116,23 @@ impl EngineWorld {
         self.evaluate()
     }
 }
+
+impl EngineWorld {
+    /// One bare rapier step after the same mutable access to every body that an engine step
+    /// makes (user forces reset and set again, unchanged; no hook): for measurements of what
+    /// rapier's modified-body tracking costs (compare [`EngineWorld::step_rapier_only`]).
+    #[doc(hidden)]
+    pub fn step_rapier_touched(&mut self) {
+        for (b, &bh) in self.bodies.iter().enumerate() {
+            let [fx, fy, m] = self.loads[b];
+            let rb = &mut self.world.bodies[bh];
+            rb.reset_forces(false);
+            rb.reset_torques(false);
+            rb.add_force(Vector::new(fx, fy), false);
+            if !self.locked[b] {
+                rb.add_torque(m, false);
+            }
+        }
+        self.world.step();
+    }
+}
