@@ -185,15 +185,13 @@ mod tests {
             // (x, v / omega) through kick b (v -= b z x) and drift a (x += a z v).
             let mut m = [[1.0, 0.0], [0.0, 1.0]];
             let kick = |m: &mut [[f64; 2]; 2], b: f64| {
-                for j in 0..2 {
-                    m[1][j] -= b * z * m[0][j];
-                }
+                let [x, v] = *m;
+                m[1] = [v[0] - b * z * x[0], v[1] - b * z * x[1]];
             };
             for (&a, &b) in sp.drifts.iter().zip(sp.kicks) {
                 kick(&mut m, b);
-                for j in 0..2 {
-                    m[0][j] += a * z * m[1][j];
-                }
+                let [x, v] = m;
+                m[0] = [x[0] + a * z * v[0], x[1] + a * z * v[1]];
             }
             kick(&mut m, sp.closing);
             0.5 * (m[0][0] + m[1][1])
