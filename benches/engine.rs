@@ -12,20 +12,30 @@ use std::path::Path;
 
 fn step(c: &mut Criterion) {
     let mut g = c.benchmark_group("engine_step");
-    for (name, mode) in [
-        ("case3", SpringMode::Force),
-        ("case3", SpringMode::Joint),
-        ("prior-case1", SpringMode::Force),
+    // The higher-order schemes at the 40 us step they run at in `engine_accuracy_case3`
+    // (one engine step is 3 or 4 rapier steps).
+    for (name, mode, scheme, dt) in [
+        ("case3", SpringMode::Force, Scheme::Verlet, 1e-6),
+        ("case3", SpringMode::Joint, Scheme::Verlet, 1e-6),
+        ("prior-case1", SpringMode::Force, Scheme::Verlet, 1e-6),
+        ("case3", SpringMode::Force, Scheme::Ruth3, 4e-5),
+        ("case3", SpringMode::Force, Scheme::McLachlan4, 4e-5),
     ] {
         let p = Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("scenes/paper")
             .join(format!("{name}.toml"));
         let mut sc = Scene::load(&p).unwrap();
         sc.engine.springs = mode;
+        sc.engine.scheme = scheme;
+        sc.engine.dt = dt;
         let y0 = squeal::mechanics::statics::initial_state(&sc.model).unwrap();
         let mut w = EngineWorld::new(&sc.model, &sc.engine).unwrap();
         w.start(&y0).unwrap();
-        g.bench_function(format!("{name}/{mode:?}"), |b| {
+        let id = match scheme {
+            Scheme::Verlet => format!("{name}/{mode:?}"),
+            _ => format!("{name}/{mode:?}/{}", scheme.name()),
+        };
+        g.bench_function(id, |b| {
             b.iter(|| {
                 // Restart now and then so the pad stays in its oscillation.
                 if w.steps() % 100_000 == 99_999 {
@@ -35,6 +45,21 @@ fn step(c: &mut Criterion) {
             })
         });
     }
+    // The split of the case-3 step: rapier's step alone with no body touched, and with the
+    // mutable body access an engine step needs to set its forces (rapier then bumps its
+    // active-set epoch and rebuilds its solver caches every step).
+    let sc = Scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper/case3.toml"))
+        .unwrap();
+    let y0 = squeal::mechanics::statics::initial_state(&sc.model).unwrap();
+    let mut w = EngineWorld::new(&sc.model, &sc.engine).unwrap();
+    w.start(&y0).unwrap();
+    g.bench_function("case3/rapier_untouched", |b| {
+        b.iter(|| w.step_rapier_only())
+    });
+    w.start(&y0).unwrap();
+    g.bench_function("case3/rapier_touched", |b| {
+        b.iter(|| w.step_rapier_touched())
+    });
     g.finish();
 }
 
@@ -100,10 +125,16 @@ fn accuracy(c: &mut Criterion) {
             })
             .collect()
     };
-    let schemes = [
-        (Scheme::Verlet, engine(Scheme::Verlet)),
-        (Scheme::Yoshida4, engine(Scheme::Yoshida4)),
-    ];
+    let schemes: Vec<_> = [
+        Scheme::Verlet,
+        Scheme::Yoshida4,
+        Scheme::Ruth3,
+        Scheme::McLachlan4,
+        Scheme::BlanesMoan6,
+    ]
+    .into_iter()
+    .map(|s| (s, engine(s)))
+    .collect();
     eprintln!("case 3 (40 us samples) max |error| N/P0: ode (rtol, err) {ode:?}");
     for (scheme, e) in &schemes {
         eprintln!("case 3 (40 us samples) max |error| N/P0: engine {scheme:?} (dt, err) {e:?}");

@@ -32,6 +32,13 @@
 //! `half_step_start` is ignored there (the joint forces are not available to the hook) and
 //! the stored velocity is reported.
 //!
+//! Higher-order schemes (`engine.scheme`, force mode with the half-step start): each engine
+//! step is a kick-drift splitting of several rapier steps (`engine::scheme`: Yoshida's
+//! composition, Ruth's third order, McLachlan-Atela's fourth, Blanes-Moan's sixth). Their
+//! drifts correct rapier's linearised turn (atan(w h) per rapier step, whose O(h^3) error per
+//! drift would cap them at second order); Verlet keeps rapier's own turn (the same order as
+//! its own error) and its output stays byte for byte what it was.
+//!
 //! The hard contact switch is applied as is at each step (no event location): the step that
 //! straddles a switch uses the start-of-step contact state for the whole step. Since the
 //! normal force k (L - l) is continuous at l = L (only its slope jumps), the local error of
@@ -49,8 +56,10 @@
 
 mod hook;
 mod rayleigh;
+mod scheme;
 mod step;
 mod stick;
+pub use scheme::{Splitting, YOSHIDA4};
 pub use stick::StickSwitch;
 
 use crate::laws::{ContactKinematics, ContactLaw};
@@ -123,14 +132,6 @@ pub fn run(
     })
 }
 
-/// Yoshida's fourth-order weights (w1, w0 = 1 - 2 w1): an engine step of `dt` is Verlet
-/// substeps of w1 dt, w0 dt (negative) and w1 dt (H. Yoshida, Phys. Lett. A 150, 1990).
-pub const YOSHIDA4: [f64; 2] = {
-    // 2^(1/3) to the last bit (a const fn has no cbrt).
-    let c = 1.259_921_049_894_873_2;
-    [1.0 / (2.0 - c), -c / (2.0 - c)]
-};
-
 /// Engine steps per output sample: `output_dt / dt`, which must be a whole number.
 pub fn steps_per_sample(dt: f64, output_dt: f64) -> Result<u64, RunError> {
     if !(dt > 0.0 && dt.is_finite()) {
@@ -185,7 +186,11 @@ struct HookContact {
 pub struct EngineWorld {
     world: PhysicsWorld,
     mode: SpringMode,
-    scheme: Scheme,
+    splitting: Splitting,
+    /// Correct rapier's linearised turn (atan(w h) per drift) in the higher-order schemes,
+    /// whose order it would cap at two; `turn` holds each body's angular velocity over it.
+    exact_turn: bool,
+    turn: Vec<f64>,
     dt: f64,
     half_step: bool,
     ground: RigidBodyHandle,
@@ -261,14 +266,14 @@ impl EngineWorld {
                 settings.substeps
             )));
         }
-        if settings.scheme == Scheme::Yoshida4
+        if settings.scheme != Scheme::Verlet
             && !(settings.springs == SpringMode::Force && settings.half_step_start)
         {
-            return Err(RunError::Settings(
-                "engine.scheme = \"yoshida4\" composes Verlet steps: it needs springs = \"force\" \
-                 and half_step_start = true"
-                    .into(),
-            ));
+            return Err(RunError::Settings(format!(
+                "engine.scheme = \"{}\" splits each step into kicks and rapier drifts: it needs \
+                 springs = \"force\" and half_step_start = true",
+                settings.scheme.name()
+            )));
         }
         let stick = stick::Stick::new(model, settings)?;
         let mut world = PhysicsWorld::new();
@@ -360,7 +365,9 @@ impl EngineWorld {
         Ok(EngineWorld {
             world,
             mode: settings.springs,
-            scheme: settings.scheme,
+            splitting: settings.scheme.splitting(),
+            exact_turn: settings.scheme != Scheme::Verlet,
+            turn: vec![0.0; nb],
             dt: settings.dt,
             half_step: settings.half_step_start && settings.springs == SpringMode::Force,
             ground,
