@@ -756,3 +756,26 @@ fn a_body_to_body_dashpot_agrees_across_backends_and_spring_modes() {
     assert!(d_joint < bound, "joint mode {d_joint:e} vs {bound:e}");
     assert!(d_joint < 1e-2 * effect);
 }
+
+#[test]
+fn an_engine_stepped_by_hand_needs_start_for_rayleigh_damping() {
+    // Rayleigh's C is built at the start state: stepping without `start` would silently run
+    // undamped, so it is refused; after `start` the same world steps.
+    let model = rayleigh_oscillator(40.0, 0.0);
+    let set = EngineSettings::default();
+    let y0 = model.reference_state();
+    let mut w = squeal::engine::EngineWorld::new(&model, &set).unwrap();
+    w.set_state(&y0);
+    let e = w.step().unwrap_err();
+    assert!(e.to_string().contains("EngineWorld::start"), "{e}");
+    w.start(&y0).unwrap();
+    w.step().unwrap();
+    let undamped = {
+        let mut m = model.clone();
+        m.rayleigh = None;
+        m
+    };
+    let mut w = squeal::engine::EngineWorld::new(&undamped, &set).unwrap();
+    w.set_state(&y0);
+    w.step().unwrap();
+}

@@ -19,6 +19,13 @@ impl EngineWorld {
     /// afterwards the hook is evaluated at the new pose. The first kick of a step includes the
     /// closing kick of the previous one (the stored velocity is `v - half_kick a`).
     pub fn step(&mut self) -> Result<(), RunError> {
+        if self.rayleigh.is_none() && self.model.rayleigh.is_some() {
+            return Err(RunError::Settings(
+                "Rayleigh damping's matrix is built at the start state by EngineWorld::start: \
+                 call it before stepping"
+                    .into(),
+            ));
+        }
         if !self.fresh {
             self.evaluate()?;
         }
