@@ -779,3 +779,24 @@ fn an_engine_stepped_by_hand_needs_start_for_rayleigh_damping() {
     w.set_state(&y0);
     w.step().unwrap();
 }
+
+#[test]
+fn the_joint_mode_step_check_sees_rayleigh_damping_of_the_supports() {
+    // In joint mode rapier holds the support spring implicitly, so the step check leaves its
+    // stiffness out; Rayleigh's -C v, C = beta k here, is an explicit kick in the hook all
+    // the same, unstable past c dt / m = 2. beta = 1e-3 s gives c / m = 1e3 1/s: 4 ms is
+    // refused, 0.1 ms passes.
+    let model = rayleigh_oscillator(0.0, 1.0e-3);
+    let check = |dt: f64| {
+        let mut st = settings(0.04, dt);
+        st.engine.dt = dt;
+        st.engine.springs = squeal::settings::SpringMode::Joint;
+        st.engine.half_step_start = false;
+        squeal::Simulation::new(&model)
+            .settings(st)
+            .check(Backend::Engine)
+    };
+    let e = check(4.0e-3).unwrap_err();
+    assert!(e.to_string().contains("engine.dt"), "{e}");
+    check(1.0e-4).unwrap();
+}

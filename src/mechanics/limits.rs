@@ -36,6 +36,7 @@ pub fn highest_frequency(model: &Model, y: &[f64], springs: bool) -> f64 {
     } else {
         reduced = Model {
             springs: Vec::new(),
+            rayleigh: None, // velocity terms: see `damping` below
             ..model.clone()
         };
         &reduced
@@ -82,8 +83,27 @@ pub fn highest_frequency(model: &Model, y: &[f64], springs: bool) -> f64 {
             kmat[(i, j)] = -(qp[3 * bi + ki] - qm[3 * bi + ki]) / h2 / inertia;
         }
     }
-    // Velocity terms: C = -dQ/dv, row i of M^-1 C, friction off.
-    let sys = System::with_friction(m, m.friction.off());
+    // Velocity terms: C = -dQ/dv, row i of M^-1 C, friction off. They are the whole model's
+    // (Rayleigh's K has the supports in it whether or not rapier holds them as joints), but
+    // without the support dashpots where the joints take them (implicitly).
+    let damping;
+    let d = if springs {
+        model
+    } else {
+        damping = Model {
+            springs: model
+                .springs
+                .iter()
+                .map(|s| crate::model::Spring {
+                    c: 0.0,
+                    ..s.clone()
+                })
+                .collect(),
+            ..model.clone()
+        };
+        &damping
+    };
+    let sys = System::with_friction(d, d.friction.off());
     let mut cmat = DMatrix::<f64>::zeros(n, n);
     for (j, &(b, k)) in coords.iter().enumerate() {
         let idx = BODY_DOF * b + 3 + k;
