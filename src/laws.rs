@@ -70,19 +70,7 @@ impl ContactSpring {
     /// (`dl/dt = 0`, e.g. for statics): the dashpot does not enter.
     #[inline(always)]
     pub fn normal_force(&self, l: f64) -> f64 {
-        let elastic = self.k * (self.free_length - l);
-        match self.switch {
-            Switch::Hard => {
-                if l < self.free_length {
-                    elastic
-                } else {
-                    0.0
-                }
-            }
-            Switch::Smooth { sigma } => {
-                elastic * 0.5 * (1.0 - (sigma * (l - self.free_length)).tanh())
-            }
-        }
+        self.switched(l, self.k * (self.free_length - l))
     }
 
     /// Normal force at length `l` and rate `dl_dt`: `h(l - L) (k (L - l) - c dl/dt)`. With the
@@ -90,7 +78,12 @@ impl ContactSpring {
     /// smooth spring's tail already can.
     #[inline(always)]
     pub fn normal_force_at(&self, l: f64, dl_dt: f64) -> f64 {
-        let elastic = self.k * (self.free_length - l) - self.c * dl_dt;
+        self.switched(l, self.k * (self.free_length - l) - self.c * dl_dt)
+    }
+
+    /// The switch (eq. 5 or 6) at length `l` applied to the spring-dashpot force `elastic`.
+    #[inline(always)]
+    fn switched(&self, l: f64, elastic: f64) -> f64 {
         match self.switch {
             Switch::Hard => {
                 if l < self.free_length {

@@ -40,8 +40,6 @@ pub struct StickSlip<'m> {
     mu_kinetic: f64,
     /// The bodies that carry a paper-law contact: the ones that stick or slip.
     bodies: Vec<usize>,
-    inv_mass: Vec<f64>,
-    inv_inertia: Vec<f64>,
 }
 
 impl<'m> StickSlip<'m> {
@@ -62,18 +60,6 @@ impl<'m> StickSlip<'m> {
             mu_static,
             mu_kinetic,
             bodies,
-            inv_mass: model.bodies.iter().map(|b| 1.0 / b.mass).collect(),
-            inv_inertia: model
-                .bodies
-                .iter()
-                .map(|b| {
-                    if b.locked_rotation {
-                        0.0
-                    } else {
-                        1.0 / b.inertia
-                    }
-                })
-                .collect(),
         })
     }
 
@@ -208,15 +194,7 @@ impl<'m> StickSlip<'m> {
     pub fn derivative(&self, y: &[f64], engaged: &[bool], phases: &[Phase], dy: &mut [f64]) {
         let mut q = [0.0; 3 * MAX_BODIES];
         self.loads(y, engaged, phases, &mut q);
-        for b in 0..self.model.bodies.len() {
-            let o = BODY_DOF * b;
-            dy[o] = y[o + 3];
-            dy[o + 1] = y[o + 4];
-            dy[o + 2] = y[o + 5];
-            dy[o + 3] = q[3 * b] * self.inv_mass[b];
-            dy[o + 4] = q[3 * b + 1] * self.inv_mass[b];
-            dy[o + 5] = q[3 * b + 2] * self.inv_inertia[b];
-        }
+        self.free.accelerate(y, &q, dy);
     }
 }
 

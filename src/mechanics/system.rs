@@ -473,8 +473,9 @@ impl<'m> System<'m> {
         [fx, fy, mz]
     }
 
+    /// dy/dt from the loads `q` (3 per body): velocities, then Newton-Euler accelerations.
     #[inline(always)]
-    fn accelerate(&self, y: &[f64], q: &[f64], dy: &mut [f64]) {
+    pub(super) fn accelerate(&self, y: &[f64], q: &[f64], dy: &mut [f64]) {
         for b in 0..self.model.bodies.len() {
             let o = BODY_DOF * b;
             dy[o] = y[o + 3];

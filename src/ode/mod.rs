@@ -245,17 +245,8 @@ fn drive<const N: usize, S: Stepper<N>>(
             sys.derivative(y.as_slice(), frozen, dy.as_mut_slice());
             dy
         };
-        st.step(&mut f, t_end).map_err(|e| {
-            let (t, reason) = match e {
-                StepError::StepSizeUnderflow { t, h } => (t, Diverged::StepSizeUnderflow { h }),
-                StepError::TooManySteps { t, steps } => {
-                    (t, Diverged::TooManySteps { max_steps: steps })
-                }
-                StepError::NonFinite { t } => (t, Diverged::NonFinite),
-            };
-            let reason = sticking(model, st.y().as_slice(), reason);
-            RunError::diverged(model, t, reason, st.y().as_slice())
-        })?;
+        st.step(&mut f, t_end)
+            .map_err(|e| step_failure(model, e, st.y().as_slice()))?;
         if let Some(reason) = chatter.step(sys, st.t(), st.y().as_slice()) {
             return Err(RunError::diverged(model, st.t(), reason, st.y().as_slice()));
         }
@@ -356,6 +347,16 @@ impl<const N: usize> Batch<N> {
         }
         Ok(())
     }
+}
+
+/// The run error of a failed step at state `y`, with a stall explained by [`sticking`].
+fn step_failure(model: &Model, e: StepError, y: &[f64]) -> RunError {
+    let (t, reason) = match e {
+        StepError::StepSizeUnderflow { t, h } => (t, Diverged::StepSizeUnderflow { h }),
+        StepError::TooManySteps { t, steps } => (t, Diverged::TooManySteps { max_steps: steps }),
+        StepError::NonFinite { t } => (t, Diverged::NonFinite),
+    };
+    RunError::diverged(model, t, sticking(model, y, reason), y)
 }
 
 /// A stalled run's reason, explained when a body slides at the disc speed under Coulomb

@@ -11,12 +11,12 @@
 //! `EVENT_CHECKS` points, then Illinois regula falsi) and the integration restarts there, so
 //! no step straddles a switch, and the kinetic friction's sign is frozen within a step.
 
-use super::{engaged_at, first_positive, locate, sticking, Events};
-use super::{Dop853, Dopri5, Options, Rk4, StepError, Stepper};
+use super::{engaged_at, first_positive, locate, step_failure, Events};
+use super::{Dop853, Dopri5, Options, Rk4, Stepper};
 use crate::mechanics::stick::{Phase, StickSlip};
 use crate::mechanics::System;
 use crate::model::{Model, BODY_DOF, MAX_BODIES};
-use crate::run::{Backend, Diverged, Observer, RunError, RunStats, Sampler};
+use crate::run::{Backend, Observer, RunError, RunStats, Sampler};
 use crate::settings::{Method, Settings};
 use nalgebra::SVector;
 
@@ -187,17 +187,8 @@ impl Driver<'_, '_> {
                 law.derivative(y.as_slice(), frozen, phases, dy.as_mut_slice());
                 dy
             };
-            st.step(&mut f, t_end).map_err(|e| {
-                let (t, reason) = match e {
-                    StepError::StepSizeUnderflow { t, h } => (t, Diverged::StepSizeUnderflow { h }),
-                    StepError::TooManySteps { t, steps } => {
-                        (t, Diverged::TooManySteps { max_steps: steps })
-                    }
-                    StepError::NonFinite { t } => (t, Diverged::NonFinite),
-                };
-                let reason = sticking(model, st.y().as_slice(), reason);
-                RunError::diverged(model, t, reason, st.y().as_slice())
-            })?;
+            st.step(&mut f, t_end)
+                .map_err(|e| step_failure(model, e, st.y().as_slice()))?;
             // The earliest hard-contact or stick-slip event in the step.
             let mut event: Option<f64> = None;
             let mut earliest = |te: Option<f64>| {
