@@ -39,6 +39,20 @@ pub fn spring_damper_force(
     d * (-k * (l - free_length) / l - c * d.dot(&v) / ll)
 }
 
+/// `tanh(x)`, with the saturated range answered without the libm call: for `|x| >= 22`,
+/// `tanh(x)` is within 2e-19 of +-1, so every faithful libm (glibc's own code returns
+/// `1 - tiny` there) gives exactly +-1.0, and so does this. A smooth contact switch deep in
+/// contact or far from the disc is always there; the call (and the registers the compiler
+/// saves around it) is paid only in the switch's transition layer.
+#[inline(always)]
+pub fn tanh(x: f64) -> f64 {
+    if x.abs() >= 22.0 {
+        1.0_f64.copysign(x)
+    } else {
+        x.tanh()
+    }
+}
+
 /// Elastic potential energy of a spring of length `l` (for energy checks).
 #[inline]
 pub fn spring_energy(l: f64, k: f64, free_length: f64) -> f64 {
@@ -93,7 +107,7 @@ impl ContactSpring {
                 }
             }
             Switch::Smooth { sigma } => {
-                elastic * 0.5 * (1.0 - (sigma * (l - self.free_length)).tanh())
+                elastic * 0.5 * (1.0 - tanh(sigma * (l - self.free_length)))
             }
         }
     }
@@ -135,7 +149,7 @@ impl ContactSpring {
     pub fn dashpot_power(&self, l: f64, dl_dt: f64) -> f64 {
         let h = match self.switch {
             Switch::Hard => f64::from(u8::from(l < self.free_length)),
-            Switch::Smooth { sigma } => 0.5 * (1.0 - (sigma * (l - self.free_length)).tanh()),
+            Switch::Smooth { sigma } => 0.5 * (1.0 - tanh(sigma * (l - self.free_length))),
         };
         h * self.c * dl_dt * dl_dt
     }
@@ -198,7 +212,7 @@ impl Friction {
                 mu_kinetic,
                 v_stribeck,
             } => s * (mu_kinetic + (mu_static - mu_kinetic) * (-v_rel.abs() / v_stribeck).exp()),
-            Friction::Regularised { mu, v_reg } => mu * (v_rel / v_reg).tanh(),
+            Friction::Regularised { mu, v_reg } => mu * tanh(v_rel / v_reg),
             Friction::StickSlip { mu_kinetic, .. } => mu_kinetic * s,
         }
     }
@@ -360,6 +374,20 @@ impl fmt::Display for Friction {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_saturated_tanh_is_the_libm_tanh_bit_for_bit() {
+        let mut xs = vec![
+            0.0, -0.0, 1e-300, 0.5, 18.0, 19.5, 21.999_999, 22.0, 22.5, 100.0,
+        ];
+        xs.extend([1e300, f64::MAX, f64::INFINITY, f64::NAN]);
+        for x in xs.clone().into_iter().chain(xs.into_iter().map(|x| -x)) {
+            assert_eq!(tanh(x).to_bits(), x.tanh().to_bits(), "tanh({x})");
+        }
+        // The guard answers exactly where the call would have saturated too.
+        assert_eq!(22.0_f64.tanh(), 1.0);
+        assert_ne!(1.0_f64.tanh(), 1.0);
+    }
 
     #[test]
     fn spring_force_points_back_to_free_length() {
