@@ -38,6 +38,66 @@ impl fmt::Display for Backend {
 pub trait Observer {
     /// Take one sample; an error (e.g. a failed write) stops the run.
     fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> std::io::Result<()>;
+
+    /// Take consecutive samples in one call (one dispatch per batch, not per sample), as if
+    /// each were given to [`Observer::sample`] in turn; on an error, the samples before the
+    /// failing one are taken.
+    fn samples(&mut self, s: &Samples<'_>) -> Result<(), Stopped> {
+        for i in 0..s.len() {
+            self.sample(s.t[i], s.state(i), s.forces(i))
+                .map_err(|error| Stopped { at: i, error })?;
+        }
+        Ok(())
+    }
+}
+
+/// Consecutive output samples: times, states (`dim` each) and contact forces (`nc` each).
+#[derive(Clone, Copy, Debug)]
+pub struct Samples<'a> {
+    pub t: &'a [f64],
+    /// States, `dim` values per sample, one sample after another.
+    pub states: &'a [f64],
+    /// Contact forces N/P0, `nc` per sample.
+    pub forces: &'a [f64],
+    pub dim: usize,
+    pub nc: usize,
+}
+
+impl<'a> Samples<'a> {
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+    /// State of sample `i`.
+    #[inline]
+    pub fn state(&self, i: usize) -> &'a [f64] {
+        &self.states[i * self.dim..(i + 1) * self.dim]
+    }
+    /// Contact forces of sample `i`.
+    #[inline]
+    pub fn forces(&self, i: usize) -> &'a [f64] {
+        &self.forces[i * self.nc..(i + 1) * self.nc]
+    }
+    /// The first `n` samples.
+    pub fn prefix(&self, n: usize) -> Samples<'a> {
+        Samples {
+            t: &self.t[..n],
+            states: &self.states[..n * self.dim],
+            forces: &self.forces[..n * self.nc],
+            ..*self
+        }
+    }
+}
+
+/// An observer's failure within [`Samples`]: the index of the failing sample and its error.
+#[derive(Debug)]
+pub struct Stopped {
+    pub at: usize,
+    pub error: std::io::Error,
 }
 
 /// Several observers fed from one run.
@@ -45,6 +105,18 @@ impl<A: Observer, B: Observer> Observer for (A, B) {
     fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> std::io::Result<()> {
         self.0.sample(t, state, forces)?;
         self.1.sample(t, state, forces)
+    }
+
+    /// `A` takes the batch, then `B`; when `A` fails at a sample, `B` has taken the ones
+    /// before it (as sample by sample).
+    fn samples(&mut self, s: &Samples<'_>) -> Result<(), Stopped> {
+        match self.0.samples(s) {
+            Ok(()) => self.1.samples(s),
+            Err(stop) => {
+                self.1.samples(&s.prefix(stop.at))?;
+                Err(stop)
+            }
+        }
     }
 }
 
@@ -268,206 +340,13 @@ impl<O: Observer + ?Sized> Observer for &mut O {
     fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> std::io::Result<()> {
         (**self).sample(t, state, forces)
     }
-}
-
-/// Largest contact force a run may report, in P0: the paper's hammering peaks are a few
-/// P0; a thousand is a numerical blow-up, not an impact.
-pub const MAX_FORCE_P0: f64 = 1e3;
-
-/// The rule every run obeys, checked on its samples above the backends so that both obey it
-/// alike: a run has left the physics when a state or force is not finite, a contact force
-/// exceeds [`MAX_FORCE_P0`] times P0, or a body has moved farther from where it started
-/// than its own size (its centre's displacement against twice its larger half-extent). A body whose slip speed reaches zero (or changes sign) under a
-/// friction law with a jump at zero slip (Coulomb, Stribeck), where the friction it can
-/// take, mu(0+) times its normal forces, holds the other tangential forces on it, sticks:
-/// the model has no stick phase, so the run fails there too.
-pub struct Guard<'a, O: Observer + ?Sized> {
-    model: &'a Model,
-    /// The model without friction: the tangential forces friction would have to hold.
-    frictionless: System<'a>,
-    inner: &'a mut O,
-    start: Option<Vec<f64>>,
-    /// Slip speed of each contact at the previous sample (NaN before the first).
-    prev: Vec<f64>,
-    /// mu(0+) when the model's friction has a jump at zero slip.
-    jump: Option<f64>,
-    /// Why the run was stopped, if it was.
-    pub failure: Option<RunError>,
-}
-
-use crate::mechanics::System;
-use crate::model::{Law, Model};
-
-/// mu(0+) of a friction law with a jump at zero slip (None: continuous, e.g. regularised).
-fn friction_jump(f: &crate::laws::Friction) -> Option<f64> {
-    if f.stick_slip().is_some() {
-        return None; // the stick-slip law has its stick phase
-    }
-    let mu = f.mu(f64::MIN_POSITIVE);
-    (mu.abs() > 0.0 && f.mu(0.0) == 0.0).then_some(mu.abs())
-}
-
-impl<'a, O: Observer + ?Sized> Guard<'a, O> {
-    /// `inner` behind the rule for `model`.
-    pub fn new(model: &'a Model, inner: &'a mut O) -> Self {
-        Guard {
-            model,
-            frictionless: System::with_friction(model, model.friction.off()),
-            inner,
-            start: None,
-            prev: vec![f64::NAN; model.contacts.len()],
-            jump: friction_jump(&model.friction),
-            failure: None,
-        }
-    }
-
-    /// Slip speed of contact `j` at state `y` (the model's [`crate::model::Slip`] choice).
-    fn slip(&self, j: usize, y: &[f64]) -> f64 {
-        self.frictionless.slip_speed(j, y)
-    }
-
-    /// Whether friction can hold body `b` at state `y` with normal forces `forces` (N/P0):
-    /// (|other tangential force|, holding friction) when it can.
-    pub fn holds(&self, b: usize, y: &[f64], forces: &[f64]) -> Option<(f64, f64)> {
-        let mu0 = self.jump?;
-        let m = self.model;
-        let mut gaps = vec![None; m.contacts.len()];
-        self.frictionless.contact_gaps(y, &mut gaps);
-        let engaged: Vec<bool> = gaps.iter().map(|g| g.is_none_or(|g| g < 0.0)).collect();
-        let mut q = vec![0.0; 3 * m.bodies.len()];
-        self.frictionless.loads(y, &engaged, &mut q);
-        let normal: f64 = m
-            .contacts
-            .iter()
-            .zip(forces)
-            .filter(|(c, _)| c.body == b && c.law == Law::Paper)
-            .map(|(_, f)| f.max(0.0) * m.pretension)
-            .sum();
-        let (force, holding) = (q[3 * b].abs(), mu0 * normal);
-        (force <= holding).then_some((force, holding))
-    }
-
-    /// The sticking failure of body `b` at `t`, if friction holds it there.
-    fn sticks(&self, t: f64, b: usize, y: &[f64], forces: &[f64]) -> Option<RunError> {
-        let (force, holding) = self.holds(b, y, forces)?;
-        Some(RunError::Sticks {
-            t,
-            body: self.model.bodies[b].name.clone(),
-            force,
-            holding,
-        })
-    }
-
-    /// A stalled run (the ODE's steps shrink or run out) at a state where a body slides at
-    /// the disc speed: that body sticks. Also the ODE's own sticking diagnosis.
-    pub fn stalled(&self, e: RunError) -> RunError {
-        let RunError::Diverged {
-            t, reason, state, ..
-        } = &e
-        else {
-            return e;
-        };
-        let stall = matches!(
-            reason,
-            Diverged::Sticking { .. }
-                | Diverged::Chatter { .. }
-                | Diverged::TooManySteps { .. }
-                | Diverged::StepSizeUnderflow { .. }
-        );
-        if !stall || self.jump.is_none() || state.len() != self.model.state_len() {
-            return e;
-        }
-        let v = self.model.disc_speed;
-        let mut forces = vec![0.0; self.model.contacts.len()];
-        let engaged = vec![true; forces.len()];
-        self.frictionless
-            .contact_forces(state, &engaged, &mut forces);
-        for f in forces.iter_mut() {
-            *f /= self.model.pretension;
-        }
-        for (j, c) in self.model.contacts.iter().enumerate() {
-            if c.law == Law::Paper && self.slip(j, state).abs() <= 1e-6 * v.abs().max(1e-3) {
-                // Only where friction can hold the body is it sticking; otherwise the step
-                // error (or chatter) stands as it is, with its own numbers.
-                if let Some((force, holding)) = self.holds(c.body, state, &forces) {
-                    return RunError::Sticks {
-                        t: *t,
-                        body: self.model.bodies[c.body].name.clone(),
-                        force,
-                        holding,
-                    };
-                }
-            }
-        }
-        e
-    }
-
-    /// The rule at one sample: the failure, if the run breaks it here.
-    fn check(&mut self, t: f64, y: &[f64], forces: &[f64]) -> Option<RunError> {
-        let m = self.model;
-        if !(y.iter().all(|v| v.is_finite()) && forces.iter().all(|v| v.is_finite())) {
-            return Some(RunError::diverged(m, t, Diverged::NonFinite, y));
-        }
-        for (c, f) in m.contacts.iter().zip(forces) {
-            if f.abs() > MAX_FORCE_P0 {
-                return Some(RunError::LeftPhysics {
-                    t,
-                    what: format!(
-                        "contact `{}` carries N = {} P0, more than {} P0",
-                        c.name,
-                        readable(*f),
-                        readable(MAX_FORCE_P0)
-                    ),
-                });
-            }
-        }
-        let start = self.start.get_or_insert_with(|| y.to_vec());
-        for (b, body) in m.bodies.iter().enumerate() {
-            let o = crate::model::BODY_DOF * b;
-            let (dx, dy) = (y[o] - start[o], y[o + 1] - start[o + 1]);
-            let size = 2.0 * body.half_width.max(body.half_height);
-            // Squared lengths per sample (no hypot); the distance only for the message.
-            if dx * dx + dy * dy > size * size {
-                let moved = dx.hypot(dy);
-                return Some(RunError::LeftPhysics {
-                    t,
-                    what: format!(
-                        "body `{}` has moved {} m from where it started, more than its size {} m",
-                        body.name,
-                        readable(moved),
-                        readable(size)
-                    ),
-                });
-            }
-        }
-        if self.jump.is_some() {
-            let mut failure = None;
-            for j in 0..m.contacts.len() {
-                let s = self.slip(j, y);
-                let p = self.prev[j];
-                self.prev[j] = s;
-                let crossed = s == 0.0 || (p != 0.0 && p.is_finite() && p.signum() != s.signum());
-                if crossed && failure.is_none() && m.contacts[j].law == Law::Paper {
-                    failure = self.sticks(t, m.contacts[j].body, y, forces);
-                }
-            }
-            if failure.is_some() {
-                return failure;
-            }
-        }
-        None
+    fn samples(&mut self, s: &Samples<'_>) -> Result<(), Stopped> {
+        (**self).samples(s)
     }
 }
 
-impl<O: Observer + ?Sized> Observer for Guard<'_, O> {
-    fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> std::io::Result<()> {
-        if let Some(f) = self.check(t, state, forces) {
-            self.failure = Some(f);
-            return Err(std::io::Error::other("the run broke the physics rule"));
-        }
-        self.inner.sample(t, state, forces)
-    }
-}
+pub mod guard;
+pub use guard::{Guard, MAX_FORCE_P0};
 
 #[cfg(test)]
 mod tests {
@@ -485,67 +364,5 @@ mod tests {
             s.advance();
         }
         assert_eq!(last, 0.6);
-    }
-
-    fn case3() -> crate::Scene {
-        let p = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/paper/case3.toml");
-        crate::Scene::load(std::path::Path::new(p)).unwrap()
-    }
-
-    /// Samples at rest in the reference state with `edit` applied to the second one.
-    fn second_sample(model: &Model, edit: impl Fn(&mut [f64], &mut [f64])) -> Option<RunError> {
-        let mut inner = Discard;
-        let mut g = Guard::new(model, &mut inner);
-        let mut y = model.reference_state();
-        y[3] = 0.5 * model.disc_speed;
-        let mut f = vec![1.0; model.contacts.len()];
-        g.sample(0.0, &y, &f).unwrap();
-        edit(&mut y, &mut f);
-        g.sample(1e-6, &y, &f).err()?;
-        g.failure
-    }
-
-    #[test]
-    fn the_rule_stops_forces_and_displacements_beyond_the_physics() {
-        let s = case3();
-        let m = &s.model;
-        assert!(second_sample(m, |_, f| f[1] = 999.0).is_none());
-        let e = second_sample(m, |_, f| f[1] = 1001.0).unwrap();
-        assert!(
-            e.to_string().contains("`trailing` carries N = 1001 P0"),
-            "{e}"
-        );
-        // The pad is 0.1 m wide: 0.09 m away is within its size, 0.11 m is not.
-        assert!(second_sample(m, |y, _| y[0] += 0.09).is_none());
-        let e = second_sample(m, |y, _| y[0] += 0.11).unwrap();
-        assert!(e.to_string().contains("body `pad` has moved 0.11 m"), "{e}");
-        let e = second_sample(m, |y, _| y[4] = f64::NAN).unwrap();
-        assert!(
-            matches!(
-                e,
-                RunError::Diverged {
-                    reason: Diverged::NonFinite,
-                    ..
-                }
-            ),
-            "{e}"
-        );
-    }
-
-    #[test]
-    fn a_slip_reversal_passes_and_a_held_body_sticks() {
-        let s = case3();
-        let m = &s.model;
-        // At the reference state the supports are unstretched: nothing but friction acts
-        // along x, so friction holds a pad that reaches the disc speed.
-        let e = second_sample(m, |y, _| y[3] = 1.01 * m.disc_speed).unwrap();
-        assert!(matches!(e, RunError::Sticks { .. }), "{e}");
-        // Pulled 1 mm along x the supports push with ~2e4 N, more than mu N = 780 N:
-        // the slip reverses and the run goes on.
-        assert!(second_sample(m, |y, _| {
-            y[3] = 1.01 * m.disc_speed;
-            y[0] += 1e-3;
-        })
-        .is_none());
     }
 }

@@ -25,6 +25,7 @@
 
 use super::IN_CONTACT_THRESHOLD;
 use crate::model::{Model, BODY_DOF};
+use crate::run::Samples;
 use nalgebra::Vector2;
 use serde::Serialize;
 
@@ -150,25 +151,27 @@ impl Impacts {
         }
         self.last = t;
         for ((g, tr), &f) in self.geometry.iter().zip(&mut self.tracks).zip(forces) {
-            let touching = f > IN_CONTACT_THRESHOLD;
-            // The spring's kinematics matter only around a separation: a contact that stays
-            // in contact costs two comparisons a sample.
-            let (l, dl) = if touching && tr.touching && !first {
-                (f64::NAN, f64::NAN)
-            } else {
-                g.kinematics(state)
-            };
-            if first {
-                tr.touching = touching;
-                tr.lost_at = (!touching).then_some(t);
-            } else {
-                tr.step(t, f, l, dl, g.free_length, touching);
+            tr.take(g, t, f, state, first);
+        }
+    }
+
+    /// Take consecutive samples, one contact at a time (each contact's track is its own).
+    pub fn samples(&mut self, s: &Samples<'_>) {
+        let Some(&last) = s.t.last() else { return };
+        let first = self.first.is_none();
+        if first {
+            self.first = Some(s.t[0]);
+        }
+        self.last = last;
+        for (j, (g, tr)) in self.geometry.iter().zip(&mut self.tracks).enumerate() {
+            for (i, &t) in s.t.iter().enumerate() {
+                let (f, first) = (s.forces[i * s.nc + j], first && i == 0);
+                if tr.touching && f > IN_CONTACT_THRESHOLD && !first {
+                    tr.stay(t, f);
+                } else {
+                    tr.take(g, t, f, s.state(i), first);
+                }
             }
-            tr.prev2 = tr
-                .prev
-                .filter(|p| p.3.is_finite())
-                .map(|(tp, _, _, vp)| (tp, vp));
-            tr.prev = Some((t, f, l, dl));
         }
     }
 
@@ -213,6 +216,53 @@ fn crossing(t0: f64, f0: f64, t1: f64, f1: f64) -> f64 {
 }
 
 impl Track {
+    /// Take one sample of this contact: time, force, the state; `first` for the first
+    /// counted sample.
+    #[inline(always)]
+    fn take(&mut self, g: &Geometry, t: f64, f: f64, state: &[f64], first: bool) {
+        let touching = f > IN_CONTACT_THRESHOLD;
+        // The spring's kinematics matter only around a separation: a contact that stays
+        // in contact costs two comparisons a sample.
+        let (l, dl) = if touching && self.touching && !first {
+            (f64::NAN, f64::NAN)
+        } else {
+            g.kinematics(state)
+        };
+        if first {
+            self.touching = touching;
+            self.lost_at = (!touching).then_some(t);
+        } else {
+            self.step(t, f, l, dl, g.free_length, touching);
+        }
+        self.prev2 = self
+            .prev
+            .filter(|p| p.3.is_finite())
+            .map(|(tp, _, _, vp)| (tp, vp));
+        self.prev = Some((t, f, l, dl));
+    }
+
+    /// [`Track::take`] of a sample in contact after one in contact: what `step` does then
+    /// (the peak of an impact's episode followed; no kinematics, no transition).
+    #[inline(always)]
+    fn stay(&mut self, t: f64, f: f64) {
+        let (_, fp, _, _) = self.prev.expect("a previous sample");
+        if self.in_impact {
+            if self.peak_right.is_none() {
+                self.peak_right = Some(f);
+            }
+            if f > self.peak {
+                self.peak = f;
+                self.peak_left = fp;
+                self.peak_right = None;
+            }
+        }
+        self.prev2 = self
+            .prev
+            .filter(|p| p.3.is_finite())
+            .map(|(tp, _, _, vp)| (tp, vp));
+        self.prev = Some((t, f, f64::NAN, f64::NAN));
+    }
+
     fn step(&mut self, t: f64, f: f64, l: f64, dl: f64, free: f64, touching: bool) {
         let (tp, fp, lp, vp) = self.prev.expect("a previous sample");
         // The spring reaches its free length between the samples: the impact instant and speed.

@@ -12,7 +12,7 @@ pub mod sweep;
 pub mod table;
 
 use crate::model::Model;
-use crate::run::Observer;
+use crate::run::{Observer, Samples, Stopped};
 use serde::Serialize;
 use std::collections::BTreeMap;
 
@@ -152,8 +152,63 @@ impl Statistics {
 
 impl Observer for Statistics {
     fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> std::io::Result<()> {
-        if t < self.t_from {
+        self.take(t, state, forces);
+        Ok(())
+    }
+
+    /// One contact at a time over the batch (the same sums, in the same order), when every
+    /// sample counts; sample by sample otherwise.
+    fn samples(&mut self, s: &Samples<'_>) -> Result<(), Stopped> {
+        if s.is_empty() {
             return Ok(());
+        }
+        if s.t.iter().any(|&t| t < self.t_from) {
+            for i in 0..s.len() {
+                self.take(s.t[i], s.state(i), s.forces(i));
+            }
+            return Ok(());
+        }
+        self.n += s.len() as u64;
+        self.impacts.samples(s);
+        for j in 0..s.nc {
+            let (mut sum, mut min, mut max) = (self.sum[j], self.min[j], self.max[j]);
+            let mut touching = 0;
+            for f in s.forces.iter().skip(j).step_by(s.nc).copied() {
+                sum += f;
+                min = min.min(f);
+                max = max.max(f);
+                touching += (f > IN_CONTACT_THRESHOLD) as u64;
+            }
+            (self.sum[j], self.min[j], self.max[j]) = (sum, min, max);
+            self.touching[j] += touching;
+        }
+        for (p, &(_, lead, trail)) in self.pads.iter().enumerate() {
+            for f in s.forces.chunks_exact(s.nc) {
+                self.states[p][pad_state(f[lead], f[trail])] += 1;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The contact state (a-d) of a pad from its two forces: 0 both, 1 leading only, 2 trailing
+/// only, 3 none.
+#[inline(always)]
+fn pad_state(lead: f64, trail: f64) -> usize {
+    match (lead > IN_CONTACT_THRESHOLD, trail > IN_CONTACT_THRESHOLD) {
+        (true, true) => 0,
+        (true, false) => 1,
+        (false, true) => 2,
+        (false, false) => 3,
+    }
+}
+
+impl Statistics {
+    /// Count one sample.
+    #[inline(always)]
+    fn take(&mut self, t: f64, state: &[f64], forces: &[f64]) {
+        if t < self.t_from {
+            return;
         }
         self.n += 1;
         self.impacts.sample(t, state, forces);
@@ -164,18 +219,7 @@ impl Observer for Statistics {
             self.touching[j] += (f > IN_CONTACT_THRESHOLD) as u64;
         }
         for (p, &(_, lead, trail)) in self.pads.iter().enumerate() {
-            let (a, b) = (
-                forces[lead] > IN_CONTACT_THRESHOLD,
-                forces[trail] > IN_CONTACT_THRESHOLD,
-            );
-            let k = match (a, b) {
-                (true, true) => 0,
-                (true, false) => 1,
-                (false, true) => 2,
-                (false, false) => 3,
-            };
-            self.states[p][k] += 1;
+            self.states[p][pad_state(forces[lead], forces[trail])] += 1;
         }
-        Ok(())
     }
 }

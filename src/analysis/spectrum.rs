@@ -10,7 +10,7 @@
 //! 62.5 kHz, far above the pad's kHz modes), 65 536 x 8 bytes = 512 KiB per contact.
 
 use crate::model::Model;
-use crate::run::Observer;
+use crate::run::{Observer, Samples, Stopped};
 use realfft::RealFftPlanner;
 use serde::Serialize;
 
@@ -116,8 +116,63 @@ impl ForceBuffer {
 
 impl Observer for ForceBuffer {
     fn sample(&mut self, t: f64, _state: &[f64], forces: &[f64]) -> std::io::Result<()> {
+        self.take(t, forces);
+        Ok(())
+    }
+
+    fn samples(&mut self, s: &Samples<'_>) -> Result<(), Stopped> {
+        let mut i = 0;
+        while i < s.len() {
+            let run = self.undecimated(s, i);
+            if run == 0 {
+                self.take(s.t[i], s.forces(i));
+                i += 1;
+                continue;
+            }
+            // Stride 1: each force is kept as it comes (the box sum 0 + f, over 1).
+            self.t0.get_or_insert(s.t[i]);
+            for (j, d) in self.data.iter_mut().enumerate() {
+                d.extend((i..i + run).map(|k| 0.0 + s.forces[k * s.nc + j]));
+            }
+            i += run;
+            self.halve_when_full();
+        }
+        Ok(())
+    }
+}
+
+impl ForceBuffer {
+    /// How many samples of `s` from `i` on are kept one for one: counted, at stride 1,
+    /// within the room left before the cap.
+    fn undecimated(&self, s: &Samples<'_>, i: usize) -> usize {
+        let Some(d) = self.data.first() else { return 0 };
+        if self.stride != 1 {
+            return 0;
+        }
+        let room = self.cap - d.len();
+        s.t[i..]
+            .iter()
+            .take(room)
+            .take_while(|&&t| t >= self.t_from)
+            .count()
+    }
+
+    /// At the cap, adjacent pairs averaged and the stride doubled.
+    fn halve_when_full(&mut self) {
+        if self.data.first().is_some_and(|d| d.len() >= self.cap) {
+            for d in &mut self.data {
+                let half: Vec<f64> = d.chunks_exact(2).map(|p| 0.5 * (p[0] + p[1])).collect();
+                *d = half;
+            }
+            self.stride *= 2;
+        }
+    }
+
+    /// Buffer one sample's forces.
+    #[inline(always)]
+    fn take(&mut self, t: f64, forces: &[f64]) {
         if t < self.t_from {
-            return Ok(());
+            return;
         }
         if self.t0.is_none() {
             self.t0 = Some(t);
@@ -127,7 +182,7 @@ impl Observer for ForceBuffer {
         }
         self.in_box += 1;
         if self.in_box < self.stride {
-            return Ok(());
+            return;
         }
         let k = self.stride as f64;
         for (d, a) in self.data.iter_mut().zip(self.acc.iter_mut()) {
@@ -135,14 +190,7 @@ impl Observer for ForceBuffer {
             *a = 0.0;
         }
         self.in_box = 0;
-        if self.data.first().is_some_and(|d| d.len() >= self.cap) {
-            for d in &mut self.data {
-                let half: Vec<f64> = d.chunks_exact(2).map(|p| 0.5 * (p[0] + p[1])).collect();
-                *d = half;
-            }
-            self.stride *= 2;
-        }
-        Ok(())
+        self.halve_when_full();
     }
 }
 

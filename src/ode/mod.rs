@@ -18,7 +18,7 @@ pub use integrator::{Options, Stats, StepError, Stepper};
 pub use rk4::Rk4;
 
 use crate::model::{Model, BODY_DOF, MAX_BODIES};
-use crate::run::{Backend, Diverged, Observer, RunError, RunStats, Sampler};
+use crate::run::{Backend, Diverged, Observer, RunError, RunStats, Sampler, Samples};
 use crate::settings::{Method, Settings};
 use nalgebra::SVector;
 
@@ -288,10 +288,10 @@ fn drive<const N: usize, S: Stepper<N>>(
 
 /// Output samples of one step, gathered before their contact forces are evaluated in one
 /// loop (independent evaluations overlap; one at a time each waits for its sin_cos) and
-/// handed to the observer in time order.
+/// handed to the observer in one call, in time order.
 struct Batch<const N: usize> {
     t: [f64; BATCH],
-    y: [SVector<f64, N>; BATCH],
+    y: [[f64; N]; BATCH],
     /// N/P0 of every contact, `nc` per sample.
     forces: Vec<f64>,
     len: usize,
@@ -306,7 +306,7 @@ impl<const N: usize> Batch<N> {
     fn new(nc: usize, p0: f64) -> Self {
         Batch {
             t: [0.0; BATCH],
-            y: [SVector::zeros(); BATCH],
+            y: [[0.0; N]; BATCH],
             forces: vec![0.0; nc * BATCH],
             len: 0,
             nc,
@@ -316,7 +316,7 @@ impl<const N: usize> Batch<N> {
 
     fn push(&mut self, t: f64, y: SVector<f64, N>) {
         self.t[self.len] = t;
-        self.y[self.len] = y;
+        self.y[self.len] = y.data.0[0];
         self.len += 1;
     }
 
@@ -324,7 +324,7 @@ impl<const N: usize> Batch<N> {
         self.len == BATCH
     }
 
-    /// Contact forces of the gathered samples (hard switches at `engaged`), then each sample
+    /// Contact forces of the gathered samples (hard switches at `engaged`), then the samples
     /// to `obs`; empties the batch.
     fn emit(
         &mut self,
@@ -333,19 +333,26 @@ impl<const N: usize> Batch<N> {
         obs: &mut dyn Observer,
     ) -> Result<(), RunError> {
         let (n, nc) = (std::mem::take(&mut self.len), self.nc);
+        if n == 0 {
+            return Ok(());
+        }
         for (y, f) in self.y[..n]
             .iter()
             .zip(self.forces.chunks_exact_mut(nc.max(1)))
         {
-            sys.contact_forces(y.as_slice(), engaged, &mut f[..nc]);
+            sys.contact_forces(y, engaged, &mut f[..nc]);
             for f in &mut f[..nc] {
                 *f /= self.p0;
             }
         }
-        for (i, (t, y)) in self.t[..n].iter().zip(&self.y[..n]).enumerate() {
-            obs.sample(*t, y.as_slice(), &self.forces[i * nc..(i + 1) * nc])?;
-        }
-        Ok(())
+        let s = Samples {
+            t: &self.t[..n],
+            states: self.y[..n].as_flattened(),
+            forces: &self.forces[..n * nc],
+            dim: N,
+            nc,
+        };
+        obs.samples(&s).map_err(|s| RunError::Output(s.error))
     }
 }
 
