@@ -223,3 +223,110 @@ impl Statistics {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::spectrum::ForceBuffer;
+    use super::*;
+    use crate::run::Samples;
+
+    /// Every sample of a run, kept (tests only).
+    #[derive(Default)]
+    struct Record {
+        t: Vec<f64>,
+        y: Vec<f64>,
+        f: Vec<f64>,
+    }
+
+    impl Observer for Record {
+        fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> std::io::Result<()> {
+            self.t.push(t);
+            self.y.extend_from_slice(state);
+            self.f.extend_from_slice(forces);
+            Ok(())
+        }
+    }
+
+    /// Case 1 to 0.15 s: the pad loses contact at 5 ms and lands again at 0.135 s.
+    fn case1() -> (crate::Scene, Record) {
+        let p = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/paper/case1.toml");
+        let scene = crate::Scene::load(std::path::Path::new(p)).unwrap();
+        let settings = crate::settings::Settings {
+            t_end: 0.15,
+            ..crate::simulation::scene_settings(&scene)
+        };
+        let mut rec = Record::default();
+        crate::Simulation::new(&scene.model)
+            .settings(settings)
+            .run(crate::Backend::Ode, &mut rec)
+            .unwrap();
+        (scene, rec)
+    }
+
+    /// Everything the observers report, as text (bit for bit: Debug prints the shortest
+    /// round-tripping digits).
+    fn report(s: &Statistics, b: &ForceBuffer) -> String {
+        format!(
+            "{:?} {:?} {:?} {} {:?} {}",
+            s.contacts(),
+            s.impacts(),
+            s.states(),
+            s.samples(),
+            b.series()
+                .iter()
+                .map(|(n, s)| (n, s.t0, s.dt, &s.values))
+                .collect::<Vec<_>>(),
+            b.stride()
+        )
+    }
+
+    #[test]
+    fn batches_give_the_statistics_and_buffer_of_single_samples() {
+        let (scene, r) = case1();
+        let m = &scene.model;
+        let (dim, nc, n) = (m.state_len(), m.contacts.len(), r.t.len());
+        let impacts: u64 = {
+            let mut s = Statistics::new(m, 0.0);
+            for i in 0..n {
+                s.sample(r.t[i], &r.y[i * dim..][..dim], &r.f[i * nc..][..nc])
+                    .unwrap();
+            }
+            s.impacts().iter().map(|(_, i)| i.count).sum()
+        };
+        assert!(impacts >= 1, "case 1 lands by 0.15 s: {impacts} impacts");
+        // Transient cuts at 0 and mid-batch; a cap that halves the buffer several times.
+        for (t_from, cap) in [(0.0, 1 << 16), (0.1352345, 4096), (0.0, 1000)] {
+            let mut one = (
+                Statistics::new(m, t_from),
+                ForceBuffer::new(m, 1e-6, t_from, cap),
+            );
+            for i in 0..n {
+                let (y, f) = (&r.y[i * dim..][..dim], &r.f[i * nc..][..nc]);
+                one.sample(r.t[i], y, f).unwrap();
+            }
+            let mut many = (
+                Statistics::new(m, t_from),
+                ForceBuffer::new(m, 1e-6, t_from, cap),
+            );
+            let (mut i, mut k) = (0, 0);
+            while i < n {
+                let len = [1, 16, 7, 3, 16, 0, 13][k % 7].min(n - i);
+                let s = Samples {
+                    t: &r.t[i..i + len],
+                    states: &r.y[i * dim..(i + len) * dim],
+                    forces: &r.f[i * nc..(i + len) * nc],
+                    dim,
+                    nc,
+                };
+                many.samples(&s).unwrap();
+                (i, k) = (i + len, k + 1);
+            }
+            assert!(many.1.stride() > 1 || cap > n, "the buffer halved");
+            assert_eq!(
+                report(&one.0, &one.1),
+                report(&many.0, &many.1),
+                "t_from {t_from}"
+            );
+        }
+    }
+}

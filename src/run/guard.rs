@@ -331,6 +331,95 @@ mod tests {
         g.failure
     }
 
+    /// Counts the samples it takes, failing at the `fail_at`-th if given.
+    struct Count(usize, Option<usize>);
+
+    impl Observer for Count {
+        fn sample(&mut self, _: f64, _: &[f64], _: &[f64]) -> std::io::Result<()> {
+            if self.1 == Some(self.0) {
+                return Err(std::io::Error::other("inner"));
+            }
+            self.0 += 1;
+            Ok(())
+        }
+    }
+
+    /// Ten samples at rest in the reference state, sample 6's force at `f6` and its slip
+    /// speed times `slip6`, each to the guard on its own and as one batch, with `inner`
+    /// failing at its `fail_at`-th: what the inner observer took, where it stopped and the
+    /// guard's failure, both ways.
+    fn both_ways(
+        f6: f64,
+        slip6: f64,
+        fail_at: Option<usize>,
+    ) -> [(usize, Option<String>, String); 2] {
+        let s = case3();
+        let m = &s.model;
+        let (dim, nc) = (m.state_len(), m.contacts.len());
+        let mut y = m.reference_state();
+        y[3] = 0.5 * m.disc_speed;
+        let mut states: Vec<f64> = (0..10).flat_map(|_| y.clone()).collect();
+        states[6 * dim + 3] = m.disc_speed * (1.0 - 0.5 * slip6);
+        let mut forces = vec![1.0; 10 * nc];
+        forces[6 * nc] = f6;
+        let t: Vec<f64> = (0..10).map(|i| i as f64 * 1e-6).collect();
+        let batch = Samples {
+            t: &t,
+            states: &states,
+            forces: &forces,
+            dim,
+            nc,
+        };
+        let one = {
+            let mut inner = (Count(0, fail_at), Count(0, None));
+            let mut g = Guard::new(m, &mut inner);
+            let stop = (0..10).find(|&i| g.sample(t[i], batch.state(i), batch.forces(i)).is_err());
+            let failure = g.failure.take().map(|f| f.to_string());
+            (inner.1 .0, failure, format!("{stop:?}"))
+        };
+        let many = {
+            let mut inner = (Count(0, fail_at), Count(0, None));
+            let mut g = Guard::new(m, &mut inner);
+            let stop = g.samples(&batch).err().map(|s| s.at);
+            let failure = g.failure.take().map(|f| f.to_string());
+            (inner.1 .0, failure, format!("{stop:?}"))
+        };
+        [one, many]
+    }
+
+    #[test]
+    fn a_batch_stops_where_single_samples_stop() {
+        let [one, many] = both_ways(1.0, 1.0, None);
+        assert_eq!(one, (10, None, "None".into()));
+        assert_eq!(many, one);
+        // The guard stops at sample 6: the chain behind it took samples 0 to 5.
+        let [one, many] = both_ways(2000.0, 1.0, None);
+        assert_eq!(one.0, 6);
+        assert!(
+            one.1.as_ref().unwrap().contains("carries N = 2000 P0"),
+            "{one:?}"
+        );
+        assert_eq!(many, one);
+        // The chain's first observer fails at sample 3, before the guard would: the second
+        // took samples 0 to 2, and the guard reports nothing.
+        let [one, many] = both_ways(2000.0, 1.0, Some(3));
+        assert_eq!(one, (3, None, "Some(3)".into()));
+        assert_eq!(many, one);
+        // ... and after it: the guard's failure stands.
+        let [one, many] = both_ways(2000.0, 1.0, Some(8));
+        assert_eq!(one.0, 6);
+        assert!(one.1.is_some());
+        assert_eq!(many, one);
+        // A slip reversal at sample 6 where friction holds the pad: it sticks there.
+        let [one, many] = both_ways(1.0, -0.02, None);
+        assert_eq!(one.0, 6);
+        assert!(
+            one.1.as_ref().unwrap().contains("slides at the disc speed"),
+            "{one:?}"
+        );
+        assert_eq!(many, one);
+    }
+
     #[test]
     fn the_rule_stops_forces_and_displacements_beyond_the_physics() {
         let s = case3();
