@@ -163,14 +163,24 @@ impl Impacts {
             self.first = Some(s.t[0]);
         }
         self.last = last;
+        let (n, nc) = (s.len(), s.nc);
         for (j, (g, tr)) in self.geometry.iter().zip(&mut self.tracks).enumerate() {
-            for (i, &t) in s.t.iter().enumerate() {
-                let (f, first) = (s.forces[i * s.nc + j], first && i == 0);
-                if tr.touching && f > IN_CONTACT_THRESHOLD && !first {
-                    tr.stay(t, f);
-                } else {
-                    tr.take(g, t, f, s.state(i), first);
+            let force = |i: usize| s.forces[i * nc + j];
+            let mut i = 0;
+            while i < n {
+                let first = first && i == 0;
+                if !(tr.touching && force(i) > IN_CONTACT_THRESHOLD && !first) {
+                    tr.take(g, s.t[i], force(i), s.state(i), first);
+                    i += 1;
+                    continue;
                 }
+                // A run of samples in contact after one in contact.
+                let mut k = i + 1;
+                while k < n && force(k) > IN_CONTACT_THRESHOLD {
+                    k += 1;
+                }
+                tr.stay(&s.t[i..k], |m| force(i + m));
+                i = k;
             }
         }
     }
@@ -241,26 +251,33 @@ impl Track {
         self.prev = Some((t, f, l, dl));
     }
 
-    /// [`Track::take`] of a sample in contact after one in contact: what `step` does then
-    /// (the peak of an impact's episode followed; no kinematics, no transition).
+    /// [`Track::take`] of samples (times `t`, forces `f(0..)`) in contact after one in
+    /// contact: what `step` does then (the peak of an impact's episode followed; no
+    /// kinematics, no transition), with the last samples kept.
     #[inline(always)]
-    fn stay(&mut self, t: f64, f: f64) {
-        let (_, fp, _, _) = self.prev.expect("a previous sample");
+    fn stay(&mut self, t: &[f64], f: impl Fn(usize) -> f64) {
+        let (_, mut fp, _, _) = self.prev.expect("a previous sample");
         if self.in_impact {
-            if self.peak_right.is_none() {
-                self.peak_right = Some(f);
-            }
-            if f > self.peak {
-                self.peak = f;
-                self.peak_left = fp;
-                self.peak_right = None;
+            for m in 0..t.len() {
+                let f = f(m);
+                if self.peak_right.is_none() {
+                    self.peak_right = Some(f);
+                }
+                if f > self.peak {
+                    self.peak = f;
+                    self.peak_left = fp;
+                    self.peak_right = None;
+                }
+                fp = f;
             }
         }
-        self.prev2 = self
-            .prev
-            .filter(|p| p.3.is_finite())
-            .map(|(tp, _, _, vp)| (tp, vp));
-        self.prev = Some((t, f, f64::NAN, f64::NAN));
+        // Two samples back is one of these (with no rate) unless there is only one.
+        let last = t.len() - 1;
+        self.prev2 = match last {
+            0 => self.prev.filter(|p| p.3.is_finite()).map(|(tp, _, _, vp)| (tp, vp)),
+            _ => None,
+        };
+        self.prev = Some((t[last], f(last), f64::NAN, f64::NAN));
     }
 
     fn step(&mut self, t: f64, f: f64, l: f64, dl: f64, free: f64, touching: bool) {

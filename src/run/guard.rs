@@ -172,14 +172,23 @@ impl<'a, O: Observer + ?Sized> Guard<'a, O> {
     fn check_slips(&mut self, s: &Samples<'_>) -> Option<(usize, RunError)> {
         let mut crossings = std::mem::take(&mut self.crossings);
         crossings.clear();
+        let sys = &self.frictionless;
         for (j, prev) in self.prev.iter_mut().enumerate() {
-            let mut p = *prev;
-            for (i, y) in s.states.chunks_exact(s.dim).enumerate() {
-                let sl = self.frictionless.slip_speed(j, y);
-                if crossed(p, sl) {
-                    crossings.push((i, j));
-                }
+            let slips = s.states.chunks_exact(s.dim).map(|y| sys.slip_speed(j, y));
+            // A reversal is rare: looked for first, located only when there is one.
+            let (mut p, mut any) = (*prev, false);
+            for sl in slips.clone() {
+                any |= crossed(p, sl);
                 p = sl;
+            }
+            if any {
+                let mut p = *prev;
+                for (i, sl) in slips.enumerate() {
+                    if crossed(p, sl) {
+                        crossings.push((i, j));
+                    }
+                    p = sl;
+                }
             }
             *prev = p;
         }
