@@ -50,16 +50,21 @@ impl ForceBuffer {
     /// keeping at most `cap` (>= 2, even) values per contact.
     pub fn new(model: &Model, dt: f64, t_from: f64, cap: usize) -> ForceBuffer {
         let nc = model.contacts.len();
+        let cap = cap.max(2) & !1;
         ForceBuffer {
             names: model.contacts.iter().map(|c| c.name.clone()).collect(),
-            cap: cap.max(2) & !1,
+            cap,
             dt,
             t_from,
             t0: None,
             stride: 1,
             in_box: 0,
             acc: vec![0.0; nc],
-            data: vec![Vec::new(); nc],
+            // The cap (up to the default) at once: no copy as the series grows, nor after
+            // a halving.
+            data: (0..nc)
+                .map(|_| Vec::with_capacity(cap.min(DEFAULT_CAP)))
+                .collect(),
         }
     }
 
@@ -161,8 +166,11 @@ impl ForceBuffer {
     fn halve_when_full(&mut self) {
         if self.data.first().is_some_and(|d| d.len() >= self.cap) {
             for d in &mut self.data {
-                let half: Vec<f64> = d.chunks_exact(2).map(|p| 0.5 * (p[0] + p[1])).collect();
-                *d = half;
+                // In place: value i is written after values 2i and 2i + 1 are read.
+                for i in 0..d.len() / 2 {
+                    d[i] = 0.5 * (d[2 * i] + d[2 * i + 1]);
+                }
+                d.truncate(d.len() / 2);
             }
             self.stride *= 2;
         }
