@@ -274,7 +274,10 @@ impl Track {
         // Two samples back is one of these (with no rate) unless there is only one.
         let last = t.len() - 1;
         self.prev2 = match last {
-            0 => self.prev.filter(|p| p.3.is_finite()).map(|(tp, _, _, vp)| (tp, vp)),
+            0 => self
+                .prev
+                .filter(|p| p.3.is_finite())
+                .map(|(tp, _, _, vp)| (tp, vp)),
             _ => None,
         };
         self.prev = Some((t[last], f(last), f64::NAN, f64::NAN));

@@ -341,9 +341,10 @@ impl<const N: usize> Batch<N> {
             .zip(self.forces.chunks_exact_mut(nc.max(1)))
         {
             sys.contact_forces(y, engaged, &mut f[..nc]);
-            for f in &mut f[..nc] {
-                *f /= self.p0;
-            }
+        }
+        // In N/P0, in a loop of its own (off the forces' latency).
+        for f in &mut self.forces[..n * nc] {
+            *f /= self.p0;
         }
         let s = Samples {
             t: &self.t[..n],
