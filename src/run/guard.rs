@@ -160,9 +160,7 @@ impl<'a, O: Observer + ?Sized> Guard<'a, O> {
             return (0..s.len())
                 .find_map(|i| self.check(s.t[i], s.state(i), s.forces(i)).map(|f| (i, f)));
         }
-        if self.jump.is_none() {
-            return None;
-        }
+        self.jump?;
         self.check_slips(s)
     }
 
