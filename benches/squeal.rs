@@ -95,7 +95,8 @@ fn rhs(c: &mut Criterion) {
         })
     });
     // The floor: only the transcendental work one pad RHS cannot avoid (one sin_cos, two
-    // square roots and divisions for the support springs, two tanh for the smooth switches),
+    // square roots and divisions for the support springs, two tanh for the smooth switches,
+    // through `laws::tanh` as the RHS calls them: saturated in contact, so no libm call),
     // on the same magnitudes and with the RHS's data dependences, so nothing folds away.
     let (th, d1, d2, g3, g4): (f64, f64, f64, f64, f64) =
         (6.7e-4, 0.05001, 0.04999, -1.0e-4, -0.9e-4);
@@ -105,8 +106,8 @@ fn rhs(c: &mut Criterion) {
             let (x1, x2) = (black_box(d1) * c, black_box(d2) * c);
             let l1 = (x1 * x1 + s * s).sqrt();
             let l2 = (x2 * x2 + s * s).sqrt();
-            let h3 = (1e6 * (black_box(g3) + 1e-3 * s)).tanh();
-            let h4 = (1e6 * (black_box(g4) - 1e-3 * s)).tanh();
+            let h3 = squeal::laws::tanh(1e6 * (black_box(g3) + 1e-3 * s));
+            let h4 = squeal::laws::tanh(1e6 * (black_box(g4) - 1e-3 * s));
             black_box(h3 + h4 + 1.0 / l1 + 1.0 / l2)
         })
     });
