@@ -288,7 +288,7 @@ impl<const N: usize> Stepper<N> for Dop853<N> {
         self.t_prev
     }
 
-    #[inline]
+    #[inline(always)]
     fn dense(&self, t: f64) -> SVector<f64, N> {
         if self.h_dense == 0.0 {
             return self.cont[0];
