@@ -125,16 +125,7 @@ fn accuracy(c: &mut Criterion) {
             })
             .collect()
     };
-    let schemes: Vec<_> = [
-        Scheme::Verlet,
-        Scheme::Yoshida4,
-        Scheme::Ruth3,
-        Scheme::McLachlan4,
-        Scheme::BlanesMoan6,
-    ]
-    .into_iter()
-    .map(|s| (s, engine(s)))
-    .collect();
+    let schemes: Vec<_> = Scheme::ALL.into_iter().map(|s| (s, engine(s))).collect();
     eprintln!("case 3 (40 us samples) max |error| N/P0: ode (rtol, err) {ode:?}");
     for (scheme, e) in &schemes {
         eprintln!("case 3 (40 us samples) max |error| N/P0: engine {scheme:?} (dt, err) {e:?}");

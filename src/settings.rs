@@ -72,6 +72,17 @@ pub enum Scheme {
     BlanesMoan6,
 }
 
+impl Scheme {
+    /// Every scheme, in declaration order (for tests, benches and tables over all of them).
+    pub const ALL: [Scheme; 5] = [
+        Scheme::Verlet,
+        Scheme::Yoshida4,
+        Scheme::Ruth3,
+        Scheme::McLachlan4,
+        Scheme::BlanesMoan6,
+    ];
+}
+
 /// Settings of the rapier engine backend.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EngineSettings {

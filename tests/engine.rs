@@ -657,6 +657,18 @@ fn sixteen_pads_have_the_single_pads_modes() {
 
 // ---------------------------------------------------------------- higher-order schemes
 
+/// The ODE's case 3 over its first 4 ms at rtol 1e-12, sampled every `output_dt`: the
+/// reference of [`scheme_error`] (about 1e-11 N/P0 off the exact solution).
+fn scheme_reference(output_dt: f64) -> common::Recorder {
+    let sc = scene("case3", &[]);
+    let mut s = common::settings_of(&sc);
+    s.t_end = 4e-3;
+    s.solver.output_dt = output_dt;
+    s.solver.rtol = 1e-12;
+    s.solver.atol = 1e-16;
+    common::record(&sc.model, &s, Backend::Ode).0
+}
+
 /// Largest contact-force difference (N/P0) of case 3 over its first 4 ms, sampled every
 /// `output_dt`, between the engine with `scheme` at step `dt` and `reference`.
 fn scheme_error(scheme: Scheme, dt: f64, output_dt: f64, reference: &common::Recorder) -> f64 {
@@ -676,13 +688,7 @@ fn scheme_error(scheme: Scheme, dt: f64, output_dt: f64, reference: &common::Rec
 #[test]
 fn each_scheme_converges_at_its_order() {
     let out = 1.6e-4;
-    let sc = scene("case3", &[]);
-    let mut s = common::settings_of(&sc);
-    s.t_end = 4e-3;
-    s.solver.output_dt = out;
-    s.solver.rtol = 1e-12;
-    s.solver.atol = 1e-16;
-    let (reference, _) = common::record(&sc.model, &s, Backend::Ode);
+    let reference = scheme_reference(out);
     for (scheme, dt, order, tol) in [
         (Scheme::Verlet, 1e-5, 2.0, 0.3),
         (Scheme::Ruth3, 4e-5, 3.0, 0.3),
@@ -720,13 +726,7 @@ fn scheme_names_parse_and_need_force_springs() {
         );
         Scene::parse(&s, &path)
     };
-    for scheme in [
-        Scheme::Verlet,
-        Scheme::Yoshida4,
-        Scheme::Ruth3,
-        Scheme::McLachlan4,
-        Scheme::BlanesMoan6,
-    ] {
+    for scheme in Scheme::ALL {
         let sc = with(scheme.name()).unwrap();
         assert_eq!(sc.engine.scheme, scheme);
         if scheme == Scheme::Verlet {
@@ -752,13 +752,7 @@ fn scheme_names_parse_and_need_force_springs() {
 #[test]
 fn mclachlan4_at_40_us_beats_verlet_at_10_us_on_case3() {
     let out = 4e-5;
-    let sc = scene("case3", &[]);
-    let mut s = common::settings_of(&sc);
-    s.t_end = 4e-3;
-    s.solver.output_dt = out;
-    s.solver.rtol = 1e-12;
-    s.solver.atol = 1e-16;
-    let (reference, _) = common::record(&sc.model, &s, Backend::Ode);
+    let reference = scheme_reference(out);
     let e_m = scheme_error(Scheme::McLachlan4, out, out, &reference);
     let e_v = scheme_error(Scheme::Verlet, 0.25 * out, out, &reference);
     eprintln!("case 3, 4 ms: mclachlan4 at 40 us {e_m:.3e}, verlet at 10 us {e_v:.3e} N/P0");

@@ -146,13 +146,7 @@ mod tests {
     /// splittings with a closing kick are symmetric.
     #[test]
     fn every_splitting_is_consistent_and_symmetric() {
-        for s in [
-            Scheme::Verlet,
-            Scheme::Yoshida4,
-            Scheme::Ruth3,
-            Scheme::McLachlan4,
-            Scheme::BlanesMoan6,
-        ] {
+        for s in Scheme::ALL {
             let sp = s.splitting();
             assert_eq!(sp.drifts.len(), sp.kicks.len(), "{s:?}");
             let a: f64 = sp.drifts.iter().sum();
@@ -196,13 +190,7 @@ mod tests {
             kick(&mut m, sp.closing);
             0.5 * (m[0][0] + m[1][1])
         };
-        for s in [
-            Scheme::Verlet,
-            Scheme::Yoshida4,
-            Scheme::Ruth3,
-            Scheme::McLachlan4,
-            Scheme::BlanesMoan6,
-        ] {
+        for s in Scheme::ALL {
             let n = 1000;
             let zmax = SAFETY * LEAPFROG_LIMIT;
             for i in 1..=n {
