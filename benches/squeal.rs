@@ -17,43 +17,57 @@ fn paper(name: &str, overrides: &[(&str, f64)]) -> Scene {
     Scene::parse_with(&src, Path::new(&path), &ov).unwrap()
 }
 
+/// Case 3's scene, or the damped case 3 (`scenes/damping/case3-damped.toml`).
+fn case3(damped: bool) -> Scene {
+    if !damped {
+        return paper("case3", &[]);
+    }
+    let path = format!(
+        "{}/scenes/damping/case3-damped.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    Scene::load(Path::new(&path)).unwrap()
+}
+
+/// One pad RHS, two ways: `name`, calls on one state, which the CPU overlaps (throughput);
+/// `name_chained`, each call on a state that depends on the previous call's result, as an
+/// integrator's stages do (latency). `y + 1e-100 dy` keeps the state's value where it is
+/// not zero, and keeps every product clear of subnormals.
+fn bench_rhs(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    name: &str,
+    s: &Scene,
+) {
+    let sys = System::new(&s.model);
+    let mut y = squeal::mechanics::statics::initial_state(&s.model).unwrap();
+    y[4] = 0.01;
+    y[5] = 0.3;
+    let engaged = [true; 8];
+    g.bench_function(name, |b| {
+        let mut dy = [0.0; 6];
+        b.iter(|| {
+            sys.derivative(black_box(&y), &engaged, &mut dy);
+            black_box(dy[3])
+        })
+    });
+    g.bench_function(format!("{name}_chained"), |b| {
+        let (mut z, mut dy) = (y.clone(), [0.0; 6]);
+        b.iter(|| {
+            sys.derivative(&z, &engaged, &mut dy);
+            for i in 0..6 {
+                z[i] = y[i] + 1e-100 * dy[i];
+            }
+        });
+        black_box(&z);
+    });
+}
+
 fn rhs(c: &mut Criterion) {
     let mut g = c.benchmark_group("rhs");
-    for name in ["case3", "prior-case3"] {
-        let s = paper(name, &[]);
-        let sys = System::new(&s.model);
-        let mut y = squeal::mechanics::statics::initial_state(&s.model).unwrap();
-        y[4] = 0.01;
-        y[5] = 0.3;
-        let engaged = [true; 8];
-        g.bench_function(if name == "case3" { "pad3" } else { "prior2" }, |b| {
-            let mut dy = [0.0; 6];
-            b.iter(|| {
-                sys.derivative(black_box(&y), &engaged, &mut dy);
-                black_box(dy[3])
-            })
-        });
-    }
-    // The damped case 3 (a dashpot in every spring): the damped RHS beside the undamped one.
-    {
-        let path = format!(
-            "{}/scenes/damping/case3-damped.toml",
-            env!("CARGO_MANIFEST_DIR")
-        );
-        let s = Scene::load(Path::new(&path)).unwrap();
-        let sys = System::new(&s.model);
-        let mut y = squeal::mechanics::statics::initial_state(&s.model).unwrap();
-        y[4] = 0.01;
-        y[5] = 0.3;
-        let engaged = [true; 8];
-        g.bench_function("pad3_damped", |b| {
-            let mut dy = [0.0; 6];
-            b.iter(|| {
-                sys.derivative(black_box(&y), &engaged, &mut dy);
-                black_box(dy[3])
-            })
-        });
-    }
+    bench_rhs(&mut g, "pad3", &case3(false));
+    // A dashpot in every spring: the damped RHS beside the undamped one.
+    bench_rhs(&mut g, "pad3_damped", &case3(true));
+    bench_rhs(&mut g, "prior2", &paper("prior-case3", &[]));
     // Sixteen copies of the case-3 pad in one model (16 bodies, 32 contacts): the general
     // path beyond the stack-framed fast path.
     let s = paper("case3", &[]);

@@ -593,6 +593,53 @@ mod tests {
         assert_ne!(a[3..], c[3..]);
     }
 
+    #[test]
+    fn the_fast_paths_equal_the_general_path_under_every_friction_law_and_slip() {
+        let laws = [
+            Friction::Coulomb { mu: 0.39 },
+            Friction::Stribeck {
+                mu_static: 0.5,
+                mu_kinetic: 0.3,
+                v_stribeck: 2.0,
+            },
+            Friction::Regularised {
+                mu: 0.39,
+                v_reg: 1.0,
+            },
+            Friction::StickSlip {
+                mu_static: 0.5,
+                mu_kinetic: 0.35,
+            },
+        ];
+        let (base, y) = case3();
+        for slip in [Slip::Centre, Slip::ContactPoint] {
+            for c in [0.0, 20.0] {
+                let mut model = base.clone();
+                model.slip = slip;
+                model.springs.iter_mut().for_each(|s| s.c = c);
+                model.contacts.iter_mut().for_each(|ct| ct.spring.c = c);
+                let mut seen: Vec<[f64; 6]> = Vec::new();
+                for law in laws {
+                    let mut sys = System::with_friction(&model, law);
+                    let fast = if c == 0.0 {
+                        Path::Undamped
+                    } else {
+                        Path::Damped
+                    };
+                    assert_eq!(sys.path, fast);
+                    let (mut a, mut b) = ([0.0; 6], [0.0; 6]);
+                    sys.derivative(&y, &[true; 2], &mut a);
+                    sys.path = Path::General;
+                    sys.derivative(&y, &[true; 2], &mut b);
+                    assert_eq!(a, b, "{law:?}, {slip:?}, c = {c}");
+                    // Each law gives its own loads: the fast path uses the law it is given.
+                    assert!(seen.iter().all(|s| s[3..] != a[3..]), "{law:?}, {slip:?}");
+                    seen.push(a);
+                }
+            }
+        }
+    }
+
     fn model_without_dashpots(m: &Model) -> Model {
         let mut m = m.clone();
         m.springs.iter_mut().for_each(|s| s.c = 0.0);
