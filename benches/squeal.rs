@@ -29,7 +29,7 @@ fn case3(damped: bool) -> Scene {
     Scene::load(Path::new(&path)).unwrap()
 }
 
-/// One pad RHS, two ways: `name`, calls on one state, which the CPU overlaps (throughput);
+/// One RHS, two ways: `name`, calls on one state, which the CPU overlaps (throughput);
 /// `name_chained`, each call on a state that depends on the previous call's result, as an
 /// integrator's stages do (latency). `y + 1e-100 dy` keeps the state's value where it is
 /// not zero, and keeps every product clear of subnormals.

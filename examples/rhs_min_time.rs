@@ -1,7 +1,8 @@
 //! Min-of-batches cost of one RHS evaluation, undamped (case 3) and damped (case3-damped),
 //! three ways: calls on one state (the CPU overlaps them: throughput), calls chained through
-//! the state as an integrator's stages are (latency), and whole runs (the scene's solver,
-//! two output samples) divided by their RHS evaluations. The fastest batch is taken, which a
+//! the state as an integrator's stages are (latency), and whole `squeal::simulate` calls
+//! (the scene's solver, two output samples, set-up included) divided by their RHS
+//! evaluations. The fastest batch is taken, which a
 //! loaded machine disturbs less than criterion's mean.
 //! `cargo run --release --example rhs_min_time`; pin it with `taskset -c 1` for the figures
 //! in docs/performance.md and docs/damping.md.
