@@ -42,8 +42,9 @@ pub fn spring_damper_force(
 /// `tanh(x)`, with the saturated range answered without the libm call: for `|x| >= 22`,
 /// `tanh(x)` is within 2e-19 of +-1, so a libm tanh within half an ulp (glibc's returns
 /// `1 - tiny` there) gives exactly +-1.0, and so does this (unit test against the platform's
-/// libm). A smooth contact switch deep in contact or far from the disc is always there; the call (and the registers the compiler
-/// saves around it) is paid only in the switch's transition layer.
+/// libm). A smooth contact switch deep in contact or far from the disc is always there; the
+/// call (and the registers the compiler saves around it) is paid only in the switch's
+/// transition layer.
 #[inline(always)]
 pub fn tanh(x: f64) -> f64 {
     if x.abs() >= 22.0 {

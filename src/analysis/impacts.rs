@@ -244,10 +244,7 @@ impl Track {
         } else {
             self.step(t, f, l, dl, g.free_length, touching);
         }
-        self.prev2 = self
-            .prev
-            .filter(|p| p.3.is_finite())
-            .map(|(tp, _, _, vp)| (tp, vp));
+        self.prev2 = self.prev_rate();
         self.prev = Some((t, f, l, dl));
     }
 
@@ -274,13 +271,18 @@ impl Track {
         // Two samples back is one of these (with no rate) unless there is only one.
         let last = t.len() - 1;
         self.prev2 = match last {
-            0 => self
-                .prev
-                .filter(|p| p.3.is_finite())
-                .map(|(tp, _, _, vp)| (tp, vp)),
+            0 => self.prev_rate(),
             _ => None,
         };
         self.prev = Some((t[last], f(last), f64::NAN, f64::NAN));
+    }
+
+    /// Time and rate of the previous sample, where it had a rate (what becomes `prev2`).
+    #[inline(always)]
+    fn prev_rate(&self) -> Option<(f64, f64)> {
+        self.prev
+            .filter(|p| p.3.is_finite())
+            .map(|(tp, _, _, vp)| (tp, vp))
     }
 
     fn step(&mut self, t: f64, f: f64, l: f64, dl: f64, free: f64, touching: bool) {

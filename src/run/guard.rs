@@ -13,10 +13,11 @@ pub const MAX_FORCE_P0: f64 = 1e3;
 /// The rule every run obeys, checked on its samples above the backends so that both obey it
 /// alike: a run has left the physics when a state or force is not finite, a contact force
 /// exceeds [`MAX_FORCE_P0`] times P0, or a body has moved farther from where it started
-/// than its own size (its centre's displacement against twice its larger half-extent). A body whose slip speed reaches zero (or changes sign) under a
-/// friction law with a jump at zero slip (Coulomb, Stribeck), where the friction it can
-/// take, mu(0+) times its normal forces, holds the other tangential forces on it, sticks:
-/// the model has no stick phase, so the run fails there too.
+/// than its own size (its centre's displacement against twice its larger half-extent). A
+/// body whose slip speed reaches zero (or changes sign) under a friction law with a jump at
+/// zero slip (Coulomb, Stribeck), where the friction it can take, mu(0+) times its normal
+/// forces, holds the other tangential forces on it, sticks: the model has no stick phase,
+/// so the run fails there too.
 pub struct Guard<'a, O: Observer + ?Sized> {
     model: &'a Model,
     /// The model without friction: the tangential forces friction would have to hold.
@@ -40,6 +41,12 @@ fn friction_jump(f: &crate::laws::Friction) -> Option<f64> {
     }
     let mu = f.mu(f64::MIN_POSITIVE);
     (mu.abs() > 0.0 && f.mu(0.0) == 0.0).then_some(mu.abs())
+}
+
+/// How far a body may move from where it started before the run has left the physics (m):
+/// its size, twice its larger half-extent (one place for the batch and sample checks).
+fn reach(body: &crate::model::Body) -> f64 {
+    2.0 * body.half_width.max(body.half_height)
 }
 
 /// Whether the slip speed reaches zero at `s` or changes sign from `p`. `s` is finite (the
@@ -217,7 +224,7 @@ impl<'a, O: Observer + ?Sized> Guard<'a, O> {
         let mut inside = true;
         for (b, body) in self.model.bodies.iter().enumerate() {
             let o = crate::model::BODY_DOF * b;
-            let size = 2.0 * body.half_width.max(body.half_height);
+            let size = reach(body);
             let (x0, y0, size2) = (start[o], start[o + 1], size * size);
             for y in s.states.chunks_exact(s.dim) {
                 let (dx, dy) = (y[o] - x0, y[o + 1] - y0);
@@ -251,7 +258,7 @@ impl<'a, O: Observer + ?Sized> Guard<'a, O> {
         for (b, body) in m.bodies.iter().enumerate() {
             let o = crate::model::BODY_DOF * b;
             let (dx, dy) = (y[o] - start[o], y[o + 1] - start[o + 1]);
-            let size = 2.0 * body.half_width.max(body.half_height);
+            let size = reach(body);
             // Squared lengths per sample (no hypot); the distance only for the message.
             if dx * dx + dy * dy > size * size {
                 let moved = dx.hypot(dy);
