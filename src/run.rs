@@ -186,7 +186,7 @@ pub enum RunError {
     #[error(transparent)]
     Equilibrium(#[from] crate::mechanics::statics::EquilibriumError),
     /// The integration diverged or stalled at time `t`.
-    #[error("simulation diverged at t = {} s: {reason}; last state: {}", readable(*.t), describe_state(.bodies, .state))]
+    #[error("simulation {} at t = {} s: {reason}; last state: {}", reason.verb(), readable(*.t), describe_state(.bodies, .state))]
     Diverged {
         t: f64,
         reason: Diverged,
@@ -257,6 +257,25 @@ pub enum SettingsError {
          engine step", readable(*.output_dt), readable(*.dt)
     )]
     OutputStep { output_dt: f64, dt: f64 },
+    /// An adaptive explicit method that cannot reach t_end within its step budget: its
+    /// step is bounded by the stability of the model's fastest mode, whatever the tolerance.
+    #[error(
+        "solver.max_steps = {max_steps} is too few for this model over t_end = {} s: its \
+         fastest mode (|lambda| = {} 1/s) bounds the explicit {method} step to at most {} s \
+         (h |lambda| <= {}), so the run needs at least {} steps; raise solver.max_steps (or \
+         sweep --max-steps), shorten t_end, or check the stiffness and damping values",
+        readable(*.t_end), readable(*.omega), readable(*.reach / *.omega), readable(*.reach),
+        readable(*.needed)
+    )]
+    StepBudget {
+        method: &'static str,
+        t_end: f64,
+        omega: f64,
+        /// The largest h |lambda| the method's stability region reaches.
+        reach: f64,
+        needed: f64,
+        max_steps: u64,
+    },
 }
 
 impl SettingsError {
@@ -265,6 +284,7 @@ impl SettingsError {
         match self {
             SettingsError::StepTooLarge { key, .. } | SettingsError::Tolerance { key, .. } => key,
             SettingsError::OutputStep { .. } => "solver.output_dt",
+            SettingsError::StepBudget { .. } => "solver.max_steps",
         }
     }
 }
@@ -276,7 +296,7 @@ pub enum Diverged {
     #[error("step size {} s below the floor", readable(*.h))]
     StepSizeUnderflow { h: f64 },
     /// The step budget ran out.
-    #[error("too many steps ({max_steps})")]
+    #[error("too many steps ({max_steps}): the step budget ran out")]
     TooManySteps { max_steps: u64 },
     /// A state or force became NaN or infinite.
     #[error("non-finite state or force")]
@@ -322,6 +342,17 @@ pub fn describe_state(bodies: &[String], y: &[f64]) -> String {
         ));
     }
     parts.join("; ")
+}
+
+impl Diverged {
+    /// How the run ended, in a word: a spent step budget is a stop, not a divergence.
+    fn verb(&self) -> &'static str {
+        match self {
+            Diverged::TooManySteps { .. } => "stopped",
+            Diverged::Sticking { cause, .. } => cause.verb(),
+            _ => "diverged",
+        }
+    }
 }
 
 impl RunError {

@@ -9,7 +9,7 @@
 //! # Ok(()) }
 //! ```
 
-use crate::mechanics::limits::{self, LEAPFROG_LIMIT, RK4_LIMIT, SAFETY};
+use crate::mechanics::limits::{self, DOP853_REACH, DOPRI5_REACH, LEAPFROG_LIMIT, RK4_LIMIT, SAFETY};
 use crate::model::Model;
 use crate::run::{Backend, Guard, Observer, RunError, RunStats, SettingsError};
 use crate::scene::{Scene, SceneError};
@@ -119,6 +119,24 @@ impl<'m> Simulation<'m> {
                         ),
                     });
                 }
+                // The step budget against the fewest steps stability allows: a run that
+                // cannot finish is refused now, not after max_steps steps of work.
+                let (method, reach) = match sv.method {
+                    Method::Dop853 => ("DOP853", DOP853_REACH),
+                    _ => ("Dormand-Prince 5(4)", DOPRI5_REACH),
+                };
+                let omega = limits::highest_frequency(self.model, y0, true);
+                let needed = s.t_end * omega / reach;
+                if needed > sv.max_steps as f64 {
+                    return Err(SettingsError::StepBudget {
+                        method,
+                        t_end: s.t_end,
+                        omega,
+                        reach,
+                        needed,
+                        max_steps: sv.max_steps,
+                    });
+                }
                 Ok(())
             }
             Backend::Engine => {
@@ -189,7 +207,8 @@ pub fn check_scene(scene: &Scene, backends: &[Backend]) -> Result<(), SceneError
         .unwrap_or_else(|_| scene.model.reference_state());
     for &b in backends {
         if let Err(e) = sim.check_at(b, &y0) {
-            let src = std::fs::read_to_string(&scene.path).unwrap_or_default();
+            // The file's text for the key's line (the one reader: bounded, regular files only).
+            let src = crate::scene::read_source(&scene.path).unwrap_or_default();
             return Err(SceneError {
                 file: scene.path.clone(),
                 line: crate::scene::key_position(&src, e.key()),

@@ -49,6 +49,22 @@ pub fn fixed(x: f64, decimals: usize) -> String {
     }
 }
 
+/// `x` exactly: the shortest text that reads back as `x` (`0.30000000000000004`, `1e308`,
+/// `9.223372036854776e18`), plain from 1e-3 to 1e6 and with an exponent otherwise; for
+/// values a user gave (overrides, rejected inputs), which must be quoted as they are.
+pub fn exact(x: f64) -> String {
+    if !x.is_finite() {
+        return nonfinite(x);
+    }
+    if x == 0.0 {
+        "0".into()
+    } else if (PLAIN_MIN..PLAIN_MAX).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
 /// Values joined by `, ` with [`num`].
 pub fn list(xs: &[f64], sig: usize) -> String {
     xs.iter()
@@ -112,6 +128,20 @@ mod tests {
         assert_eq!(fixed(-0.0014, 4), "-0.0014");
         assert_eq!(fixed(0.5447, 4), "0.5447");
         assert_eq!(list(&[0.41749, 0.0], 4), "0.4175, 0");
+    }
+
+    #[test]
+    fn exact_values_are_the_shortest_round_trip() {
+        assert_eq!(exact(0.1 + 0.2), "0.30000000000000004");
+        assert_eq!(exact(1e308), "1e308");
+        assert_eq!(exact(9223372036854775808.0), "9.223372036854776e18");
+        assert_eq!(exact(1.5e7), "1.5e7");
+        assert_eq!(exact(-0.0), "0");
+        assert_eq!(exact(0.001), "0.001");
+        assert_eq!(exact(f64::INFINITY), "inf");
+        for x in [0.1, 1.0 / 3.0, 6.02214076e23, 5e-324, -123456.789] {
+            assert_eq!(exact(x).parse::<f64>().unwrap(), x);
+        }
     }
 
     #[test]

@@ -549,14 +549,14 @@ fn run_set_gives_the_summary_of_the_edited_scene() {
     let set = b
         .as_object_mut()
         .unwrap()
-        .remove("set")
-        .expect("no `set` in summary.json");
+        .remove("overrides")
+        .expect("no `overrides` in summary.json");
     assert_eq!(set, serde_json::json!({"friction.mu": 0.3, "t_end": 0.01}));
     assert_eq!(
         serde_json::to_string(&set).unwrap(),
         r#"{"friction.mu":0.3,"t_end":0.01}"#
     );
-    assert!(a.get("set").is_none());
+    assert!(a.get("overrides").is_none());
     for v in [&mut a, &mut b] {
         let o = v.as_object_mut().unwrap();
         o.remove("wall_s");

@@ -288,7 +288,9 @@ pub fn write_shard(out: &Path, result: &Output) -> std::io::Result<PathBuf> {
     Ok(dir)
 }
 
-/// Read a sweep directory (sweep.json + sweep.csv).
+/// Read a sweep directory (sweep.json + sweep.csv), refusing what a merge cannot trust:
+/// rows of the wrong width, an index or a swept value that is not the grid's, a metric
+/// cell that is neither empty nor a finite number. Messages name the file and the column.
 pub fn read_dir(dir: &Path) -> Result<Output, String> {
     let mp = dir.join("sweep.json");
     let text = std::fs::read_to_string(&mp).map_err(|e| format!("{}: {e}", mp.display()))?;
@@ -308,67 +310,139 @@ pub fn read_dir(dir: &Path) -> Result<Output, String> {
             cp.display()
         ));
     }
+    let axes = manifest.grid.axes.len();
+    let total = manifest.grid.checked_len().unwrap_or(0);
     let mut rows = Vec::new();
-    for rec in rd.records() {
+    for (r, rec) in rd.records().enumerate() {
         let rec = rec.map_err(|e| format!("{}: {e}", cp.display()))?;
+        let line = r + 2;
         let cells: Vec<String> = rec.iter().map(String::from).collect();
+        let at = |col: usize| format!("{}: line {line}, column `{}`", cp.display(), head[col]);
         let index: usize = cells
             .first()
             .and_then(|c| c.parse().ok())
-            .ok_or_else(|| format!("{}: row without an index", cp.display()))?;
+            .filter(|&i| i < total)
+            .ok_or_else(|| format!("{}: not a grid point's index", at(0)))?;
+        for (c, cell) in cells.iter().enumerate().take(head.len() - 1).skip(1) {
+            let v = match cell.as_str() {
+                "" if c > axes => continue,
+                t => t.parse::<f64>().ok().filter(|v| v.is_finite()),
+            };
+            let Some(v) = v else {
+                return Err(format!(
+                    "{}: `{}` is not a finite number",
+                    at(c),
+                    crate::scene::shorten(cell)
+                ));
+            };
+            if c <= axes && v != manifest.grid.point(index)[c - 1] {
+                return Err(format!(
+                    "{}: {} is not grid point {index}'s value {} (hand-edited?)",
+                    at(c),
+                    crate::text::exact(v),
+                    crate::text::exact(manifest.grid.point(index)[c - 1])
+                ));
+            }
+        }
         rows.push(Row { index, cells });
     }
     Ok(Output { manifest, rows })
 }
 
-/// Join shard outputs into the complete sweep: same squeal version, scene, grid and
-/// columns, every shard 1..N exactly once, every grid point exactly once. A missing shard
-/// is named with the directory its array task writes (`shard-K-of-N`).
-pub fn merge(parts: Vec<Output>) -> Result<Output, String> {
-    let first = parts.first().ok_or("no shard directories given")?;
+/// The fields in which two sweep manifests differ (other than the shard), by name.
+fn differences(a: &Manifest, b: &Manifest) -> Vec<&'static str> {
+    let mut d = Vec::new();
+    for (differs, name) in [
+        (a.scene_fingerprint != b.scene_fingerprint, "scene_fingerprint (the scene text)"),
+        (a.scene_file != b.scene_file, "scene_file"),
+        (a.grid != b.grid, "grid"),
+        (a.points != b.points, "points"),
+        (a.columns != b.columns, "columns"),
+        (a.backend != b.backend, "backend"),
+        (a.transient_s != b.transient_s, "transient_s"),
+        (a.max_steps != b.max_steps, "max_steps"),
+    ] {
+        if differs {
+            d.push(name);
+        }
+    }
+    d
+}
+
+/// Join shard outputs, each with the directory it was read from (named in messages), into
+/// the complete sweep: same squeal version, scene, grid and columns, every shard 1..N
+/// exactly once, each with exactly its grid points. A missing shard is named with the
+/// directory its array task writes (`shard-K-of-N`).
+pub fn merge(parts: Vec<(PathBuf, Output)>) -> Result<Output, String> {
+    let (first_dir, first) = parts.first().ok_or("no shard directories given")?;
     let f = &first.manifest;
     let n = f.shard.n;
+    let name = |d: &Path, m: &Manifest| format!("{} (shard {}/{})", d.display(), m.shard.k, m.shard.n);
     if n == 0 || f.grid.checked_len() != Some(f.points) {
         return Err(format!(
-            "shard {}/{n}: its manifest is inconsistent (shard count or grid size)",
-            f.shard.k
+            "{}: its sweep.json is inconsistent (shard count or grid size)",
+            name(first_dir, f)
         ));
     }
-    let mut seen = vec![false; n];
-    for p in &parts {
+    let mut seen: Vec<Option<&Path>> = vec![None; n];
+    for (dir, p) in &parts {
         let m = &p.manifest;
         if m.squeal_version != f.squeal_version {
             return Err(format!(
-                "shard {}/{} was written by squeal {}, shard {}/{} by squeal {}",
-                m.shard.k, m.shard.n, m.squeal_version, f.shard.k, f.shard.n, f.squeal_version
+                "{} was written by squeal {}, {} by squeal {}",
+                name(dir, m),
+                m.squeal_version,
+                name(first_dir, f),
+                f.squeal_version
             ));
         }
-        if m.scene_fingerprint != f.scene_fingerprint
-            || m.grid != f.grid
-            || m.points != f.points
-            || m.columns != f.columns
-            || m.backend != f.backend
-            || m.transient_s != f.transient_s
-            || m.max_steps != f.max_steps
-            || m.scene_file != f.scene_file
-        {
+        let diff = differences(m, f);
+        if !diff.is_empty() {
             return Err(format!(
-                "shard {}/{} is not from the same sweep as shard {}/{}",
-                m.shard.k, m.shard.n, f.shard.k, f.shard.n
+                "{} is not from the same sweep as {}: their sweep.json differ in {}",
+                name(dir, m),
+                name(first_dir, f),
+                diff.join(", ")
             ));
         }
         if m.shard.n != n {
-            return Err(format!("shard counts differ ({} and {n})", m.shard.n));
+            return Err(format!(
+                "{} and {}: shard counts differ ({} and {n})",
+                name(dir, m),
+                name(first_dir, f),
+                m.shard.n
+            ));
         }
         if m.shard.k == 0 || m.shard.k > n {
-            return Err(format!("shard {}/{n} does not exist", m.shard.k));
+            return Err(format!("{}: shard {}/{n} does not exist", dir.display(), m.shard.k));
         }
-        if std::mem::replace(&mut seen[m.shard.k - 1], true) {
-            return Err(format!("shard {}/{n} given twice", m.shard.k));
+        if let Some(other) = seen[m.shard.k - 1].replace(dir) {
+            return Err(format!(
+                "shard {}/{n} given twice: {} and {}",
+                m.shard.k,
+                other.display(),
+                dir.display()
+            ));
+        }
+        // Exactly this shard's grid points, each once (a truncated or padded sweep.csv).
+        let want = m.shard.indices(m.points);
+        let have: Vec<usize> = p.rows.iter().map(|r| r.index).collect();
+        if have != want {
+            let missing = want.iter().find(|i| !have.contains(i));
+            return Err(format!(
+                "{}: its sweep.csv has {} of its {} grid points{}",
+                name(dir, m),
+                have.len(),
+                want.len(),
+                match missing {
+                    Some(i) => format!(" (grid point {i} is missing: truncated?)"),
+                    None => " (in the wrong order, repeated or from another shard)".into(),
+                }
+            ));
         }
     }
     let missing: Vec<Shard> = (1..=n)
-        .filter(|&k| !seen[k - 1])
+        .filter(|&k| seen[k - 1].is_none())
         .map(|k| Shard { k, n })
         .collect();
     if !missing.is_empty() {
@@ -386,15 +460,10 @@ pub fn merge(parts: Vec<Output>) -> Result<Output, String> {
     let mut manifest = first.manifest.clone();
     manifest.shard = Shard::ALL;
     let mut slots: Vec<Option<Row>> = vec![None; total];
-    for p in parts {
+    for (_, p) in parts {
         for r in p.rows {
             let i = r.index;
-            if i >= total {
-                return Err(format!("row index {i} beyond the grid's {total} points"));
-            }
-            if slots[i].replace(r).is_some() {
-                return Err(format!("grid point {i} appears twice"));
-            }
+            slots[i] = Some(r);
         }
     }
     let rows = slots
@@ -448,8 +517,13 @@ pub fn default_metrics(columns: &[String]) -> Vec<String> {
 mod tests {
     use super::*;
 
-    /// Shard `k` of `n` of a one-axis sweep of 6 points, its rows holding only the index.
-    fn part(k: usize, n: usize) -> Output {
+    /// Shard `k` of `n` of a one-axis sweep of 6 points, its rows holding only the index,
+    /// read from directory `dir-K`.
+    fn part(k: usize, n: usize) -> (PathBuf, Output) {
+        (PathBuf::from(format!("dir-{k}")), output(k, n))
+    }
+
+    fn output(k: usize, n: usize) -> Output {
         let grid = Grid {
             axes: vec![Axis {
                 key: "friction.mu".into(),
@@ -500,27 +574,40 @@ mod tests {
              4/4 (shard-4-of-4) (did an array task fail?)"
         );
         let e = merge(vec![part(1, 2), part(1, 2)]).err().unwrap();
-        assert_eq!(e, "shard 1/2 given twice");
+        assert_eq!(e, "shard 1/2 given twice: dir-1 and dir-1");
+        // A shard that lost rows is named, with the point it lacks.
+        let mut b = part(2, 2);
+        b.1.rows.pop();
+        let e = merge(vec![part(1, 2), b]).err().unwrap();
+        assert_eq!(
+            e,
+            "dir-2 (shard 2/2): its sweep.csv has 2 of its 3 grid points (grid point 5 is missing: truncated?)"
+        );
     }
 
     #[test]
     fn merge_refuses_other_versions_scenes_and_broken_manifests() {
         let mut b = part(2, 2);
-        b.manifest.squeal_version = "0.0.1".into();
+        b.1.manifest.squeal_version = "0.0.1".into();
         let e = merge(vec![part(1, 2), b]).err().unwrap();
-        assert!(e.contains("shard 2/2 was written by squeal 0.0.1"), "{e}");
+        assert!(e.contains("dir-2 (shard 2/2) was written by squeal 0.0.1"), "{e}");
         let mut b = part(2, 2);
-        b.manifest.scene_fingerprint = fingerprint("another scene");
+        b.1.manifest.scene_fingerprint = fingerprint("another scene");
+        b.1.manifest.backend = "engine".into();
         let e = merge(vec![part(1, 2), b]).err().unwrap();
-        assert!(e.contains("not from the same sweep"), "{e}");
+        assert_eq!(
+            e,
+            "dir-2 (shard 2/2) is not from the same sweep as dir-1 (shard 1/2): their sweep.json \
+             differ in scene_fingerprint (the scene text), backend"
+        );
         // Hand-edited manifests are refused, not a panic or a huge allocation.
         for (k, n, points) in [(0, 2, 6), (3, 2, 6), (1, 0, 6), (1, 2, usize::MAX)] {
             let mut a = part(1, 2);
-            a.manifest.shard = Shard { k, n };
-            a.manifest.points = points;
+            a.1.manifest.shard = Shard { k, n };
+            a.1.manifest.points = points;
             let mut b = part(2, 2);
-            b.manifest.shard.n = n;
-            b.manifest.points = points;
+            b.1.manifest.shard.n = n;
+            b.1.manifest.points = points;
             assert!(merge(vec![b, a]).is_err(), "k {k} n {n} points {points}");
         }
     }

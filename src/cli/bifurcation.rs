@@ -2,7 +2,7 @@
 //! equilibrium and its stability over the parameter, Hopf points and the cycle branches born
 //! there; writes bifurcation.csv, bifurcation.json and bifurcation.svg.
 
-use super::{default_out, read_scene, Failure, OutDir};
+use super::{start, Failure};
 use crate::analysis::bifurcation::{self, Problem};
 use crate::analysis::sweep::parse_values;
 use crate::output::write_atomic;
@@ -15,21 +15,31 @@ pub(super) fn bifurcation(
     param: &str,
     out: Option<PathBuf>,
     jobs: Option<usize>,
+    set: &[String],
 ) -> Result<(), Failure> {
     let arg = || format!("--param `{param}`");
     let (key, range) = param
         .split_once('=')
         .ok_or_else(|| Failure::argument(arg(), "expected KEY=FROM:TO:STEP"))?;
     let key = key.trim();
-    if key.is_empty() {
-        return Err(Failure::argument(arg(), "empty key"));
-    }
+    crate::scene::check_key(key).map_err(|m| Failure::argument(arg(), m))?;
     let values = parse_values(range).map_err(|e| Failure::argument(key, e))?;
     if values.is_empty() {
         return Err(Failure::argument(key, format!("`{range}`: an empty range")));
     }
-    let src = read_scene(path)?;
-    let base = Scene::parse(&src, path)?;
+    // Read, --set and lock first: a busy or read-only --out fails before the diagram.
+    let super::Started {
+        scene: base,
+        src,
+        overrides,
+        dir,
+    } = start(path, set, out, "-bifurcation")?;
+    if overrides.list().iter().any(|(k, _)| k == key) {
+        return Err(Failure::argument(
+            arg(),
+            format!("`{key}` is both the parameter and a --set key"),
+        ));
+    }
     // An unknown key or a bad value fails here, naming the key (exit 2).
     Scene::parse_with(&src, path, &[(key.to_string(), values[0])])?;
     let problem = Problem {
@@ -42,14 +52,13 @@ pub(super) fn bifurcation(
     let t0 = std::time::Instant::now();
     let d = bifurcation::diagram(&problem, jobs).map_err(|e| Failure::argument("--jobs", e))?;
     let wall = t0.elapsed().as_secs_f64();
-    let dir = OutDir::create(&out.unwrap_or_else(|| default_out(path, "-bifurcation")))?;
     let report = BifurcationReport::new(&base.name, &problem, &d);
     write_atomic(
         &dir.file("bifurcation.csv"),
         csv(&base.model, &d).as_bytes(),
     )
     .map_err(Failure::write(&dir.dest("bifurcation.csv")))?;
-    write_atomic(&dir.file("bifurcation.json"), report.to_json().as_bytes())
+    write_atomic(&dir.file("bifurcation.json"), overrides.finish(report.to_json()).as_bytes())
         .map_err(Failure::write(&dir.dest("bifurcation.json")))?;
     let title = format!("{}: bifurcation diagram over {key}", base.name);
     figure(&dir.file("bifurcation.svg"), &title, &report, &d)?;

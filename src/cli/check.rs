@@ -1,13 +1,16 @@
 //! `squeal check SCENE`: validate a scene and print what it describes.
 
-use super::Failure;
-use crate::scene::Scene;
+use super::{load, Failure};
 use std::path::Path;
 
-pub(super) fn check(path: &Path) -> Result<(), Failure> {
-    let s = Scene::load(path)?;
+pub(super) fn check(path: &Path, set: &[String]) -> Result<(), Failure> {
+    let l = load(path, set)?;
+    let s = l.scene;
     // Every backend's settings checks, so `check` accepts only what both would run.
     crate::simulation::check_scene(&s, &[crate::Backend::Ode, crate::Backend::Engine])?;
     print!("{}", s.describe());
+    for (k, v) in l.overrides.list() {
+        println!("set by --set: {k} = {}", crate::text::exact(*v));
+    }
     Ok(())
 }

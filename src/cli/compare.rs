@@ -1,7 +1,7 @@
 //! `squeal compare SCENE`: run both backends and compare the normalised contact forces;
 //! exit 4 when they disagree beyond the tolerance, so a script can use it as a check.
 
-use super::{check_engine_sampling, default_out, read_scene, Failure, OutDir};
+use super::{check_engine_sampling, default_out, load, Failure, OutDir};
 use crate::analysis::compare::compare_recorded;
 use crate::output::write_atomic;
 use crate::report::{figures, text};
@@ -22,10 +22,13 @@ pub(super) fn compare(
     tolerance: f64,
     o: Overrides,
     plot: bool,
+    set: &[String],
 ) -> Result<(), Failure> {
-    let src = read_scene(path)?;
-    // The scene alone first, so its own errors keep their line numbers.
-    let mut scene = Scene::parse(&src, path)?;
+    let super::Loaded {
+        mut scene,
+        src,
+        overrides,
+    } = load(path, set)?;
     if !(tolerance > 0.0 && tolerance.is_finite()) {
         return Err(Failure::argument(
             "--tolerance",
@@ -60,7 +63,7 @@ pub(super) fn compare(
     check_engine_sampling(&scene, path)?;
     let dir = OutDir::create(&out.unwrap_or_else(|| default_out(path, "-compare")))?;
     let (cmp, ode, eng) = compare_recorded(&scene, tolerance).map_err(Failure::run(path))?;
-    write_atomic(&dir.file("compare.json"), cmp.to_json().as_bytes())
+    write_atomic(&dir.file("compare.json"), overrides.finish(cmp.to_json()).as_bytes())
         .map_err(Failure::write(&dir.dest("compare.json")))?;
     if plot {
         figures::overlay(&dir.file("compare.svg"), &scene, &cmp, &ode, &eng)?;

@@ -1,10 +1,9 @@
 //! `squeal correlate SCENE [--t-end T] [--out DIR]`: the eigenvalue analysis's dominant mode
 //! against the growth rate and frequency fitted from the transient; writes DIR/correlate.json.
 
-use super::{default_out, Failure, OutDir};
+use super::{start, Failure};
 use crate::analysis::correlate::{self, CorrelateError};
 use crate::output::write_atomic;
-use crate::scene::Scene;
 use crate::simulation::scene_settings;
 use crate::text::num;
 use std::path::{Path, PathBuf};
@@ -13,8 +12,14 @@ pub(super) fn correlate(
     path: &Path,
     out: Option<PathBuf>,
     t_end: Option<f64>,
+    set: &[String],
 ) -> Result<(), Failure> {
-    let scene = Scene::load(path)?;
+    let super::Started {
+        scene,
+        overrides,
+        dir,
+        ..
+    } = start(path, set, out, "-correlate")?;
     let mut settings = scene_settings(&scene);
     if let Some(t) = t_end {
         if !(t.is_finite() && t > 0.0) {
@@ -25,7 +30,6 @@ pub(super) fn correlate(
         }
         settings.t_end = t;
     }
-    let dir = OutDir::create(&out.unwrap_or_else(|| default_out(path, "-correlate")))?;
     let c = correlate::correlate(&scene.name, &scene.model, settings).map_err(|e| match e {
         CorrelateError::Stability(error) => Failure::Stability {
             path: path.to_path_buf(),
@@ -35,7 +39,7 @@ pub(super) fn correlate(
         e => Failure::argument(format!("{} (--t-end)", path.display()), e.to_string()),
     })?;
     let jp = dir.dest("correlate.json");
-    write_atomic(&dir.file("correlate.json"), c.to_json().as_bytes())
+    write_atomic(&dir.file("correlate.json"), overrides.finish(c.to_json()).as_bytes())
         .map_err(Failure::write(&jp))?;
     // All files in place before anything is printed (a closed stdout ends the process).
     dir.commit()?;

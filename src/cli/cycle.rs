@@ -1,12 +1,11 @@
 //! `squeal cycle SCENE [--from T] [--out DIR] [--plot]`: the limit cycle the scene settles
 //! into, by shooting after a transient of T s; writes cycle.json and cycle.csv (one period).
 
-use super::{default_out, Failure, OutDir};
+use super::{start, Failure};
 use crate::analysis::cycle::{self, model_flow, ModelFlow};
 use crate::output::{write_atomic, CsvWriter};
 use crate::report::cycle::{figure, CycleReport, PeriodSamples};
 use crate::run::Observer;
-use crate::scene::Scene;
 use std::path::{Path, PathBuf};
 
 /// Forwards the samples before `t_stop` (one period, its end left out: it is the start).
@@ -27,8 +26,15 @@ pub(super) fn cycle(
     from: Option<f64>,
     out: Option<PathBuf>,
     plot: bool,
+    set: &[String],
 ) -> Result<(), Failure> {
-    let scene = Scene::load(path)?;
+    // Read, --set and lock first: a busy or read-only --out fails before the search.
+    let super::Started {
+        scene,
+        overrides,
+        dir,
+        ..
+    } = start(path, set, out, "-cycle")?;
     let from = from.unwrap_or(cycle::DEFAULT_FROM);
     if !(from.is_finite() && from >= 0.0) {
         return Err(Failure::argument(
@@ -44,7 +50,6 @@ pub(super) fn cycle(
         reason: e.to_string(),
     })?;
     let wall = t0.elapsed().as_secs_f64();
-    let dir = OutDir::create(&out.unwrap_or_else(|| default_out(path, "-cycle")))?;
     let model = &scene.model;
     let flow = ModelFlow::new(
         model.clone(),
@@ -70,7 +75,7 @@ pub(super) fn cycle(
     }
     csv.commit().map_err(Failure::write(&shown))?;
     let report = CycleReport::new(&scene, &c);
-    write_atomic(&dir.file("cycle.json"), report.to_json().as_bytes())
+    write_atomic(&dir.file("cycle.json"), overrides.finish(report.to_json()).as_bytes())
         .map_err(Failure::write(&dir.dest("cycle.json")))?;
     if plot {
         figure(

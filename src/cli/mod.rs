@@ -19,7 +19,6 @@ mod sweep;
 mod table;
 
 use crate::run::Backend;
-use crate::scene::SceneError;
 use clap::{Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -90,6 +89,9 @@ enum Command {
         /// Draw every mode shape (eight phases of a cycle) to DIR/modes.svg.
         #[arg(long)]
         plot: bool,
+        /// Set a numeric scene key: KEY=VALUE (repeatable), as `run --set`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
     },
     /// Run a scene over a grid of parameters; writes DIR/sweep.csv, DIR/sweep.json and
     /// heat maps DIR/map-*.svg over the two varying keys.
@@ -150,7 +152,12 @@ enum Command {
         out: PathBuf,
     },
     /// Validate a scene and print what it describes.
-    Check { scene: PathBuf },
+    Check {
+        scene: PathBuf,
+        /// Set a numeric scene key: KEY=VALUE (repeatable), as `run --set`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+    },
     /// Run one scene on both backends and compare the normalised contact forces; writes
     /// DIR/compare.json.
     Compare {
@@ -174,6 +181,9 @@ enum Command {
         /// Also write DIR/compare.svg: both backends' contact forces overlaid.
         #[arg(long)]
         plot: bool,
+        /// Set a numeric scene key: KEY=VALUE (repeatable), as `run --set`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
     },
     /// Fit the dominant mode's growth rate and frequency from the transient and compare them
     /// with the eigenvalue analysis; writes DIR/correlate.json.
@@ -186,6 +196,9 @@ enum Command {
         /// Output directory [default: out/<scene file stem>-correlate].
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Set a numeric scene key: KEY=VALUE (repeatable), as `run --set`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
     },
     /// Find the limit cycle the scene settles into (shooting after a transient, Floquet
     /// multipliers); writes DIR/cycle.json and DIR/cycle.csv (one period).
@@ -201,6 +214,9 @@ enum Command {
         /// Also write DIR/cycle.svg: phase portraits and the forces over one period.
         #[arg(long)]
         plot: bool,
+        /// Set a numeric scene key: KEY=VALUE (repeatable), as `run --set`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
     },
     /// Bifurcation diagram over one numeric scene key: the static equilibrium and its
     /// stability, Hopf points, the limit-cycle branches born there; writes
@@ -217,6 +233,9 @@ enum Command {
         /// Worker threads [default: all cores].
         #[arg(long, value_parser = clap::value_parser!(u16).range(1..))]
         jobs: Option<u16>,
+        /// Set a numeric scene key: KEY=VALUE (repeatable), as `run --set`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
     },
 }
 
@@ -226,7 +245,7 @@ pub fn main() -> ExitCode {
     match dispatch(cli.command) {
         Ok(()) => ExitCode::SUCCESS,
         Err(f) => {
-            eprintln!("squeal: error: {f}");
+            eprintln!("squeal: error: {}", crate::output::unstage(&f.to_string()));
             ExitCode::from(f.code())
         }
     }
@@ -255,7 +274,8 @@ fn dispatch(cmd: Command) -> Result<(), Failure> {
             out,
             mu,
             plot,
-        } => stability::stability(&scene, out, mu.as_deref(), plot),
+            set,
+        } => stability::stability(&scene, out, mu.as_deref(), plot, &set),
         Command::Sweep {
             scene,
             a1,
@@ -308,6 +328,7 @@ fn dispatch(cmd: Command) -> Result<(), Failure> {
             engine_dt,
             substeps,
             plot,
+            set,
         } => compare::compare(
             &scene,
             out,
@@ -318,21 +339,29 @@ fn dispatch(cmd: Command) -> Result<(), Failure> {
                 substeps,
             },
             plot,
+            &set,
         ),
-        Command::Check { scene } => check::check(&scene),
-        Command::Correlate { scene, t_end, out } => correlate::correlate(&scene, out, t_end),
+        Command::Check { scene, set } => check::check(&scene, &set),
+        Command::Correlate {
+            scene,
+            t_end,
+            out,
+            set,
+        } => correlate::correlate(&scene, out, t_end, &set),
         Command::Cycle {
             scene,
             from,
             out,
             plot,
-        } => cycle::cycle(&scene, from, out, plot),
+            set,
+        } => cycle::cycle(&scene, from, out, plot, &set),
         Command::Bifurcation {
             scene,
             param,
             out,
             jobs,
-        } => bifurcation::bifurcation(&scene, &param, out, jobs.map(usize::from)),
+            set,
+        } => bifurcation::bifurcation(&scene, &param, out, jobs.map(usize::from), &set),
     }
 }
 
@@ -352,33 +381,121 @@ fn check_engine_sampling(scene: &crate::Scene, _path: &Path) -> Result<(), Failu
     Ok(())
 }
 
-/// The scene at `path` with the `--set KEY=VALUE` overrides applied, and the overrides.
-/// The file alone is parsed first, so its own errors keep their line numbers.
-fn load_with_set(
+/// `--transient` must be a time within the run: finite, at least 0 and before t_end (`run`,
+/// `report` and `sweep` share this check).
+fn check_transient(transient: f64, t_end: f64) -> Result<(), Failure> {
+    if transient.is_finite() && transient >= 0.0 && transient < t_end {
+        return Ok(());
+    }
+    Err(Failure::argument(
+        "--transient",
+        format!(
+            "must be a time from 0 to before t_end = {} s (got {})",
+            crate::text::exact(t_end),
+            crate::text::exact(transient)
+        ),
+    ))
+}
+
+pub(crate) use crate::output::Overrides;
+
+// How a command reads its scene, takes `--set` and locks its output directory: the same
+// three steps for every command, so every command accepts, rejects and fails alike.
+//
+// A command that reads a scene and writes files starts with [`start`]:
+//
+// ```ignore
+// let s = super::start(&path, &set, out, "-hopf-curve")?; // read, --set, lock: exit 1 or 2 at once
+// // ... the work, from s.scene (or Scene::parse_with(&s.src, &path, &[(key, v)]) at other
+// //     values of a key: s.src already holds the --set overrides) ...
+// write_atomic(&s.dir.file("hopf.json"), s.overrides.finish(report.to_json()).as_bytes())
+//     .map_err(Failure::write(&s.dir.dest("hopf.json")))?;
+// s.dir.commit()?; // then print
+// ```
+//
+// and declares `--set` as the others do:
+// `#[arg(long = "set", value_name = "KEY=VALUE")] set: Vec<String>`.
+
+/// A scene read for a command, with its `--set` overrides applied.
+pub(crate) struct Loaded {
+    /// The validated scene, overrides applied.
+    pub scene: crate::Scene,
+    /// The scene's text with the overrides written in (re-parse it with
+    /// [`crate::Scene::parse_with`] to vary one more key).
+    pub src: String,
+    /// The overrides as given, for the output JSON ([`Overrides::finish`]).
+    pub overrides: Overrides,
+}
+
+/// A command's start: its scene loaded ([`load`]) and its output directory locked.
+pub(crate) struct Started {
+    pub scene: crate::Scene,
+    pub src: String,
+    pub overrides: Overrides,
+    /// The locked output directory: write at `dir.file(NAME)`, name `dir.dest(NAME)`.
+    pub dir: OutDir,
+}
+
+/// Read the scene at `path` with the one reader (a regular file of at most 1 MiB, UTF-8,
+/// errors by line and column) and apply `--set KEY=VALUE` arguments `set` by the scene
+/// file's own rules (exit 2 on any error, naming file, line or key).
+pub(crate) fn load(path: &Path, set: &[String]) -> Result<Loaded, Failure> {
+    let src = crate::scene::read_source(path)?;
+    // The file alone first, so that its own errors keep their line numbers.
+    let scene = crate::Scene::parse(&src, path)?;
+    let overrides = parse_set(set)?;
+    if overrides.is_empty() {
+        return Ok(Loaded {
+            scene,
+            src,
+            overrides,
+        });
+    }
+    let list = overrides.list();
+    Ok(Loaded {
+        scene: crate::Scene::parse_with(&src, path, list)?,
+        src: crate::scene::apply_overrides(&src, path, list)?,
+        overrides,
+    })
+}
+
+/// [`load`], then lock and check the output directory `out` (default
+/// `out/<scene stem><suffix>`) before any work: another run's lock or a directory that
+/// cannot be written fails at once (exit 1), leaving nothing behind.
+pub(crate) fn start(
     path: &Path,
     set: &[String],
-) -> Result<(crate::Scene, Vec<(String, f64)>), Failure> {
-    let src = read_scene(path)?;
-    let scene = crate::Scene::parse(&src, path)?;
-    if set.is_empty() {
-        return Ok((scene, Vec::new()));
-    }
+    out: Option<PathBuf>,
+    suffix: &str,
+) -> Result<Started, Failure> {
+    let l = load(path, set)?;
+    let dir = OutDir::create(&out.unwrap_or_else(|| default_out(path, suffix)))?;
+    Ok(Started {
+        scene: l.scene,
+        src: l.src,
+        overrides: l.overrides,
+        dir,
+    })
+}
+
+/// The `--set KEY=VALUE` arguments: each key a scene key path (checked here, found in the
+/// scene later), set once, with one number as `f64` reads it (`1e308`, `nan`: the scene's
+/// checks then accept or reject it as they would in the file).
+fn parse_set(set: &[String]) -> Result<Overrides, Failure> {
     let mut keys: Vec<(String, f64)> = Vec::new();
     for kv in set {
-        let arg = || format!("--set `{kv}`");
+        let arg = || format!("--set `{}`", crate::scene::shorten(kv));
         let (k, v) = kv
             .split_once('=')
             .ok_or_else(|| Failure::argument(arg(), "expected KEY=VALUE"))?;
         let k = k.trim();
-        if k.is_empty() {
-            return Err(Failure::argument(arg(), "empty key"));
-        }
+        crate::scene::check_key(k).map_err(|m| Failure::argument(arg(), m))?;
         let v: f64 = v.trim().parse().map_err(|_| {
             Failure::argument(
                 arg(),
                 format!(
                     "`{}` is not a number (one value per key; a range is for `sweep --set`)",
-                    v.trim()
+                    crate::scene::shorten(v.trim())
                 ),
             )
         })?;
@@ -387,17 +504,7 @@ fn load_with_set(
         }
         keys.push((k.to_string(), v));
     }
-    Ok((crate::Scene::parse_with(&src, path, &keys)?, keys))
-}
-
-/// The text of the scene file at `path`, failing as [`crate::Scene::load`] does.
-fn read_scene(path: &Path) -> Result<String, SceneError> {
-    std::fs::read_to_string(path).map_err(|e| SceneError {
-        file: path.to_path_buf(),
-        line: None,
-        key: None,
-        message: format!("cannot read: {e}"),
-    })
+    Ok(Overrides::new(keys))
 }
 
 #[cfg(test)]

@@ -3,8 +3,7 @@
 //! beside it).
 
 use super::progress::Progress;
-use super::run::summary_json;
-use super::{check_engine_sampling, default_out, load_with_set, Failure, OutDir};
+use super::{check_engine_sampling, check_transient, start, Failure};
 use crate::analysis::spectrum::{ForceBuffer, DEFAULT_CAP};
 use crate::analysis::{stability, Statistics};
 use crate::output::{write_atomic, Summary};
@@ -23,11 +22,16 @@ pub(super) fn report(
     transient: f64,
     set: &[String],
 ) -> Result<(), Failure> {
-    let (scene, keys) = load_with_set(path, set)?;
+    let super::Started {
+        scene,
+        overrides,
+        dir,
+        ..
+    } = start(path, set, out, "-report")?;
+    check_transient(transient, scene.t_end)?;
     if backend == Backend::Engine {
         check_engine_sampling(&scene, path)?;
     }
-    let dir = OutDir::create(&out.unwrap_or_else(|| default_out(path, "-report")))?;
     let model = &scene.model;
     let samples = Sampler::new(scene.t_end, scene.solver.output_dt).count();
     let mut stats = Statistics::new(model, 0.0);
@@ -50,7 +54,7 @@ pub(super) fn report(
     summary.spectrum = buf.dominant().into_iter().collect();
     write_atomic(
         &dir.file("summary.json"),
-        summary_json(&summary, &keys).as_bytes(),
+        overrides.finish(summary.to_json()).as_bytes(),
     )
     .map_err(Failure::write(&dir.dest("summary.json")))?;
     let title = format!("{} [{}]", scene.name, run.backend);
@@ -69,7 +73,7 @@ pub(super) fn report(
         scene: &scene.name,
         scene_file: &scene.path.display().to_string(),
         description: &description,
-        set: &keys,
+        set: overrides.list(),
         summary: &summary,
         stability: an.as_ref().map_err(|e| e.to_string()),
         forces_svg: &forces_svg,

@@ -1,7 +1,7 @@
 //! `squeal run SCENE`: one run, its time series, summary and (with --plot) figures.
 
 use super::progress::Progress;
-use super::{default_out, load_with_set, Failure, OutDir};
+use super::{check_transient, start, Failure};
 use crate::analysis::spectrum::{ForceBuffer, DEFAULT_CAP};
 use crate::analysis::Statistics;
 use crate::output::{write_atomic, CsvWriter, Summary};
@@ -20,10 +20,14 @@ pub(super) fn run(
     transient: f64,
     set: &[String],
 ) -> Result<(), Failure> {
-    let (scene, keys) = load_with_set(path, set)?;
+    let super::Started {
+        scene,
+        overrides,
+        dir,
+        ..
+    } = start(path, set, out, "")?;
     check_transient(transient, scene.t_end)?;
     crate::simulation::check_scene(&scene, &[backend])?;
-    let dir = OutDir::create(&out.unwrap_or_else(|| default_out(path, "")))?;
     let mut stats = Statistics::new(&scene.model, 0.0);
     let mut buf = ForceBuffer::new(&scene.model, scene.solver.output_dt, transient, DEFAULT_CAP);
     let samples = Sampler::new(scene.t_end, scene.solver.output_dt).count();
@@ -54,7 +58,7 @@ pub(super) fn run(
     let mut summary = Summary::new(&scene, &stats, &run);
     summary.spectrum = buf.dominant().into_iter().collect();
     let sum_path = dir.file("summary.json");
-    write_atomic(&sum_path, summary_json(&summary, &keys).as_bytes())
+    write_atomic(&sum_path, overrides.finish(summary.to_json()).as_bytes())
         .map_err(Failure::write(&dir.dest("summary.json")))?;
     let plots = hist.is_some();
     if let Some(h) = hist {
@@ -74,33 +78,6 @@ pub(super) fn run(
     Ok(())
 }
 
-/// summary.json: the run's summary followed by the `--set` overrides (`"set": {key: value}`,
-/// in the order given; absent without overrides, so the file is unchanged then).
-pub(super) fn summary_json(summary: &crate::output::Summary, keys: &[(String, f64)]) -> String {
-    if keys.is_empty() {
-        return summary.to_json();
-    }
-    #[derive(serde::Serialize)]
-    struct WithSet<'a> {
-        #[serde(flatten)]
-        summary: &'a crate::output::Summary,
-        set: SetMap<'a>,
-    }
-    struct SetMap<'a>(&'a [(String, f64)]);
-    impl serde::Serialize for SetMap<'_> {
-        fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-            s.collect_map(self.0.iter().map(|(k, v)| (k, v)))
-        }
-    }
-    let mut text = serde_json::to_string_pretty(&WithSet {
-        summary,
-        set: SetMap(keys),
-    })
-    .expect("summary serialises");
-    text.push('\n');
-    text
-}
-
 /// An optional observer.
 struct OptObs<'a, O: Observer>(Option<&'a mut O>);
 
@@ -111,19 +88,4 @@ impl<O: Observer> Observer for OptObs<'_, O> {
             None => Ok(()),
         }
     }
-}
-
-/// `--transient` must be a time within the run: finite, at least 0 and before t_end.
-pub(super) fn check_transient(transient: f64, t_end: f64) -> Result<(), Failure> {
-    if transient.is_finite() && transient >= 0.0 && transient < t_end {
-        return Ok(());
-    }
-    Err(Failure::argument(
-        "--transient",
-        format!(
-            "must be a time from 0 to before t_end = {} s (got {})",
-            crate::text::readable(t_end),
-            crate::text::readable(transient)
-        ),
-    ))
 }

@@ -1,13 +1,12 @@
 //! `squeal stability SCENE [--mu FROM:TO:STEP] [--plot]`: complex eigenvalue analysis about
 //! the static equilibrium with friction, the eigenvalue loci over mu, the mode shapes drawn.
 
-use super::{default_out, Failure, OutDir};
+use super::{start, Failure};
 use crate::analysis::stability;
 use crate::analysis::sweep::parse_values;
 use crate::output::write_atomic;
 use crate::report::stability::StabilityReport;
 use crate::report::{figures, text};
-use crate::scene::Scene;
 use std::path::{Path, PathBuf};
 
 pub(super) fn stability(
@@ -15,9 +14,14 @@ pub(super) fn stability(
     out: Option<PathBuf>,
     mu: Option<&str>,
     plot: bool,
+    set: &[String],
 ) -> Result<(), Failure> {
-    let scene = Scene::load(path)?;
-    let dir = OutDir::create(&out.unwrap_or_else(|| default_out(path, "")))?;
+    let super::Started {
+        scene,
+        overrides,
+        dir,
+        ..
+    } = start(path, set, out, "")?;
     let model = &scene.model;
     let an = stability::analyse(model, model.friction);
     if let (Err(error), None) = (&an, mu) {
@@ -27,10 +31,13 @@ pub(super) fn stability(
         });
     }
     let mus = mu.map(mu_values).transpose()?;
+    if let Some(m) = &mus {
+        check_loci_size(model, m)?;
+    }
     let loci = mus.as_ref().map(|m| stability::loci(model, m));
     let jp = dir.dest("stability.json");
     let report = StabilityReport::new(&scene, &an, loci.as_ref());
-    write_atomic(&dir.file("stability.json"), report.to_json().as_bytes())
+    write_atomic(&dir.file("stability.json"), overrides.finish(report.to_json()).as_bytes())
         .map_err(Failure::write(&jp))?;
     if let Some(l) = &loci {
         figures::loci(&dir.file("loci.svg"), &scene, l)?;
@@ -60,6 +67,40 @@ pub(super) fn stability(
         println!("no mode shapes to draw (no analysis at the scene's friction)");
     }
     println!("wrote {}", jp.display());
+    Ok(())
+}
+
+/// Largest stability.json the loci may write, bytes: 64 MiB (a 1e6-value --mu grid would
+/// write 1.6 GB of JSON and a 735 MB SVG, and take 2.6 GB of memory).
+pub(super) const MAX_LOCI_BYTES: f64 = 64.0 * 1024.0 * 1024.0;
+
+/// Refuse, before any work, --mu grids whose stability.json would pass [`MAX_LOCI_BYTES`]:
+/// one value's entry is computed and measured, and the grid's size estimated from it.
+fn check_loci_size(model: &crate::model::Model, mus: &[f64]) -> Result<(), Failure> {
+    let Some(&first) = mus.first() else {
+        return Ok(());
+    };
+    let one = stability::loci(model, &[first]);
+    // Pretty JSON of one entry, plus the indentation it has inside the file.
+    let text = serde_json::to_string_pretty(&one.points).unwrap_or_default();
+    let per_value = text.len() as f64 + 4.0 * text.lines().count() as f64;
+    let estimate = per_value * mus.len() as f64;
+    if estimate > MAX_LOCI_BYTES {
+        let most = (MAX_LOCI_BYTES / per_value).floor();
+        return Err(Failure::argument(
+            "--mu",
+            format!(
+                "{} values would write about {} MB of stability.json ({} bytes per value): \
+                 at most {} values ({} MB) of this model; use a coarser step or a \
+                 narrower range",
+                mus.len(),
+                crate::text::num(estimate / 1e6, 3),
+                crate::text::num(per_value, 3),
+                most,
+                crate::text::num(MAX_LOCI_BYTES / 1e6, 3)
+            ),
+        ));
+    }
     Ok(())
 }
 

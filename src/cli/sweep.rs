@@ -1,11 +1,10 @@
 //! `squeal sweep SCENE`: a scene run over a grid of keys, with heat maps of the results.
 
-use super::{default_out, read_scene, Failure, OutDir};
+use super::{check_transient, default_out, load, Failure, OutDir};
 use crate::analysis::sweep::{self, Axis, Grid, Output, Shard, Spec};
 use crate::output::write_atomic;
 use crate::report::maps::{self, Maps};
 use crate::run::Backend;
-use crate::scene::Scene;
 use std::path::{Path, PathBuf};
 
 /// The sweep command's arguments, keys already paired with their value lists.
@@ -35,11 +34,10 @@ pub(super) fn sweep(a: Args) -> Result<(), Failure> {
             None => (Shard::ALL, false),
         },
     };
-    let src = read_scene(a.path)?;
     // The unmodified scene first: its errors keep their line numbers, which the
-    // re-parse with the grid's first point cannot give.
-    let base = Scene::parse(&src, a.path)?;
-    super::run::check_transient(a.transient, base.t_end)?;
+    // re-parse with the grid's first point cannot give. (Its --set keys are axes.)
+    let super::Loaded { scene: base, src, .. } = load(a.path, &[])?;
+    check_transient(a.transient, base.t_end)?;
     let spec = Spec {
         scene_src: src,
         scene_path: a.path.to_path_buf(),
@@ -124,6 +122,7 @@ fn grid(axes: Vec<(String, String)>) -> Result<Grid, Failure> {
     }
     let mut grid = Grid { axes: Vec::new() };
     for (key, v) in axes {
+        crate::scene::check_key(&key).map_err(|m| Failure::argument(format!("--set `{key}`"), m))?;
         if grid.axes.iter().any(|a| a.key == key) {
             return Err(Failure::SweptTwice(key));
         }

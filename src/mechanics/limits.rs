@@ -19,6 +19,14 @@ use nalgebra::DMatrix;
 pub const RK4_LIMIT: f64 = 2.0 * std::f64::consts::SQRT_2;
 /// Leapfrog's (Stormer-Verlet, symplectic Euler) stability limit: `h omega < 2`.
 pub const LEAPFROG_LIMIT: f64 = 2.0;
+/// Farthest reach `|h lambda|` of Dormand-Prince 5(4)'s stability region (about 3.3 on the
+/// negative real axis, less along the imaginary axis), rounded up: no stable step of the
+/// adaptive method is longer than `DOPRI5_REACH / |lambda|`, so `t_end |lambda| /
+/// DOPRI5_REACH` is a lower bound on its steps (the bound of the up-front budget check).
+pub const DOPRI5_REACH: f64 = 4.0;
+/// The same for DOP853 (about 6 on the real axis), rounded up.
+pub const DOP853_REACH: f64 = 7.0;
+
 /// Fraction of a scheme's limit a step may use. The frequency is taken at the start state,
 /// where every contact is engaged (the stiffest state: contact loss only removes stiffness);
 /// during a run the tangent stiffness can still grow a little (a smooth switch's slope, a

@@ -68,11 +68,7 @@ impl ModelError {
 /// A number for a message: plain when of ordinary size, scientific otherwise (no 300-digit
 /// decimals).
 pub fn fmt_num(x: f64) -> String {
-    if x == 0.0 || !x.is_finite() || (1e-3..1e6).contains(&x.abs()) {
-        format!("{x}")
-    } else {
-        format!("{x:e}")
-    }
+    crate::text::exact(x)
 }
 
 /// `x` if finite, else "must be a finite number".
@@ -484,7 +480,22 @@ fn reference_forces_are_finite(m: &Model) -> Result<(), ModelError> {
         let p = world_point(x, y, th, c.point);
         let n = c.spring.normal_force(c.face.length(p.y));
         // At rest the sliding speed is the disc speed.
-        let f = Vector2::new(m.friction.mu(m.disc_speed) * n, c.face.normal * n);
+        let mu = m.friction.mu(m.disc_speed);
+        let f = Vector2::new(mu * n, c.face.normal * n);
+        if n.is_finite() && !(mu * n).is_finite() {
+            // A finite normal force times the friction coefficient: the coefficient's fault.
+            return Err(ModelError::new(
+                Element::Model,
+                "friction.mu",
+                format!(
+                    "the friction force mu N at contact `{}` is not finite (mu = {}, N = {} N): \
+                     the friction coefficient is out of range",
+                    c.name,
+                    fmt_num(mu),
+                    fmt_num(n)
+                ),
+            ));
+        }
         if !(f.iter().all(|v| v.is_finite()) && torque(p - Vector2::new(x, y), f).is_finite()) {
             return Err(not_finite(Element::Contact {
                 index: j,

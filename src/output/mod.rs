@@ -4,7 +4,7 @@
 //! together.
 
 mod run_dir;
-pub use run_dir::{OutputError, RunDir, LOCK_FILE, STAGING_PREFIX};
+pub use run_dir::{unstage, OutputError, RunDir, LOCK_FILE, STAGING_PREFIX};
 
 use crate::analysis::{ContactStats, StateFractions, Statistics, IN_CONTACT_THRESHOLD};
 use crate::model::Model;
@@ -69,6 +69,108 @@ pub fn write_atomic(dest: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let mut p = Pending::create(dest)?;
     p.writer().write_all(bytes)?;
     p.commit()
+}
+
+/// The `--set KEY=VALUE` overrides of a command, in the order given: recorded in its JSON
+/// files as `"overrides": {"KEY": VALUE, ...}`, the last field (absent without overrides,
+/// so that a file without them keeps its bytes).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Overrides(Vec<(String, f64)>);
+
+impl Overrides {
+    pub fn new(keys: Vec<(String, f64)>) -> Overrides {
+        Overrides(keys)
+    }
+    /// The (key, value) pairs, in order.
+    pub fn list(&self) -> &[(String, f64)] {
+        &self.0
+    }
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+    /// The final text of a JSON file from pretty-printed JSON `json` (one object): its
+    /// null fields left out ([`without_nulls`]) and the overrides added as its last field.
+    /// Unchanged without overrides and nulls, so such files keep their bytes.
+    pub fn finish(&self, json: String) -> String {
+        let json = without_nulls(json);
+        if self.0.is_empty() {
+            return json;
+        }
+        let body = json.trim_end();
+        let Some(open) = body.strip_suffix('}') else {
+            return json;
+        };
+        let open = open.trim_end();
+        let value = serde_json::to_string_pretty(self)
+            .expect("a map of numbers serialises")
+            .replace('\n', "\n  ");
+        let sep = if open.ends_with('{') { "" } else { "," };
+        format!("{open}{sep}\n  \"overrides\": {value}\n}}\n")
+    }
+}
+
+/// Pretty-printed JSON `json` without its `"key": null` fields: no output file holds null
+/// (a value that does not exist, such as the onset of a scene that is never unstable or a
+/// relative difference from 0, is left out; the docs say which fields may be absent).
+/// Text without nulls comes back unchanged.
+pub fn without_nulls(json: String) -> String {
+    let is_null = |l: &str| {
+        let t = l.trim_end().trim_end_matches(',');
+        t.trim_start().starts_with('"') && t.ends_with("\": null")
+    };
+    if !json.lines().any(is_null) {
+        return json;
+    }
+    let mut out: Vec<String> = Vec::new();
+    let mut dropped_last = false;
+    for line in json.lines() {
+        if is_null(line) {
+            dropped_last = !line.trim_end().ends_with(',');
+            continue;
+        }
+        let closes = matches!(line.trim_start().chars().next(), Some('}' | ']'));
+        if dropped_last && closes {
+            // The dropped field was the last of its object: the one before it loses its comma.
+            if let Some(prev) = out.last_mut() {
+                if let Some(p) = prev.strip_suffix(',') {
+                    *prev = p.to_string();
+                }
+            }
+        }
+        dropped_last = false;
+        out.push(line.to_string());
+    }
+    // An object left empty prints as `{\n  }`: write it `{}` as serde_json does.
+    let mut text = out.join("\n").replace("{\n", "{\u{1}");
+    while let Some(i) = text.find("{\u{1}") {
+        let rest = &text[i + 2..];
+        let trimmed = rest.trim_start_matches(' ');
+        if trimmed.starts_with('}') {
+            let cut = rest.len() - trimmed.len();
+            text.replace_range(i..i + 2 + cut, "{");
+        } else {
+            text.replace_range(i..i + 2, "{\n");
+        }
+    }
+    if json.ends_with('\n') {
+        text.push('\n');
+    }
+    text
+}
+
+impl Serialize for Overrides {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_map(self.0.iter().map(|(k, v)| (k, finite_json(*v))))
+    }
+}
+
+/// A number as JSON: overrides that are not finite never reach an output (the scene's
+/// checks refuse them), but JSON has no NaN: say it as a string rather than `null`.
+fn finite_json(v: f64) -> serde_json::Value {
+    serde_json::Number::from_f64(v).map_or_else(
+        || serde_json::Value::String(crate::text::exact(v)),
+        serde_json::Value::Number,
+    )
 }
 
 /// Rows per chunk handed from the simulation to the writer thread.
@@ -249,5 +351,34 @@ impl Summary {
         let mut s = serde_json::to_string_pretty(self).expect("summary serialises");
         s.push('\n');
         s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn null_fields_are_left_out_and_commas_kept_valid() {
+        let v = serde_json::json!({"a": 1, "b": null, "c": {"d": null}, "e": [1, 2], "z": null});
+        let text = serde_json::to_string_pretty(&v).unwrap() + "\n";
+        let out = without_nulls(text);
+        assert_eq!(out, "{\n  \"a\": 1,\n  \"c\": {},\n  \"e\": [\n    1,\n    2\n  ]\n}\n");
+        let back: serde_json::Value = serde_json::from_str(&out).unwrap();
+        assert_eq!(back, serde_json::json!({"a": 1, "c": {}, "e": [1, 2]}));
+        // Text without nulls is returned as it is.
+        let plain = "{\n  \"a\": \"x: null\"\n}\n".to_string();
+        assert_eq!(without_nulls(plain.clone()), plain);
+    }
+
+    #[test]
+    fn overrides_are_the_last_field_in_the_order_given() {
+        let o = Overrides::new(vec![("t_end".into(), 0.01), ("friction.mu".into(), 0.3)]);
+        let out = o.finish("{\n  \"a\": 1\n}\n".into());
+        assert_eq!(
+            out,
+            "{\n  \"a\": 1,\n  \"overrides\": {\n    \"t_end\": 0.01,\n    \"friction.mu\": 0.3\n  }\n}\n"
+        );
+        assert_eq!(Overrides::default().finish("{}\n".into()), "{}\n");
     }
 }

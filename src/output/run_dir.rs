@@ -11,6 +11,37 @@ pub const LOCK_FILE: &str = ".squeal.lock";
 /// Prefix of the staging directories (`.squeal-staging-PID-N`) inside the output directory.
 pub const STAGING_PREFIX: &str = ".squeal-staging-";
 
+/// `message` with every staging directory `DIR/.squeal-staging-PID-N/FILE` named as the
+/// file's final place `DIR/FILE`: a failure while a file was staged (a full disk under a
+/// plot) names the file the user asked for, not the private directory.
+pub fn unstage(message: &str) -> String {
+    let mut out = String::with_capacity(message.len());
+    let mut rest = message;
+    while let Some(i) = rest.find(STAGING_PREFIX) {
+        let tail = &rest[i + STAGING_PREFIX.len()..];
+        let digits = tail
+            .find(|c: char| !(c.is_ascii_digit() || c == '-'))
+            .unwrap_or(tail.len());
+        let id = &tail[..digits];
+        let well_formed = id.split('-').count() == 2 && id.split('-').all(|p| !p.is_empty());
+        if !well_formed {
+            out.push_str(&rest[..i + STAGING_PREFIX.len()]);
+            rest = tail;
+            continue;
+        }
+        out.push_str(&rest[..i]);
+        rest = &tail[digits..];
+        // `DIR/.squeal-staging-1-0/FILE` -> `DIR/FILE`; a bare staging path -> `DIR`.
+        if rest.starts_with('/') || rest.starts_with('\\') {
+            rest = &rest[1..];
+        } else if out.ends_with('/') || out.ends_with('\\') {
+            out.pop();
+        }
+    }
+    out.push_str(rest);
+    out
+}
+
 /// Staging directories made by this process so far (part of their unique name).
 static STAGED: AtomicU64 = AtomicU64::new(0);
 
@@ -218,6 +249,20 @@ fn keep_old(dest: &Path, old: &Path) -> std::io::Result<bool> {
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(false),
             Err(e) => Err(e),
         },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn staging_paths_in_messages_are_named_as_final_paths() {
+        assert_eq!(
+            super::unstage("plot out/x/.squeal-staging-812-0/map-pp.svg: No space left on device"),
+            "plot out/x/map-pp.svg: No space left on device"
+        );
+        assert_eq!(super::unstage("cannot write out/.squeal-staging-3-12"), "cannot write out");
+        assert_eq!(super::unstage("no staging here"), "no staging here");
+        assert_eq!(super::unstage("a/.squeal-staging-x/b"), "a/.squeal-staging-x/b");
     }
 }
 

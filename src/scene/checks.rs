@@ -17,7 +17,7 @@ const MAX_TOKEN: usize = 80;
 const MAX_MESSAGE: usize = 600;
 
 /// `s` with long runs of text (a pasted 5 MB string) cut to a prefix and their size.
-pub(super) fn shorten(s: &str) -> String {
+pub(crate) fn shorten(s: &str) -> String {
     if s.len() <= MAX_TOKEN {
         return s.to_string();
     }

@@ -3,7 +3,7 @@
 //! scene and a model built in code obey the same rules. A [`ModelError`] comes back as the
 //! key and span of the element's entry.
 
-use super::build::{parse_switch, Common};
+use super::common::{friction_line, parse_switch, Common};
 use super::checks::Checker;
 use super::schema::{self, Corner as SceneCorner, File, Num, Vec2};
 use super::SceneError;
@@ -205,5 +205,5 @@ fn place(ck: &Checker, f: &File, e: ModelError) -> SceneError {
             (format!("contacts[{index}].{}", e.field), span)
         }
     };
-    super::build::friction_line(ck, ck.model(e, &key, span))
+    friction_line(ck, ck.model(e, &key, span))
 }

@@ -3,13 +3,15 @@
 //! pretension) so that a reader of the paper can write a scene without translating.
 //!
 //! Every error names the file, the line and column, and the key. See `docs/scenes.md`.
-//! Layout: `schema` (serde types), `checks` (spans and keys), `build` (top level and paper
-//! models), `general` (the general form, through the model builder), `solver` ([solver] and
+//! Layout: `schema` (serde types), `checks` (spans and keys), `common` (friction, disc,
+//! initial state, switch: both forms), `build` (top level and paper models), `general`
+//! (the general form, through the model builder), `solver` ([solver] and
 //! [engine]), `overrides` (`--set`), `describe` (what `squeal check` prints). The scene
 //! imports the model and the settings only.
 
 mod build;
 mod checks;
+mod common;
 mod describe;
 mod general;
 mod overrides;
@@ -78,44 +80,9 @@ pub const DEFAULT_ENGINE_DT: f64 = 1e-6;
 pub const MAX_SCENE_BYTES: u64 = 1 << 20;
 
 impl Scene {
-    /// Read and validate the scene file at `path` (a regular file of at most 1 MiB, UTF-8).
+    /// Read and validate the scene file at `path` (see [`read_source`]).
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
-        let fail = |message: String| SceneError {
-            file: path.to_path_buf(),
-            line: None,
-            key: None,
-            message,
-        };
-        let meta = std::fs::metadata(path).map_err(|e| fail(format!("cannot read: {e}")))?;
-        if !meta.is_file() {
-            return Err(fail("cannot read: not a regular file".into()));
-        }
-        let too_big = |n: u64| {
-            fail(format!(
-                "too large: {n} bytes (a scene is at most {MAX_SCENE_BYTES} bytes)"
-            ))
-        };
-        if meta.len() > MAX_SCENE_BYTES {
-            return Err(too_big(meta.len()));
-        }
-        let mut bytes = Vec::new();
-        std::fs::File::open(path)
-            .and_then(|f| f.take(MAX_SCENE_BYTES + 1).read_to_end(&mut bytes))
-            .map_err(|e| fail(format!("cannot read: {e}")))?;
-        if bytes.len() as u64 > MAX_SCENE_BYTES {
-            return Err(too_big(bytes.len() as u64));
-        }
-        let src = String::from_utf8(bytes).map_err(|e| {
-            let at = e.utf8_error().valid_up_to();
-            let valid = std::str::from_utf8(&e.as_bytes()[..at]).unwrap_or_default();
-            SceneError {
-                file: path.to_path_buf(),
-                line: Some(checks::line_col(valid, at)),
-                key: None,
-                message: format!("invalid UTF-8 at byte offset {at}"),
-            }
-        })?;
-        Scene::parse(&src, path)
+        Scene::parse(&read_source(path)?, path)
     }
 
     /// Parse and validate scene text `src`; `path` names it in messages and gives the default name.
@@ -126,8 +93,11 @@ impl Scene {
         build::build(&ck, file, path)
     }
 
-    /// Parse `src` with some numeric keys replaced (dotted paths such as `support.a1_deg`):
-    /// how sweeps vary any numeric key of a scene.
+    /// Parse `src` with some numeric keys replaced (key paths such as `support.a1_deg`,
+    /// `contact.k[1]`, `springs[0].k` or `springs.NAME.k`; see `docs/scenes.md`): how
+    /// `--set`, sweeps and bifurcations vary any numeric key of a scene. The values are
+    /// written into the text, so the file's own rules decide, and messages keep the lines
+    /// of the keys not overridden.
     pub fn parse_with(
         src: &str,
         path: &Path,
@@ -144,6 +114,60 @@ impl Scene {
         describe::describe(self)
     }
 }
+
+/// The text of the scene file at `path`: the one reader of every command. A regular file
+/// (not a FIFO or a device: those would hang or never end) of at most [`MAX_SCENE_BYTES`],
+/// in UTF-8 (an invalid byte is named by line and column).
+pub fn read_source(path: &Path) -> Result<String, SceneError> {
+    let fail = |message: String| SceneError {
+        file: path.to_path_buf(),
+        line: None,
+        key: None,
+        message,
+    };
+    let meta = std::fs::metadata(path).map_err(|e| fail(format!("cannot read: {e}")))?;
+    if !meta.is_file() {
+        return Err(fail("cannot read: not a regular file".into()));
+    }
+    let too_big = |n: u64| {
+        fail(format!(
+            "too large: {n} bytes (a scene is at most {MAX_SCENE_BYTES} bytes)"
+        ))
+    };
+    if meta.len() > MAX_SCENE_BYTES {
+        return Err(too_big(meta.len()));
+    }
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(MAX_SCENE_BYTES + 1).read_to_end(&mut bytes))
+        .map_err(|e| fail(format!("cannot read: {e}")))?;
+    if bytes.len() as u64 > MAX_SCENE_BYTES {
+        return Err(too_big(bytes.len() as u64));
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let valid = std::str::from_utf8(&e.as_bytes()[..at]).unwrap_or_default();
+        SceneError {
+            file: path.to_path_buf(),
+            line: Some(checks::line_col(valid, at)),
+            key: None,
+            message: format!("invalid UTF-8 at byte offset {at}"),
+        }
+    })
+}
+
+/// Scene text `src` with the overrides written in (as [`Scene::parse_with`] does): the text
+/// of the scene a command with `--set` runs, for analyses that re-parse it at other values.
+pub fn apply_overrides(
+    src: &str,
+    path: &Path,
+    overrides: &[(String, f64)],
+) -> Result<String, SceneError> {
+    overrides::apply_text(src, path, overrides)
+}
+
+pub(crate) use checks::shorten;
+pub use overrides::check_key;
 
 /// 1-based line and column of the value of dotted `key` (`solver.dt`) in scene text `src`,
 /// if the key is written there: for messages about settings checked after parsing.

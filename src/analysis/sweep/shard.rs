@@ -64,7 +64,11 @@ impl Shard {
             match var(name) {
                 None => Ok(None),
                 Some(v) => v.trim().parse::<u64>().map(Some).map_err(|_| {
-                    format!("{name}=`{v}` is not a whole number (a Slurm array task's variable)")
+                    if v.trim().parse::<i64>().is_ok() {
+                        format!("{name}=`{v}` is negative (a Slurm array task's variable is a whole number from 0)")
+                    } else {
+                        format!("{name}=`{v}` is not a whole number (a Slurm array task's variable)")
+                    }
                 }),
             }
         };
@@ -154,14 +158,24 @@ pub fn replace_dir(dir: &Path, files: &[(&str, &[u8])]) -> std::io::Result<()> {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => std::path::PathBuf::from("."),
     };
+    // The sweep's --out, removed again when this task made it and fails (a full disk).
+    let made_parent = !parent.exists();
     std::fs::create_dir_all(&parent)?;
+    let undo_parent = || {
+        if made_parent {
+            let _ = std::fs::remove_dir(&parent);
+        }
+    };
     // Unique per process and moment: tasks on different nodes may share a pid.
     let nanos = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_nanos());
     let tag = format!("{}-{nanos}", std::process::id());
     let tmp = parent.join(format!(".{name}.new-{tag}"));
-    std::fs::create_dir(&tmp)?;
+    if let Err(e) = std::fs::create_dir(&tmp) {
+        undo_parent();
+        return Err(e);
+    }
     let filled = (|| {
         for (f, bytes) in files {
             let mut w = std::fs::File::create(tmp.join(f))?;
@@ -172,6 +186,7 @@ pub fn replace_dir(dir: &Path, files: &[(&str, &[u8])]) -> std::io::Result<()> {
     })();
     if let Err(e) = filled {
         let _ = std::fs::remove_dir_all(&tmp);
+        undo_parent();
         return Err(e);
     }
     // A few tries: a concurrent writer of the same shard may slip in between the renames.
@@ -203,6 +218,9 @@ pub fn replace_dir(dir: &Path, files: &[(&str, &[u8])]) -> std::io::Result<()> {
     }
     for old in olds {
         let _ = std::fs::remove_dir_all(old);
+    }
+    if result.is_err() {
+        undo_parent();
     }
     result
 }
@@ -302,7 +320,13 @@ mod tests {
             ("SLURM_ARRAY_TASK_ID", "-1"),
             ("SLURM_ARRAY_TASK_COUNT", "4"),
         ]);
-        assert!(e.contains("SLURM_ARRAY_TASK_ID=`-1`"), "{e}");
+        assert!(e.contains("SLURM_ARRAY_TASK_ID=`-1` is negative"), "{e}");
+        let e = err(&[
+            ("SLURM_ARRAY_TASK_ID", "1"),
+            ("SLURM_ARRAY_TASK_COUNT", "4"),
+            ("SLURM_ARRAY_TASK_STEP", "-2"),
+        ]);
+        assert!(e.contains("SLURM_ARRAY_TASK_STEP=`-2` is negative"), "{e}");
         let e = err(&[("SLURM_ARRAY_TASK_ID", "1"), ("SLURM_ARRAY_TASK_COUNT", "")]);
         assert!(e.contains("SLURM_ARRAY_TASK_COUNT=``"), "{e}");
         let e = err(&[
