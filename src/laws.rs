@@ -3,10 +3,46 @@
 //! A backend finds where the ends of an element are (its own kinematics); the law turns
 //! that geometry into a force. Keeping the laws here is what lets the ODE and engine
 //! backends be independent in kinematics and integration yet solve the same physics.
+//!
+//! Each law is written once over a [`Scalar`]: f64 for the simulations (the same bits as
+//! the f64-only code it replaced), or a dual number (`num_dual`) for exact derivatives of
+//! the right-hand side (`mechanics::System::jacobian`). Jumps (the hard switch, Coulomb's
+//! sign) are decided on the real part: a derivative is the one-sided one of the side taken.
 
 use crate::text::readable;
 use nalgebra::Vector2;
+use num_dual::DualNum;
 use std::fmt;
+
+/// A number the laws are written over: f64, or a (hyper-)dual number over f64 for exact
+/// first, second and third derivatives (`num_dual::Dual64`, `HyperDual64`, `HyperHyperDual64`).
+pub trait Scalar: DualNum<Primitive = f64> + Copy {}
+impl<T: DualNum<Primitive = f64> + Copy> Scalar for T {}
+
+/// Hooke force (x, y) on the free end of a spring whose axis (end minus anchor) is `d`:
+/// [`spring_force`] over any [`Scalar`].
+#[inline(always)]
+pub fn spring_force_of<D: Scalar>(d: [D; 2], k: D, free_length: D) -> [D; 2] {
+    let l = (d[0] * d[0] + d[1] * d[1]).sqrt();
+    let s = -k * (l - free_length) / l;
+    [d[0] * s, d[1] * s]
+}
+
+/// Kelvin-Voigt force (x, y) for axis `d` and relative velocity `v`: [`spring_damper_force`]
+/// over any [`Scalar`].
+#[inline(always)]
+pub fn spring_damper_force_of<D: Scalar>(
+    d: [D; 2],
+    v: [D; 2],
+    k: D,
+    c: D,
+    free_length: D,
+) -> [D; 2] {
+    let ll = d[0] * d[0] + d[1] * d[1];
+    let l = ll.sqrt();
+    let s = -k * (l - free_length) / l - c * (d[0] * v[0] + d[1] * v[1]) / ll;
+    [d[0] * s, d[1] * s]
+}
 
 /// Hooke force on the free end `p` of a spring anchored at `a` (paper eq. 2).
 ///
@@ -15,8 +51,8 @@ use std::fmt;
 #[inline(always)]
 pub fn spring_force(p: Vector2<f64>, a: Vector2<f64>, k: f64, free_length: f64) -> Vector2<f64> {
     let d = p - a;
-    let l = d.norm();
-    d * (-k * (l - free_length) / l)
+    let [x, y] = spring_force_of([d.x, d.y], k, free_length);
+    Vector2::new(x, y)
 }
 
 /// Kelvin-Voigt spring-dashpot force on the free end `p` of a spring anchored at `a`, with
@@ -34,9 +70,8 @@ pub fn spring_damper_force(
     free_length: f64,
 ) -> Vector2<f64> {
     let d = p - a;
-    let ll = d.norm_squared();
-    let l = ll.sqrt();
-    d * (-k * (l - free_length) / l - c * d.dot(&v) / ll)
+    let [x, y] = spring_damper_force_of([d.x, d.y], [v.x, v.y], k, c, free_length);
+    Vector2::new(x, y)
 }
 
 /// `tanh(x)`, with the saturated range answered without the libm call: for `|x| >= 22`,
@@ -47,10 +82,30 @@ pub fn spring_damper_force(
 /// transition layer.
 #[inline(always)]
 pub fn tanh(x: f64) -> f64 {
-    if x.abs() >= 22.0 {
-        1.0_f64.copysign(x)
+    tanh_of(x)
+}
+
+/// [`tanh`] over any [`Scalar`]: the saturated shortcut only for f64 (a dual number keeps
+/// its derivative `1 - tanh^2`, however small).
+#[inline(always)]
+pub fn tanh_of<D: Scalar>(x: D) -> D {
+    if D::NDERIV == 0 && x.re().abs() >= 22.0 {
+        D::from(1.0_f64.copysign(x.re()))
     } else {
         x.tanh()
+    }
+}
+
+/// The sign of the real part of `x` (0 at 0): how the laws decide Coulomb's jump.
+#[inline(always)]
+fn sign_re<D: Scalar>(x: D) -> f64 {
+    let r = x.re();
+    if r > 0.0 {
+        1.0
+    } else if r < 0.0 {
+        -1.0
+    } else {
+        0.0
     }
 }
 
@@ -80,12 +135,87 @@ pub struct ContactSpring {
     pub c: f64,
 }
 
+/// A contact spring's numbers over a [`Scalar`] (to differentiate with respect to them): the
+/// one implementation of the contact's normal law, which [`ContactSpring`] evaluates at f64.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactNumbers<D> {
+    pub k: D,
+    pub c: D,
+    pub free_length: D,
+    /// `sigma` of the smooth switch (1/m), `None` for the hard switch.
+    pub sigma: Option<D>,
+}
+
+impl<D: Scalar> ContactNumbers<D> {
+    /// Normal force at length `l` without the dashpot (at rest, or a model without one),
+    /// a hard switch frozen at `engaged`.
+    #[inline(always)]
+    pub fn normal_frozen(&self, l: D, engaged: bool) -> D {
+        self.frozen(l, self.k * (self.free_length - l), engaged)
+    }
+
+    /// Normal force at length `l` and rate `dl_dt`, a hard switch frozen at `engaged`.
+    #[inline(always)]
+    pub fn normal_frozen_at(&self, l: D, dl_dt: D, engaged: bool) -> D {
+        self.frozen(l, self.k * (self.free_length - l) - self.c * dl_dt, engaged)
+    }
+
+    #[inline(always)]
+    fn frozen(&self, l: D, elastic: D, engaged: bool) -> D {
+        match self.sigma {
+            None => {
+                if engaged {
+                    elastic
+                } else {
+                    D::from(0.0)
+                }
+            }
+            Some(sigma) => self.smooth(l, elastic, sigma),
+        }
+    }
+
+    /// The switch at length `l` decided by the length itself (not frozen).
+    #[inline(always)]
+    fn switched(&self, l: D, elastic: D) -> D {
+        match self.sigma {
+            None => {
+                if l.re() < self.free_length.re() {
+                    elastic
+                } else {
+                    D::from(0.0)
+                }
+            }
+            Some(sigma) => self.smooth(l, elastic, sigma),
+        }
+    }
+
+    #[inline(always)]
+    fn smooth(&self, l: D, elastic: D, sigma: D) -> D {
+        elastic * 0.5 * (D::from(1.0) - tanh_of(sigma * (l - self.free_length)))
+    }
+}
+
 impl ContactSpring {
+    /// This spring's numbers at f64 (see [`ContactNumbers`]).
+    #[inline(always)]
+    pub fn numbers(&self) -> ContactNumbers<f64> {
+        ContactNumbers {
+            k: self.k,
+            c: self.c,
+            free_length: self.free_length,
+            sigma: match self.switch {
+                Switch::Hard => None,
+                Switch::Smooth { sigma } => Some(sigma),
+            },
+        }
+    }
+
     /// Normal force (N, pushing the pad off the disc) at spring length `l`, at rest
     /// (`dl/dt = 0`, e.g. for statics): the dashpot does not enter.
     #[inline(always)]
     pub fn normal_force(&self, l: f64) -> f64 {
-        self.switched(l, self.k * (self.free_length - l))
+        let n = self.numbers();
+        n.switched(l, n.k * (n.free_length - l))
     }
 
     /// Normal force at length `l` and rate `dl_dt`: `h(l - L) (k (L - l) - c dl/dt)`. With the
@@ -93,24 +223,8 @@ impl ContactSpring {
     /// smooth spring's tail already can.
     #[inline(always)]
     pub fn normal_force_at(&self, l: f64, dl_dt: f64) -> f64 {
-        self.switched(l, self.k * (self.free_length - l) - self.c * dl_dt)
-    }
-
-    /// The switch (eq. 5 or 6) at length `l` applied to the spring-dashpot force `elastic`.
-    #[inline(always)]
-    fn switched(&self, l: f64, elastic: f64) -> f64 {
-        match self.switch {
-            Switch::Hard => {
-                if l < self.free_length {
-                    elastic
-                } else {
-                    0.0
-                }
-            }
-            Switch::Smooth { sigma } => {
-                elastic * 0.5 * (1.0 - tanh(sigma * (l - self.free_length)))
-            }
-        }
+        let n = self.numbers();
+        n.switched(l, n.k * (n.free_length - l) - n.c * dl_dt)
     }
 
     /// Normal force with the hard switch's state frozen (`engaged`), used by an integrator
@@ -118,31 +232,13 @@ impl ContactSpring {
     /// For the smooth switch `engaged` is ignored. At rest: the dashpot does not enter.
     #[inline(always)]
     pub fn normal_force_frozen(&self, l: f64, engaged: bool) -> f64 {
-        match self.switch {
-            Switch::Hard => {
-                if engaged {
-                    self.k * (self.free_length - l)
-                } else {
-                    0.0
-                }
-            }
-            Switch::Smooth { .. } => self.normal_force(l),
-        }
+        self.numbers().normal_frozen(l, engaged)
     }
 
     /// [`ContactSpring::normal_force_frozen`] at rate `dl_dt` (the dashpot term included).
     #[inline(always)]
     pub fn normal_force_frozen_at(&self, l: f64, dl_dt: f64, engaged: bool) -> f64 {
-        match self.switch {
-            Switch::Hard => {
-                if engaged {
-                    self.k * (self.free_length - l) - self.c * dl_dt
-                } else {
-                    0.0
-                }
-            }
-            Switch::Smooth { .. } => self.normal_force_at(l, dl_dt),
-        }
+        self.numbers().normal_frozen_at(l, dl_dt, engaged)
     }
 
     /// Power dissipated by the dashpot (W, >= 0 where the switch is engaged) at rate `dl_dt`.
@@ -175,47 +271,113 @@ impl ContactSpring {
 /// Friction coefficient as a function of the sliding speed (paper eq. 3 and extensions).
 ///
 /// The friction force on the pad is `mu(v_rel) * N` along +x, with `v_rel = V - v_x` the
-/// disc's speed relative to the pad's sliding point.
+/// disc's speed relative to the pad's sliding point. The numbers are f64 in a model; a
+/// `Friction<D>` over a dual [`Scalar`] (from [`Friction::map`]) differentiates with respect
+/// to them.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Friction {
+pub enum Friction<T = f64> {
     /// Paper eq. 3: `mu sign(v_rel)` (sign(0) = 0).
-    Coulomb { mu: f64 },
+    Coulomb { mu: T },
     /// Stribeck curve: `sign(v) (mu_k + (mu_s - mu_k) exp(-|v| / v_s))`.
     Stribeck {
-        mu_static: f64,
-        mu_kinetic: f64,
-        v_stribeck: f64,
+        mu_static: T,
+        mu_kinetic: T,
+        v_stribeck: T,
     },
     /// Coulomb friction smoothed near zero slip, `mu tanh(v / v_reg)`: a pad that reaches
     /// the disc speed then sticks (approximately) instead of chattering on sign(0).
-    Regularised { mu: f64, v_reg: f64 },
+    Regularised { mu: T, v_reg: T },
     /// Stick-slip: `mu_k sign(v)` while slipping; at zero slip the body sticks while the
     /// friction needed to hold it is within `mu_s N` ([`holds`], [`stick_share`]). The
     /// backends carry the stick phase as a state (`mechanics::stick`, `engine::stick`).
-    StickSlip { mu_static: f64, mu_kinetic: f64 },
+    StickSlip { mu_static: T, mu_kinetic: T },
 }
 
-impl Friction {
-    /// Signed friction coefficient at sliding speed `v_rel`.
+/// Which number of a friction law (for [`Friction::map`] and parameter derivatives).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum FrictionNumber {
+    /// `mu` of the Coulomb and regularised laws.
+    Mu,
+    MuStatic,
+    MuKinetic,
+    VStribeck,
+    VReg,
+}
+
+impl<D: Scalar> Friction<D> {
+    /// Signed friction coefficient at sliding speed `v_rel`: the one implementation of every
+    /// friction law. Coulomb's sign (and Stribeck's |v|) is taken on the real part: at a
+    /// nonzero slip its derivative is exact (zero for Coulomb), at zero slip undefined.
     #[inline(always)]
-    pub fn mu(&self, v_rel: f64) -> f64 {
-        let s = if v_rel > 0.0 {
-            1.0
-        } else if v_rel < 0.0 {
-            -1.0
-        } else {
-            0.0
-        };
+    pub fn mu_of(&self, v_rel: D) -> D {
+        let s = sign_re(v_rel);
         match *self {
             Friction::Coulomb { mu } => mu * s,
             Friction::Stribeck {
                 mu_static,
                 mu_kinetic,
                 v_stribeck,
-            } => s * (mu_kinetic + (mu_static - mu_kinetic) * (-v_rel.abs() / v_stribeck).exp()),
-            Friction::Regularised { mu, v_reg } => mu * tanh(v_rel / v_reg),
+            } => (mu_kinetic + (mu_static - mu_kinetic) * (-v_rel.abs() / v_stribeck).exp()) * s,
+            Friction::Regularised { mu, v_reg } => mu * tanh_of(v_rel / v_reg),
             Friction::StickSlip { mu_kinetic, .. } => mu_kinetic * s,
         }
+    }
+
+    /// Whether `mu(v)` has a jump or a kink at zero slip (Coulomb, Stribeck, stick-slip): its
+    /// derivative there is undefined. The regularised law is smooth through zero.
+    pub fn kinked_at_zero(&self) -> bool {
+        !matches!(self, Friction::Regularised { .. })
+    }
+}
+
+impl<T: Copy> Friction<T> {
+    /// The same law with each number `x` replaced by `f(which, x)` (e.g. lifted to a dual
+    /// number, one of them seeded).
+    pub fn map<U>(&self, mut f: impl FnMut(FrictionNumber, T) -> U) -> Friction<U> {
+        use FrictionNumber as N;
+        match *self {
+            Friction::Coulomb { mu } => Friction::Coulomb { mu: f(N::Mu, mu) },
+            Friction::Stribeck {
+                mu_static,
+                mu_kinetic,
+                v_stribeck,
+            } => Friction::Stribeck {
+                mu_static: f(N::MuStatic, mu_static),
+                mu_kinetic: f(N::MuKinetic, mu_kinetic),
+                v_stribeck: f(N::VStribeck, v_stribeck),
+            },
+            Friction::Regularised { mu, v_reg } => Friction::Regularised {
+                mu: f(N::Mu, mu),
+                v_reg: f(N::VReg, v_reg),
+            },
+            Friction::StickSlip {
+                mu_static,
+                mu_kinetic,
+            } => Friction::StickSlip {
+                mu_static: f(N::MuStatic, mu_static),
+                mu_kinetic: f(N::MuKinetic, mu_kinetic),
+            },
+        }
+    }
+}
+
+impl Friction {
+    /// Signed friction coefficient at sliding speed `v_rel`.
+    #[inline(always)]
+    pub fn mu(&self, v_rel: f64) -> f64 {
+        self.mu_of(v_rel)
+    }
+
+    /// `(mu, dmu/dv)` at sliding speed `v_rel`, exact (one dual evaluation of [`Friction::mu`]):
+    /// the friction slope that makes negative damping. `None` at zero slip for a law with a
+    /// jump or kink there.
+    pub fn slope(&self, v_rel: f64) -> Option<(f64, f64)> {
+        if v_rel == 0.0 && self.kinked_at_zero() {
+            return None;
+        }
+        let law = self.map(|_, x| num_dual::Dual64::from(x));
+        let m = law.mu_of(num_dual::Dual64::new(v_rel, 1.0));
+        Some((m.re, m.eps))
     }
 
     /// `(mu_static, mu_kinetic)` of the stick-slip law, `None` for the other laws.
@@ -301,6 +463,56 @@ pub trait ContactLaw: Send + Sync + fmt::Debug {
     fn forces_frozen(&self, k: &ContactKinematics, _engaged: bool) -> (f64, f64) {
         self.forces(k)
     }
+
+    /// Exact partial derivatives of [`ContactLaw::forces_frozen`]: rows (normal, tangential),
+    /// columns (l, dl_dt, v_slip). `None` (the default) when the law cannot give them: the
+    /// mechanics then uses [`richardson_partials`] and reports the Jacobian as not exact.
+    fn partials(&self, _k: &ContactKinematics, _engaged: bool) -> Option<[[f64; 3]; 2]> {
+        None
+    }
+}
+
+/// Steps of [`richardson_partials`] in (l, dl_dt, v_slip): 10 nm, 1 um/s, 1 um/s. The
+/// smooth switch varies over 1/sigma = 1 um; rounding then costs ~1e-12 relative.
+pub const PARTIAL_STEPS: [f64; 3] = [1e-8, 1e-6, 1e-6];
+
+/// Partial derivatives of a law's frozen forces (as [`ContactLaw::partials`]) by
+/// Richardson-extrapolated central differences (steps h and h/2, O(h^4)), with an error
+/// estimate per entry: the difference between the extrapolated and the h/2 value (the
+/// truncation) plus the h/2 difference's rounding (4 eps max|f| / (h/2)).
+pub fn richardson_partials(
+    law: &dyn ContactLaw,
+    k: &ContactKinematics,
+    engaged: bool,
+) -> ([[f64; 3]; 2], [[f64; 3]; 2]) {
+    let mut d = [[0.0; 3]; 2];
+    let mut err = [[0.0; 3]; 2];
+    for (i, h) in PARTIAL_STEPS.iter().enumerate() {
+        let central = |h: f64| {
+            let (mut p, mut m) = (*k, *k);
+            let at = |kin: &mut ContactKinematics, dx: f64| match i {
+                0 => kin.l += dx,
+                1 => kin.dl_dt += dx,
+                _ => kin.v_slip += dx,
+            };
+            at(&mut p, h);
+            at(&mut m, -h);
+            let (fp, fm) = (law.forces_frozen(&p, engaged), law.forces_frozen(&m, engaged));
+            let big = [fp.0.abs().max(fm.0.abs()), fp.1.abs().max(fm.1.abs())];
+            (
+                [(fp.0 - fm.0) / (2.0 * h), (fp.1 - fm.1) / (2.0 * h)],
+                big,
+            )
+        };
+        let ((a, _), (b, big)) = (central(*h), central(0.5 * h));
+        for r in 0..2 {
+            let x = (4.0 * b[r] - a[r]) / 3.0;
+            d[r][i] = x;
+            // Truncation (extrapolated against h/2) plus the rounding of the h/2 difference.
+            err[r][i] = (x - b[r]).abs() + 4.0 * f64::EPSILON * big[r] / (0.5 * h);
+        }
+    }
+    (d, err)
 }
 
 /// The paper's contact: compliant spring (eq. 5/6) plus the friction law (eq. 3).

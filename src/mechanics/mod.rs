@@ -11,4 +11,4 @@ pub mod statics;
 pub mod stick;
 mod system;
 
-pub use system::System;
+pub use system::{set_param, Exactness, Param, System};

@@ -5,6 +5,9 @@ use crate::laws::{ContactKinematics, Friction};
 use crate::model::{Anchor, Contact, Law, Model, Slip, Spring, BODY_DOF, MAX_BODIES};
 use nalgebra::Vector2;
 
+mod dual;
+pub use dual::{set_param, Exactness, Param};
+
 /// Body counts up to this keep their frames in a stack array (the paper's pad, the prior
 /// particle, the bundled caliper); larger models use a heap buffer per evaluation.
 const FAST_BODIES: usize = 3;
