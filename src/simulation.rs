@@ -125,7 +125,13 @@ impl<'m> Simulation<'m> {
                     Method::Dop853 => ("DOP853", DOP853_REACH),
                     _ => ("Dormand-Prince 5(4)", DOPRI5_REACH),
                 };
-                let omega = limits::highest_frequency(self.model, y0, true);
+                // Without the contacts, which may open during the run: the bound then holds
+                // at every state, not only at the start.
+                let bare = Model {
+                    contacts: Vec::new(),
+                    ..self.model.clone()
+                };
+                let omega = limits::highest_frequency(&bare, y0, true);
                 let needed = s.t_end * omega / reach;
                 if needed > sv.max_steps as f64 {
                     return Err(SettingsError::StepBudget {

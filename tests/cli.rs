@@ -4,21 +4,14 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-const BIN: &str = env!("CARGO_BIN_EXE_squeal");
+mod common;
+use common::cli::{paper_text, BIN};
 
 fn scratch(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("squeal-cli-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
-}
-
-fn paper_text(name: &str) -> String {
-    std::fs::read_to_string(format!(
-        "{}/scenes/paper/{name}.toml",
-        env!("CARGO_MANIFEST_DIR")
-    ))
-    .unwrap()
 }
 
 /// Case 3 with the line starting `from` replaced by `to`.

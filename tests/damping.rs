@@ -207,7 +207,7 @@ fn bad_damping_is_rejected_with_key_and_line() {
         let line = text.lines().position(|l| l.starts_with("c = ")).unwrap() + 1;
         let path = dir.join(format!("bad{i}.toml"));
         std::fs::write(&path, &text).unwrap();
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_squeal"))
+        let o = common::cli::bin()
             .arg("check")
             .arg(&path)
             .output()
@@ -226,7 +226,7 @@ fn bad_damping_is_rejected_with_key_and_line() {
     assert_ne!(text, general);
     let path = dir.join("bad-general.toml");
     std::fs::write(&path, &text).unwrap();
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_squeal"))
+    let o = common::cli::bin()
         .arg("check")
         .arg(&path)
         .output()
@@ -583,7 +583,7 @@ fn bad_rayleigh_damping_is_rejected_with_key_and_line() {
         let line = text.lines().position(|l| l.starts_with(to)).unwrap() + 1;
         let path = dir.join(format!("bad{i}.toml"));
         std::fs::write(&path, &text).unwrap();
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_squeal"))
+        let o = common::cli::bin()
             .arg("check")
             .arg(&path)
             .output()
@@ -608,7 +608,7 @@ fn stability_plot_draws_every_mode_shape() {
     let mut svgs = Vec::new();
     for k in 0..2 {
         let dir = base.join(format!("run{k}"));
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_squeal"))
+        let o = common::cli::bin()
             .arg("stability")
             .arg(&scene)
             .arg("--plot")
@@ -635,7 +635,7 @@ fn stability_plot_draws_every_mode_shape() {
     }
     // Without --plot no figure.
     let dir = base.join("noplot");
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_squeal"))
+    let o = common::cli::bin()
         .arg("stability")
         .arg(&scene)
         .arg("--out")
@@ -646,7 +646,7 @@ fn stability_plot_draws_every_mode_shape() {
     assert!(!dir.join("modes.svg").exists());
     // report.html draws the modes in place of its former placeholder.
     let dir = base.join("report");
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_squeal"))
+    let o = common::cli::bin()
         .arg("report")
         .arg(&scene)
         .arg("--out")

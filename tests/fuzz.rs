@@ -8,7 +8,9 @@
 
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed, TestRunner};
+use proptest::strategy::ValueTree;
 use std::path::{Path, PathBuf};
+use std::process::Command;
 
 fn repo(p: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
@@ -332,4 +334,163 @@ fn corpus_replays() {
         }
     }
     assert!(bad.is_empty(), "{}", bad.join("\n"));
+}
+
+/// Keys an override may name: real ones of every form, absent ones, malformed ones.
+const KEYS: &[&str] = &[
+    "friction.mu",
+    "contact.k",
+    "contact.k[0]",
+    "contact.k[1]",
+    "contact.k[2]",
+    "contact.c[1]",
+    "support.c[0]",
+    "support.a1_deg",
+    "springs[0].k",
+    "springs[9].k",
+    "springs.inner.k1.k",
+    "springs.nope.k",
+    "bodies[0].mass",
+    "contacts[1].pretension",
+    "solver.max_steps",
+    "engine.substeps",
+    "damping.alpha",
+    "t_end",
+    "disc.speed",
+    "pad",
+    "friction.law",
+    "contact.k[1.5]",
+    "a..b",
+    "x[",
+];
+
+/// Values an override may take.
+const VALUES: &[f64] = &[
+    0.0,
+    -1.0,
+    0.3,
+    1.5,
+    9e15,
+    1e308,
+    -1e308,
+    5e-324,
+    f64::NAN,
+    f64::INFINITY,
+    9223372036854775808.0,
+];
+
+/// `--set` and sweep overrides on every bundled scene: no panic, and every rejection
+/// names a place (the key at least), as a scene file's own errors do.
+#[test]
+fn overrides_never_panic_and_every_rejection_names_a_place() {
+    let scenes = bundled();
+    let mut accepted = 0;
+    let mut rejected = 0;
+    for (path, src) in &scenes {
+        for (i, key) in KEYS.iter().enumerate() {
+            for (j, &v) in VALUES.iter().enumerate() {
+                // Pairs of overrides too: the key with the next one.
+                let second = KEYS[(i + j + 1) % KEYS.len()];
+                for set in [vec![(key.to_string(), v)], vec![(key.to_string(), v), (second.to_string(), 0.5)]] {
+                    let r = std::panic::catch_unwind(|| squeal::Scene::parse_with(src, path, &set));
+                    match r {
+                        Err(_) => panic!("{}: parse_with({set:?}) panicked", path.display()),
+                        Ok(Ok(_)) => accepted += 1,
+                        Ok(Err(e)) => {
+                            rejected += 1;
+                            let msg = e.to_string();
+                            assert!(names_a_place(&msg, path), "{set:?}: {msg}");
+                        }
+                    }
+                }
+            }
+        }
+    }
+    assert!(accepted > 0 && rejected > 0, "{accepted} accepted, {rejected} rejected");
+}
+
+const BIN: &str = env!("CARGO_BIN_EXE_squeal");
+
+/// Issue 22: the accepted part of the mutated corpus through every command that reads a
+/// scene, with small budgets (t_end 0.5 ms by `--set`, two-point grids): each exits with a
+/// documented code (0-4), never a panic or a signal, within its time; what it writes holds
+/// no null and no NaN. SQUEAL_FUZZ_CLI_CASES sets the number of scenes (default 10).
+#[test]
+fn accepted_mutations_run_through_every_command() {
+    let scenes = bundled();
+    let n: usize = std::env::var("SQUEAL_FUZZ_CLI_CASES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(10);
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("fuzz-cli-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let config = Config {
+        cases: 20 * n as u32,
+        failure_persistence: None,
+        rng_seed: RngSeed::Fixed(0x22_2026),
+        ..Config::default()
+    };
+    let mut runner = TestRunner::new(config);
+    let strategy = (0..scenes.len(), prop::collection::vec(mutation(), 1..3));
+    let mut picked = Vec::new();
+    while picked.len() < n {
+        let (k, muts) = strategy.new_tree(&mut runner).unwrap().current();
+        let (path, src) = &scenes[k];
+        let mut text = src.clone();
+        for m in &muts {
+            text = apply(&text, m);
+        }
+        if squeal::Scene::parse(&text, path).is_ok() {
+            picked.push(text);
+        }
+    }
+    let t0 = std::time::Instant::now();
+    let mut codes = [0u32; 5];
+    for (i, text) in picked.iter().enumerate() {
+        let scene = dir.join(format!("m{i}.toml"));
+        std::fs::write(&scene, text).unwrap();
+        let sc = scene.to_str().unwrap();
+        let out = dir.join(format!("out{i}"));
+        let o = out.to_str().unwrap();
+        let small = ["--set", "t_end=0.0005"];
+        let runs: Vec<Vec<&str>> = vec![
+            vec!["check", sc],
+            vec!["run", sc, "--no-csv", "--out", o],
+            vec!["report", sc, "--out", o],
+            vec!["stability", sc, "--mu", "0.1:0.5:0.2", "--out", o],
+            vec!["correlate", sc, "--out", o],
+            vec!["compare", sc, "--out", o],
+            vec!["cycle", sc, "--from", "0.0002", "--out", o],
+            vec!["bifurcation", sc, "--param", "disc.speed=1:2:1", "--jobs", "1", "--out", o],
+            vec!["sweep", sc, "--mu", "0.2,0.4", "--jobs", "1", "--out", o],
+        ];
+        for mut args in runs {
+            args.extend(small);
+            let started = std::time::Instant::now();
+            let r = Command::new(BIN).args(&args).output().unwrap();
+            let e = String::from_utf8_lossy(&r.stderr);
+            let code = r.status.code().unwrap_or_else(|| panic!("{args:?}: killed by a signal: {e}"));
+            assert!((0..=4).contains(&code), "{args:?}: exit {code}: {e}");
+            assert!(!e.contains("panicked"), "{args:?}: {e}");
+            assert!(code == 0 || e.contains("squeal: error: "), "{args:?}: exit {code} without a message");
+            assert!(started.elapsed().as_secs() < 120, "{args:?} took {:?}", started.elapsed());
+            codes[code as usize] += 1;
+            if out.exists() {
+                for f in std::fs::read_dir(&out).unwrap() {
+                    let p = f.unwrap().path();
+                    if p.extension().is_some_and(|x| x == "json") {
+                        let t = std::fs::read_to_string(&p).unwrap();
+                        assert!(!t.contains("null") && !t.contains("NaN"), "{args:?}: {}", p.display());
+                    }
+                }
+                let _ = std::fs::remove_dir_all(&out);
+            }
+        }
+    }
+    println!(
+        "fuzz through the CLI: {n} accepted mutations x 9 commands in {:.1} s; exit codes 0-4: {codes:?}",
+        t0.elapsed().as_secs_f64()
+    );
+    let _ = std::fs::remove_dir_all(&dir);
 }

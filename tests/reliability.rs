@@ -6,33 +6,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-const BIN: &str = env!("CARGO_BIN_EXE_squeal");
-
-fn repo(p: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
-}
-
-/// A fresh scratch directory under the target dir, removed on drop.
-struct Scratch(PathBuf);
-
-impl Scratch {
-    fn new(name: &str) -> Scratch {
-        let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
-            .join(format!("reliability-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(&d).unwrap();
-        Scratch(d)
-    }
-    fn join(&self, p: &str) -> PathBuf {
-        self.0.join(p)
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
+mod common;
+use common::cli::{listing, repo, run, stderr, Scratch, BIN};
 
 /// A copy of a bundled scene with `key = value` lines replaced, written to `dest`.
 fn scene_with(src: &str, edits: &[(&str, &str)], dest: &Path) -> PathBuf {
@@ -47,24 +22,6 @@ fn scene_with(src: &str, edits: &[(&str, &str)], dest: &Path) -> PathBuf {
     }
     std::fs::write(dest, text).unwrap();
     dest.to_path_buf()
-}
-
-fn run(args: &[&str]) -> Output {
-    Command::new(BIN).args(args).output().unwrap()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-/// Sorted names in `dir` (hidden ones included).
-fn listing(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
 }
 
 fn summary(dir: &Path) -> serde_json::Value {
@@ -983,4 +940,469 @@ fn coulomb_chatter_stops_the_run_at_once() {
     // The whole run (with the guard above the backend) names the sticking pad.
     let e = sim.run(squeal::Backend::Ode, &mut Discard).unwrap_err();
     assert!(matches!(e, RunError::Sticks { .. }), "{e}");
+}
+
+// ---- Issue 22: every command reads, locks and checks alike; merge refuses what it cannot
+// trust; bounded work; no null. ----
+
+/// Every command that reads a scene, with small budgets, writing into `out` (`check`
+/// writes nothing).
+fn commands<'a>(scene: &'a str, out: &'a str) -> Vec<Vec<&'a str>> {
+    vec![
+        vec!["check", scene],
+        vec!["run", scene, "--no-csv", "--out", out],
+        vec!["report", scene, "--out", out],
+        vec!["stability", scene, "--out", out],
+        vec!["compare", scene, "--out", out],
+        vec!["correlate", scene, "--out", out],
+        vec!["cycle", scene, "--from", "0.001", "--out", out],
+        vec![
+            "bifurcation",
+            scene,
+            "--param",
+            "friction.mu=0.3:0.31:0.01",
+            "--out",
+            out,
+        ],
+        vec!["sweep", scene, "--mu", "0.3", "--out", out],
+    ]
+}
+
+/// Run `args`, killed after `limit` (a hang is a failure, not a stuck test).
+fn run_within(args: &[&str], limit: Duration) -> Output {
+    let mut child = Command::new(BIN)
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if t0.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("{args:?} still running after {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.wait_with_output().unwrap()
+}
+
+/// Issue 22 item 1: one reader for every command: a FIFO is refused at once (it would
+/// hang), /dev/zero and a 2 MB scene are refused by size, invalid UTF-8 names its line and
+/// column; exit 2 and no output directory, on every command.
+#[test]
+fn every_command_reads_the_scene_through_the_one_reader() {
+    let s = Scratch::new("reader");
+    let fifo = s.join("fifo.toml");
+    assert!(Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    let big = s.join("big.toml");
+    let mut text = std::fs::read_to_string(repo("scenes/paper/case3.toml")).unwrap();
+    text.push_str(&format!("# {}\n", "x".repeat(2_000_000)));
+    std::fs::write(&big, text).unwrap();
+    let bad = s.join("utf8.toml");
+    let mut bytes = std::fs::read(repo("scenes/paper/case3.toml")).unwrap();
+    bytes.extend_from_slice(b"# caf\xe9\n");
+    std::fs::write(&bad, &bytes).unwrap();
+    let lines = bytes.iter().filter(|&&b| b == b'\n').count();
+    let out = s.join("out");
+    for (scene, words) in [
+        (fifo.clone(), "not a regular file".to_string()),
+        (PathBuf::from("/dev/zero"), "not a regular file".into()),
+        (big.clone(), "too large: 2".into()),
+        (bad.clone(), format!("utf8.toml:{lines}:6: invalid UTF-8")),
+    ] {
+        for args in commands(scene.to_str().unwrap(), out.to_str().unwrap()) {
+            let o = run_within(&args, Duration::from_secs(20));
+            let e = stderr(&o);
+            assert_eq!(o.status.code(), Some(2), "{args:?}: {e}");
+            assert!(e.contains(&words), "{args:?}: {e}");
+            assert!(!out.exists(), "{args:?} created its --out");
+        }
+    }
+}
+
+/// Issue 22 item 2: every command locks and checks its --out before any work: a busy
+/// directory (another run holds its lock) fails at once with exit 1 "in use", `cycle` and
+/// `bifurcation` too, and nothing is written into it.
+#[test]
+fn every_command_locks_its_output_directory_first() {
+    let s = Scratch::new("busy");
+    let out = s.join("out");
+    let held = squeal::output::RunDir::create(&out).unwrap();
+    let scene = repo("scenes/paper/case3.toml");
+    for args in commands(scene.to_str().unwrap(), out.to_str().unwrap())
+        .into_iter()
+        .skip(1)
+    {
+        let t0 = Instant::now();
+        let o = run_within(&args, Duration::from_secs(60));
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {e}");
+        assert!(e.contains("in use"), "{args:?}: {e}");
+        assert!(t0.elapsed() < Duration::from_secs(5), "{args:?} computed first");
+        let names = listing(&out);
+        assert!(names.iter().all(|n| n.starts_with('.')), "{args:?}: {names:?}");
+    }
+    drop(held);
+}
+
+/// Issue 22 item 2: a read-only --out fails at once on `cycle` and `bifurcation` (they
+/// used to compute for seconds first), naming the path.
+#[test]
+fn cycle_and_bifurcation_into_a_read_only_directory_fail_at_once() {
+    let s = Scratch::new("ro-late");
+    let t = s.join("T");
+    std::fs::create_dir(&t).unwrap();
+    let m = Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "ro,size=1m", "tmpfs", t.to_str().unwrap()])
+        .output();
+    if !m.as_ref().is_ok_and(|o| o.status.success()) {
+        println!("SKIPPED: cannot mount a tmpfs here");
+        return;
+    }
+    let _mount = Mount(t.clone());
+    let scene = repo("scenes/cycle/case4-c30.toml");
+    let d = t.join("D");
+    for args in commands(scene.to_str().unwrap(), d.to_str().unwrap())
+        .into_iter()
+        .skip(1)
+    {
+        let t0 = Instant::now();
+        let o = run_within(&args, Duration::from_secs(60));
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {e}");
+        assert!(e.contains(d.to_str().unwrap()) && e.contains("Read-only"), "{e}");
+        assert!(t0.elapsed() < Duration::from_secs(5), "{args:?} computed first");
+    }
+}
+
+/// Issue 22 item 3: `report --transient` is checked as `run`'s is.
+#[test]
+fn report_transient_outside_the_run_is_refused() {
+    let d = Scratch::new("report-transient");
+    let scene = repo("scenes/paper/case3.toml");
+    let out = d.join("out");
+    for v in ["-1", "nan", "inf", "0.01", "0.02"] {
+        let arg = format!("--transient={v}");
+        let o = run(&[
+            "report",
+            scene.to_str().unwrap(),
+            &arg,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{arg}: {e}");
+        assert!(e.contains("--transient") && e.contains("t_end = 0.01 s"), "{e}");
+        assert!(!out.exists());
+    }
+}
+
+/// A sweep of case 3 over mu in `shards` shards, written to `dir/shard-K-of-N` by `sweep
+/// --shard`; returns the shard directories.
+fn sharded_sweep(dir: &Path, shards: usize) -> Vec<PathBuf> {
+    let scene = repo("scenes/paper/case3.toml");
+    (1..=shards)
+        .map(|k| {
+            let d = dir.join(format!("s{k}"));
+            let o = run(&[
+                "sweep",
+                scene.to_str().unwrap(),
+                "--mu",
+                "0.3:0.4:0.02",
+                "--set",
+                "t_end=0.001",
+                "--shard",
+                &format!("{k}/{shards}"),
+                "--out",
+                d.to_str().unwrap(),
+            ]);
+            assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+            d
+        })
+        .collect()
+}
+
+/// Issue 22 item 4: merge refuses an --out that is one of its shards (it would overwrite
+/// it), a shard cell that is NaN or not a number, a hand-edited swept value, and a
+/// truncated shard; each message names the directory or file and the field.
+#[test]
+fn merge_refuses_what_it_cannot_trust() {
+    let s = Scratch::new("merge");
+    let dirs = sharded_sweep(&s.0, 2);
+    let args = |out: &Path, dirs: &[PathBuf]| {
+        let mut a: Vec<String> = vec!["merge".into()];
+        a.extend(dirs.iter().map(|d| d.display().to_string()));
+        a.extend(["--out".into(), out.display().to_string()]);
+        a
+    };
+    let merge = |out: &Path, dirs: &[PathBuf]| {
+        let a = args(out, dirs);
+        run(&a.iter().map(String::as_str).collect::<Vec<_>>())
+    };
+    let before = std::fs::read(dirs[0].join("sweep.csv")).unwrap();
+    let o = merge(&dirs[0], &dirs);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("is also a shard"), "{}", stderr(&o));
+    assert_eq!(std::fs::read(dirs[0].join("sweep.csv")).unwrap(), before);
+    // The good merge works.
+    let o = merge(&s.join("m"), &dirs);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+
+    let csv = dirs[1].join("sweep.csv");
+    let good = std::fs::read_to_string(&csv).unwrap();
+    let header: Vec<&str> = good.lines().next().unwrap().split(',').collect();
+    let row: Vec<&str> = good.lines().nth(1).unwrap().split(',').collect();
+    let pp = header.iter().position(|h| h.ends_with(".pp")).unwrap();
+    for (cell, col, words) in [
+        ("NaN", pp, "is not a finite number"),
+        ("0.5x", pp, "is not a finite number"),
+        ("0.9", 1, "is not grid point 1's value"),
+    ] {
+        let mut edited = row.clone();
+        edited[col] = cell;
+        std::fs::write(&csv, good.replacen(&row.join(","), &edited.join(","), 1)).unwrap();
+        let o = merge(&s.join("m2"), &dirs);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{e}");
+        assert!(
+            e.contains(&format!("{}: line 2, column `{}`", csv.display(), header[col])),
+            "{e}"
+        );
+        assert!(e.contains(words), "{e}");
+        assert!(!s.join("m2").exists());
+    }
+    // A truncated shard names its directory and the point it lacks.
+    let lines: Vec<&str> = good.lines().collect();
+    std::fs::write(&csv, lines[..lines.len() - 1].join("\n") + "\n").unwrap();
+    let o = merge(&s.join("m2"), &dirs);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains(&format!("{} (shard 2/2)", dirs[1].display())), "{e}");
+    assert!(e.contains("is missing: truncated?"), "{e}");
+    // A shard of another sweep names the field that differs.
+    std::fs::write(&csv, &good).unwrap();
+    let json = dirs[1].join("sweep.json");
+    let m = std::fs::read_to_string(&json).unwrap();
+    std::fs::write(&json, m.replace("\"transient_s\": 0.0", "\"transient_s\": 0.001")).unwrap();
+    let o = merge(&s.join("m2"), &dirs);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("differ in transient_s"), "{e}");
+    assert!(e.contains(&dirs[1].display().to_string()), "{e}");
+}
+
+/// Issue 22 item 5: a Slurm array task onto a full disk leaves no empty --out behind, and a
+/// heat map that cannot be written is named by its final path, not the staging one.
+#[test]
+fn full_disk_sweeps_name_final_paths_and_leave_nothing() {
+    let s = Scratch::new("enospc-sweep");
+    let t = s.join("T");
+    std::fs::create_dir(&t).unwrap();
+    let m = Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=64k", "tmpfs", t.to_str().unwrap()])
+        .output();
+    if !m.as_ref().is_ok_and(|o| o.status.success()) {
+        println!("SKIPPED: cannot mount a tmpfs here");
+        return;
+    }
+    let _mount = Mount(t.clone());
+    let avail = || {
+        let o = Command::new("df")
+            .args(["--output=avail", "-B1", t.to_str().unwrap()])
+            .output()
+            .unwrap();
+        String::from_utf8_lossy(&o.stdout)
+            .lines()
+            .nth(1)
+            .unwrap()
+            .trim()
+            .parse::<usize>()
+            .unwrap()
+    };
+    // Full: room for directories (no data blocks on a tmpfs), none for sweep.csv.
+    std::fs::write(t.join("filler"), vec![0u8; avail()]).unwrap();
+    let scene = repo("scenes/paper/case3.toml");
+    let out = t.join("OUT");
+    let o = Command::new(BIN)
+        .args(["sweep", scene.to_str().unwrap(), "--mu", "0.3,0.35"])
+        .args(["--set", "t_end=0.0005", "--out", out.to_str().unwrap()])
+        .env("SLURM_ARRAY_TASK_ID", "1")
+        .env("SLURM_ARRAY_TASK_COUNT", "2")
+        .output()
+        .unwrap();
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(e.contains("No space left"), "{e}");
+    assert_eq!(listing(&t), ["filler"], "left behind: {e}");
+    // Room for sweep.csv and sweep.json (a page each), not for the heat maps: the map's
+    // failure names OUT/map-*.svg.
+    std::fs::remove_file(t.join("filler")).unwrap();
+    std::fs::write(t.join("filler"), vec![0u8; avail() - 12 * 1024]).unwrap();
+    let o = run(&[
+        "sweep",
+        scene.to_str().unwrap(),
+        "--a1",
+        "100,110",
+        "--a2",
+        "100,110",
+        "--set",
+        "t_end=0.0005",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(!e.contains(".squeal-staging"), "{e}");
+    assert!(e.contains(&format!("{}/map-", out.display())), "{e}");
+    assert_eq!(listing(&t), ["filler"], "left behind: {e}");
+}
+
+/// Issue 22 items 6-8: override keys and values: indices and entries of general scenes'
+/// lists, absent pairs, messages in the shortest round-trip form, the same accept/reject
+/// decision as the file itself.
+#[test]
+fn set_keys_reach_every_entry_and_decide_as_the_file_does() {
+    let s = Scratch::new("set-keys");
+    let case3 = repo("scenes/paper/case3.toml");
+    let c3 = case3.to_str().unwrap();
+    let check = |args: &[&str]| {
+        let mut a = vec!["check"];
+        a.extend(args);
+        run(&a)
+    };
+    let o = check(&[c3, "--set", "contact.k[1.5]=3"]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("`contact.k[1.5]` is not a scene key: the index `1.5` is not a whole number"), "{e}");
+    // `contact.c[1]` on a scene without `c`: the other dashpot stays 0.
+    let o = check(&[c3, "--set", "contact.c[1]=5"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("contact.c[1] = 5"));
+    // An entry of a general scene by position or by (dotted) name, as the edited file gives.
+    let two = repo("scenes/caliper/two-pad.toml");
+    let edited = s.join("edited.toml");
+    let src = std::fs::read_to_string(&two).unwrap();
+    let at = src.find("name = \"inner.k2\"").unwrap();
+    let k_at = at + src[at..].find("k = 2.0e7").unwrap();
+    let mut e_src = src.clone();
+    e_src.replace_range(k_at..k_at + "k = 2.0e7".len(), "k = 3.5e7");
+    std::fs::write(&edited, &e_src).unwrap();
+    let want = String::from_utf8_lossy(&check(&[edited.to_str().unwrap()]).stdout)
+        .replace(edited.to_str().unwrap(), "");
+    for key in ["springs[1].k=3.5e7", "springs.inner.k2.k=3.5e7"] {
+        let o = check(&[two.to_str().unwrap(), "--set", key]);
+        assert_eq!(o.status.code(), Some(0), "{key}: {}", stderr(&o));
+        let got = String::from_utf8_lossy(&o.stdout).replace(two.to_str().unwrap(), "");
+        let got: String = got.lines().filter(|l| !l.starts_with("set by")).collect::<Vec<_>>().join("\n");
+        assert_eq!(got.trim_end(), want.trim_end(), "{key}");
+    }
+    let o = check(&[two.to_str().unwrap(), "--set", "springs.nope.k=1"]);
+    assert!(stderr(&o).contains("no entry named `nope` in `springs` (names: inner.k1"), "{}", stderr(&o));
+    // Values in messages: the shortest round-trip form, never 300 digits.
+    let o = check(&[c3, "--set", "friction.mu=-1e300"]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("-1e300") && e.len() < 400, "{e}");
+    // A whole number for an integer key however written; a fraction is refused as such.
+    let o = check(&[c3, "--set", "solver.max_steps=9e15"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let o = check(&[c3, "--set", "solver.max_steps=1.5"]);
+    assert!(stderr(&o).contains("takes a whole number (got 1.5)"), "{}", stderr(&o));
+    // An overflowing friction force blames friction.mu, not a contact stiffness.
+    let out = s.join("b");
+    let o = run(&["bifurcation", c3, "--param", "friction.mu=1e308:1e308:1", "--out", out.to_str().unwrap()]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("friction.mu") && !e.contains("contact.k"), "{e}");
+    // mu = 9223372036854775808 (past i64): one decision with and without overrides.
+    let big = s.join("big-mu.toml");
+    let src3 = std::fs::read_to_string(&case3).unwrap();
+    let line = src3.lines().find(|l| l.starts_with("mu = ")).unwrap();
+    std::fs::write(&big, src3.replace(line, "mu = 9223372036854775808")).unwrap();
+    let b = big.to_str().unwrap();
+    let plain = check(&[b]).status.code();
+    for extra in [&["--set", "t_end=0.005"][..], &["--set", "disc.speed=1"]] {
+        let mut a = vec![b];
+        a.extend(extra);
+        let o = check(&a);
+        assert_eq!(o.status.code(), plain, "{extra:?}: {}", stderr(&o));
+        assert!(!stderr(&o).contains("too large"), "{}", stderr(&o));
+    }
+    let o = run(&["sweep", b, "--set", "t_end=0.0005", "--out", s.join("sw").to_str().unwrap()]);
+    assert!(!stderr(&o).contains("u64"), "{}", stderr(&o));
+}
+
+/// Issue 23 item 6: `--set` on every command, recorded as `"overrides"` in its JSON.
+#[test]
+fn set_is_recorded_in_every_output_json() {
+    let s = Scratch::new("set-json");
+    let scene = repo("scenes/paper/case4.toml");
+    let sc = scene.to_str().unwrap();
+    for (cmd, extra, file) in [
+        ("stability", vec![], "stability.json"),
+        ("compare", vec![], "compare.json"),
+        ("correlate", vec![], "correlate.json"),
+        ("bifurcation", vec!["--param", "friction.mu=0.3:0.32:0.01"], "bifurcation.json"),
+    ] {
+        let out = s.join(cmd);
+        let mut a = vec![cmd, sc, "--set", "support.c=2", "--set", "contact.c=1", "--out", out.to_str().unwrap()];
+        a.extend(extra);
+        let o = run(&a);
+        // compare may disagree (exit 4) and still writes its file.
+        assert!(matches!(o.status.code(), Some(0 | 4)), "{cmd}: {}", stderr(&o));
+        let text = std::fs::read_to_string(out.join(file)).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        assert_eq!(
+            v["overrides"],
+            serde_json::json!({"support.c": 2.0, "contact.c": 1.0}),
+            "{cmd}"
+        );
+        assert!(!text.contains("null"), "{cmd}: null in {file}");
+    }
+}
+
+/// Issue 22 item 10: stability.json never holds null (a stable scene: no onset, mechanism
+/// or unstable frequency; they are left out).
+#[test]
+fn stability_json_holds_no_null() {
+    let s = Scratch::new("no-null");
+    for scene in ["scenes/paper/case1.toml", "scenes/paper/case3.toml"] {
+        let out = s.join("o");
+        let o = run(&["stability", repo(scene).to_str().unwrap(), "--mu", "0:0.5:0.1", "--out", out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        let text = std::fs::read_to_string(out.join("stability.json")).unwrap();
+        assert!(!text.contains("null"), "{scene}: {text}");
+        serde_json::from_str::<serde_json::Value>(&text).unwrap();
+    }
+}
+
+/// Issue 22 item 9: bounded work: a --mu grid whose stability.json would pass 64 MiB is
+/// refused at once with the estimate; a support spring the adaptive ODE cannot cross
+/// within its step budget is refused before the run, naming solver.max_steps.
+#[test]
+fn unbounded_work_is_refused_up_front() {
+    let s = Scratch::new("bounded");
+    let out = s.join("o");
+    let case3 = repo("scenes/paper/case3.toml");
+    let t0 = Instant::now();
+    let o = run(&["stability", case3.to_str().unwrap(), "--mu", "0:0.999999:1e-6", "--out", out.to_str().unwrap()]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("MB of stability.json") && e.contains("at most"), "{e}");
+    assert!(t0.elapsed() < Duration::from_secs(5));
+    assert!(!out.exists());
+    let t0 = Instant::now();
+    let case1 = repo("scenes/paper/case1.toml");
+    let o = run(&["run", case1.to_str().unwrap(), "--set", "support.k=1.7e19", "--no-csv", "--out", out.to_str().unwrap()]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("solver.max_steps") && e.contains("needs at least"), "{e}");
+    assert!(t0.elapsed() < Duration::from_secs(5));
+    // A budget the run exhausts although it passes the bound is a stop, not a divergence.
+    let o = run(&["run", case3.to_str().unwrap(), "--set", "solver.max_steps=1000", "--no-csv", "--out", out.to_str().unwrap()]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(3), "{e}");
+    assert!(e.contains("simulation stopped at t =") && e.contains("too many steps (1000)"), "{e}");
 }

@@ -170,6 +170,8 @@ pub struct Manifest {
     pub scene_fingerprint: String,
     pub backend: String,
     pub transient_s: f64,
+    /// The step budget per point; absent (never null) when the scene's own is used.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_steps: Option<u64>,
     pub grid: Grid,
     pub points: usize,

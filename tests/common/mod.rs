@@ -2,6 +2,8 @@
 //! observer and settings with one field changed.
 #![allow(dead_code)]
 
+pub mod cli;
+
 use nalgebra::Vector2;
 use squeal::laws::Friction;
 use squeal::model::{Anchor, Body, Initial, Model, Slip, Spring, Start};
