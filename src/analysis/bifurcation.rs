@@ -1,6 +1,8 @@
 //! Bifurcation diagrams over one numeric scene key: the static equilibrium followed over
 //! the parameter grid with its stability (complex eigenvalues, [`super::stability`]), Hopf
-//! points located by bisection on the stability of the equilibrium, and the limit-cycle
+//! points located as roots between the grid values where the stability changes
+//! ([`stability::onset`]: Re(s) of the tracked critical pair, or the discriminant of an
+//! undamped pair that couples) with their first Lyapunov coefficient ([`hopf`]), and the limit-cycle
 //! branch born at each Hopf point continued by pseudo-arclength ([`continuation`]) with its
 //! Floquet stability.
 //!
@@ -9,18 +11,18 @@
 //! `--set KEY=VALUE` would see.
 
 pub mod continuation;
+pub mod hopf;
+pub mod hopf_curve;
 
 pub use continuation::{CycleBranch, CyclePoint, Fold};
 
+use super::stability::onset::{self, OnsetKind};
 use super::stability::{self, Analysis};
 use crate::model::{Model, BODY_DOF};
 use crate::scene::{Scene, SceneError};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::path::PathBuf;
-
-/// Bisection tolerance of a Hopf point: this times max(1, |param|).
-pub const HOPF_TOLERANCE: f64 = 1e-9;
 
 /// The scene and the swept key.
 #[derive(Clone, Debug)]
@@ -105,62 +107,110 @@ pub fn equilibrium_at(problem: &Problem, p: f64) -> EquilibriumPoint {
 #[derive(Clone, Debug, Serialize)]
 pub struct Hopf {
     pub param: f64,
-    /// Width of the final bisection bracket.
+    /// Bound on |param - the true Hopf point|: the root finder's bracket plus the effect of
+    /// the critical eigenvalue's own error (see [`stability::onset`]).
     pub param_tolerance: f64,
+    /// The root finder's final bracket (part of `param_tolerance`).
+    pub param_bracket: f64,
+    /// `crossing` (a simple root of Re(s): a Hopf point proper) or `coupling` (two
+    /// frequencies of an undamped system merge: Re(s) grows like sqrt(|p - p_c|)).
+    pub kind: OnsetKind,
     pub frequency_hz: f64,
     /// The side where the equilibrium is unstable: `increasing` or `decreasing` param.
     pub unstable_for: &'static str,
     /// `mode coupling`, `negative damping`, ... as the eigenvalue analysis names it.
     pub mechanism: Option<String>,
-    /// `supercritical` (the cycle is born stable, on the unstable side), `subcritical`
-    /// (born unstable, on the stable side), or `undetermined` (no cycle branch left it).
+    /// The first Lyapunov coefficient (1/s per squared scale unit, see [`hopf`]); absent
+    /// at a coupling (a double eigenvalue, where it is not defined) or when it failed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub first_lyapunov: Option<f64>,
+    /// Its error estimate (the difference of two difference steps).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub first_lyapunov_error: Option<f64>,
+    /// From the first Lyapunov coefficient: `subcritical` (l1 > 0: the cycle is born
+    /// unstable, on the stable side), `supercritical` (l1 < 0: born stable, on the unstable
+    /// side), `undetermined` (|l1| within its error, or not computed), `not defined
+    /// (undamped coupling)`.
     pub criticality: String,
+    /// The same read from the cycle branch's direction (the continuation's), or `undetermined`.
+    pub branch_criticality: String,
+    /// Whether the two agree, when both are determined.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub criticality_agrees: Option<bool>,
+    /// Why the first Lyapunov coefficient is missing, when it is.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lyapunov_note: Option<String>,
 }
 
-/// Where stability changes between two grid points and how: a Hopf point, located by
-/// bisection to [`HOPF_TOLERANCE`]; `None` when the change is not oscillatory (a real
-/// eigenvalue: divergence) or the bisection loses the equilibrium.
+/// The linearisation at `p` (the model's own friction law).
+fn linearisation_at(problem: &Problem, p: f64) -> Result<stability::Linearisation, String> {
+    let m = problem.model(p)?;
+    stability::linearise(&m, m.friction)
+        .map(|l| onset::refined(&m, m.friction, l))
+        .map_err(|e| e.to_string())
+}
+
+/// The Hopf point between two grid points where the stability changes: the root of the
+/// critical pair's growth rate (or the coupling's discriminant) with its error bound, its
+/// first Lyapunov coefficient, and the analysis at the root (its modes start the cycle
+/// branch). The error says why there is none (divergence: a real eigenvalue; the tracked
+/// pair does not change sign; an evaluation failed).
 pub fn locate_hopf(
     problem: &Problem,
     a: &EquilibriumPoint,
     b: &EquilibriumPoint,
-) -> Option<(Hopf, Analysis)> {
-    let (sa, sb) = (a.stable()?, b.stable()?);
-    if sa == sb {
-        return None;
-    }
-    // lo: stable end, hi: unstable end.
-    let (mut lo, mut hi) = if sa {
-        (a.param, b.param)
-    } else {
-        (b.param, a.param)
+) -> Result<(Hopf, Analysis), String> {
+    let (sa, sb) = match (a.stable(), b.stable()) {
+        (Some(x), Some(y)) if x != y => (x, y),
+        _ => return Err("no change of stability".into()),
     };
-    let mut hi_an = if sa { b } else { a }.analysis.clone().ok()?;
-    let tol = HOPF_TOLERANCE * lo.abs().max(hi.abs()).max(1.0);
-    while (hi - lo).abs() > tol {
-        let mid = 0.5 * (lo + hi);
-        match equilibrium_at(problem, mid).analysis {
-            Ok(an) if an.unstable => {
-                hi = mid;
-                hi_an = an;
-            }
-            Ok(_) => lo = mid,
-            Err(_) => return None,
-        }
+    let unstable = if sa { b } else { a };
+    let un = unstable.analysis.as_ref().map_err(|e| e.clone())?;
+    if un.mechanism == Some(stability::Mechanism::Divergence) {
+        return Err(
+            "stability changes without an oscillating critical mode (divergence)".into(),
+        );
     }
-    let f = hi_an.unstable_frequency_hz?;
-    if !(f > 0.0) {
-        return None;
-    }
-    let hopf = Hopf {
-        param: 0.5 * (lo + hi),
-        param_tolerance: (hi - lo).abs(),
-        frequency_hz: f,
-        unstable_for: if hi > lo { "increasing" } else { "decreasing" },
-        mechanism: hi_an.mechanism.map(|m| format!("{m}")),
+    let _ = sb;
+    let (root, lin) = onset::locate(|p| linearisation_at(problem, p), a.param, b.param)?;
+    let at = equilibrium_at(problem, root.param).analysis?;
+    let mut h = Hopf {
+        param: root.param,
+        param_tolerance: root.bound,
+        param_bracket: root.bracket,
+        kind: root.kind,
+        frequency_hz: root.frequency_hz,
+        unstable_for: root.unstable_for,
+        mechanism: un.mechanism.map(|m| format!("{m}")),
+        first_lyapunov: None,
+        first_lyapunov_error: None,
         criticality: "undetermined".into(),
+        branch_criticality: "undetermined".into(),
+        criticality_agrees: None,
+        lyapunov_note: None,
     };
-    Some((hopf, hi_an))
+    match root.kind {
+        OnsetKind::Coupling => {
+            h.criticality = "not defined (undamped coupling)".into();
+            h.lyapunov_note = Some(
+                "an undamped coupling is a double eigenvalue (a Krein collision), not a simple \
+                 crossing: the first Lyapunov coefficient is not defined there"
+                    .into(),
+            );
+        }
+        OnsetKind::Crossing => match problem
+            .model(root.param)
+            .and_then(|m| hopf::lyapunov_at(&m, &lin, root.frequency_hz))
+        {
+            Ok(l) => {
+                h.first_lyapunov = Some(l.value);
+                h.first_lyapunov_error = Some(l.error);
+                h.criticality = l.criticality().into();
+            }
+            Err(e) => h.lyapunov_note = Some(e),
+        },
+    }
+    Ok((h, at))
 }
 
 /// A whole diagram.
@@ -196,7 +246,7 @@ pub fn diagram(problem: &Problem, jobs: usize) -> Result<Diagram, String> {
                 },
             )
             .collect();
-        let located: Vec<(usize, Option<(Hopf, Analysis)>)> = pairs
+        let located: Vec<(usize, Result<(Hopf, Analysis), String>)> = pairs
             .par_iter()
             .map(|&i| (i, locate_hopf(problem, &equilibria[i - 1], &equilibria[i])))
             .collect();
@@ -205,15 +255,11 @@ pub fn diagram(problem: &Problem, jobs: usize) -> Result<Diagram, String> {
         let mut other_changes = Vec::new();
         for (i, h) in located {
             match h {
-                Some((h, an)) => {
+                Ok((h, an)) => {
                     starts.push(an);
                     hopf.push(h);
                 }
-                None => other_changes.push((
-                    equilibria[i - 1].param,
-                    equilibria[i].param,
-                    "stability changes without an oscillating critical mode (divergence)".into(),
-                )),
+                Err(why) => other_changes.push((equilibria[i - 1].param, equilibria[i].param, why)),
             }
         }
         for i in 1..equilibria.len() {
@@ -238,7 +284,14 @@ pub fn diagram(problem: &Problem, jobs: usize) -> Result<Diagram, String> {
             .map(|(h, an)| continuation::from_hopf(problem, h, an))
             .collect();
         for (h, c) in hopf.iter_mut().zip(&mut cycles) {
-            h.criticality = c.criticality(h).to_string();
+            h.branch_criticality = c.criticality(h).to_string();
+            let det = |s: &str| s == "subcritical" || s == "supercritical";
+            if det(&h.criticality) && det(&h.branch_criticality) {
+                h.criticality_agrees = Some(h.criticality == h.branch_criticality);
+            } else if h.criticality == "undetermined" {
+                // No resolved coefficient: the branch's direction is the only evidence.
+                h.criticality = h.branch_criticality.clone();
+            }
         }
         Ok(Diagram {
             equilibria,

@@ -36,9 +36,11 @@ use serde::Serialize;
 mod eigen;
 mod loci;
 mod shapes;
+pub mod onset;
+pub use onset::OnsetKind;
 
 pub use eigen::{balance, eigenvalues, eigenvalues_general};
-pub use loci::{loci, EquilibriumLost, Loci, LocusPoint, Onset};
+pub use loci::{loci, Change, EquilibriumLost, Loci, LocusPoint, Onset, Unresolved};
 
 /// An eigenvalue's real part counts as growth when above this fraction of the spectral
 /// radius (the rounding level of the Schur decomposition on the balanced matrix is ~1e-15).

@@ -4,6 +4,7 @@
 //! the results to [`crate::report`] for presentation.
 
 mod bifurcation;
+mod hopf_curve;
 mod check;
 mod compare;
 mod correlate;
@@ -218,6 +219,21 @@ enum Command {
         #[arg(long, value_parser = clap::value_parser!(u16).range(1..))]
         jobs: Option<u16>,
     },
+    /// Hopf curve in two parameters: the Hopf point (or undamped coupling onset) in the free
+    /// key followed as --param steps; writes DIR/hopf_curve.csv, .json and .svg.
+    HopfCurve {
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// The stepped key: KEY=FROM:TO:STEP, e.g. contact.c=0:60:5.
+        #[arg(long, value_name = "KEY=FROM:TO:STEP")]
+        param: String,
+        /// The free key the Hopf point is located in, e.g. friction.mu.
+        #[arg(long, value_name = "KEY2")]
+        free: String,
+        /// Output directory [default: out/<scene file stem>-hopf-curve].
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
 }
 
 /// Entry point of the binary: every failure is printed once, on stderr.
@@ -333,6 +349,7 @@ fn dispatch(cmd: Command) -> Result<(), Failure> {
             out,
             jobs,
         } => bifurcation::bifurcation(&scene, &param, out, jobs.map(usize::from)),
+        Command::HopfCurve { scene, param, free, out } => hopf_curve::hopf_curve(&scene, &param, &free, out),
     }
 }
 

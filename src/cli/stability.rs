@@ -52,6 +52,7 @@ pub(super) fn stability(
     }
     if let Some(l) = &loci {
         print!("{}", text::loci(l));
+        print!("{}", loci_changes(l));
         println!("plot: {}", lp.display());
     }
     if modes.is_some() {
@@ -74,4 +75,31 @@ fn mu_values(range: &str) -> Result<Vec<f64>, Failure> {
         ));
     }
     Ok(v)
+}
+
+/// Every change of stability the loci located (the first onset is also in `text::loci`),
+/// and the intervals they could not resolve.
+fn loci_changes(l: &stability::Loci) -> String {
+    use crate::text::num;
+    let mut o = String::new();
+    for c in &l.changes {
+        o.push_str(&format!(
+            "loci: becomes {} at mu = {} (+- {}), {} at {} Hz{}\n",
+            c.becomes,
+            num(c.mu, 10),
+            num(c.mu_tolerance, 2),
+            c.kind,
+            num(c.frequency_hz, 6),
+            if c.between_grid_points { ", between grid points" } else { "" }
+        ));
+    }
+    for u in &l.unresolved {
+        o.push_str(&format!(
+            "loci: unresolved between mu = {} and {}: {}\n",
+            num(u.from_mu, 10),
+            num(u.to_mu, 10),
+            u.why
+        ));
+    }
+    o
 }

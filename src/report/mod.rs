@@ -19,6 +19,7 @@ pub mod cycle;
 pub mod figures;
 pub mod heat;
 pub mod history;
+pub mod hopf_curve;
 pub mod html;
 pub mod labels;
 pub mod loci_plot;
