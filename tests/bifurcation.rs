@@ -183,6 +183,8 @@ fn the_command_writes_its_three_files_and_the_same_bytes_on_any_thread_count() {
             serde_json::from_str(&std::fs::read_to_string(dir.join("bifurcation.json")).unwrap())
                 .unwrap();
         assert_eq!(json["scene_value"], 0.39);
+        let text = std::fs::read_to_string(dir.join("bifurcation.json")).unwrap();
+        assert!(!text.contains("null"), "{text}");
         assert_eq!(json["hopf_points"].as_array().unwrap().len(), 1);
         assert!(json["branches"][1]["end"].as_str().unwrap().len() > 5);
         let svg = std::fs::read_to_string(dir.join("bifurcation.svg")).unwrap();
@@ -191,4 +193,204 @@ fn the_command_writes_its_three_files_and_the_same_bytes_on_any_thread_count() {
     }
     assert_eq!(csvs[0], csvs[1]);
     std::fs::remove_dir_all(&base).ok();
+}
+
+// ---- Cycle branches: folds, rows near the Hopf point, unresolved branches, grazing and
+// stick onset (issue 21 items 2 and 4).
+
+/// The damped case-4 diagram over mu on `grid`.
+fn damped(grid: &str) -> (Problem, squeal::analysis::bifurcation::Diagram) {
+    let p = problem("cycle/case4-c30.toml", "friction.mu", grid);
+    let d = diagram(&p, 2).unwrap();
+    (p, d)
+}
+
+/// The turning point of the case4-c30 branch by an independent computation (its own
+/// model implementation, shooting and extended system): mu = 0.2068072, pp 0.4456 N/P0.
+const FOLD_MU: f64 = 0.2068072;
+/// The Hopf point of case4-c30 by the same independent computation (+- 2e-9).
+const HOPF_MU: f64 = 0.2072282;
+
+#[test]
+fn the_fold_of_the_damped_branch_is_located_as_its_turning_point_on_any_grid() {
+    let mut found = Vec::new();
+    for grid in ["0.1:0.69:0.01", "0.15:0.45:0.013"] {
+        let (_, d) = damped(grid);
+        let b = &d.cycles[0];
+        assert!(b.unresolved.is_none(), "{grid}: {:?}", b.unresolved);
+        assert_eq!(b.folds.len(), 1, "{grid}: {:?}", b.folds);
+        let f = &b.folds[0];
+        eprintln!(
+            "{grid}: fold at {} +- {:.1e}, period {} s, pp {:?}",
+            f.param, f.param_error, f.period_s, f.amplitude
+        );
+        // The reference carries 7 digits (+- 5e-8).
+        assert!(f.param_error < 1e-6, "{grid}: bound {}", f.param_error);
+        assert!(
+            (f.param - FOLD_MU).abs() <= f.param_error + 5e-8,
+            "{grid}: fold {} +- {} vs {FOLD_MU}",
+            f.param,
+            f.param_error
+        );
+        let pp = f.amplitude.unwrap();
+        assert!((pp - 0.4456).abs() < 5e-4, "{grid}: pp {pp}");
+        // The turning point is a minimum of mu along the branch: every point is above it.
+        for q in &b.points {
+            assert!(q.param >= f.param - f.param_error - q.param_error, "{}", q.param);
+        }
+        found.push(f.param);
+    }
+    assert!((found[0] - found[1]).abs() < 1e-6, "{found:?}");
+}
+
+#[test]
+fn rows_near_the_hopf_point_follow_the_normal_form_and_small_cycles_are_unresolved() {
+    let (_, d) = damped("0.1:0.69:0.01");
+    let b = &d.cycles[0];
+    let fold = b.folds[0].index;
+    // Subcritical: no cycle above the Hopf point (beyond a row's own error bound).
+    for q in &b.points[..fold] {
+        assert!(
+            q.param <= HOPF_MU + q.param_error + 2e-9,
+            "a cycle at {} (+- {:.1e}) above the Hopf point {HOPF_MU}",
+            q.param,
+            q.param_error
+        );
+    }
+    // Before the fold the parameter falls monotonically as the amplitude grows.
+    for w in b.points[..fold].windows(2) {
+        assert!(
+            w[1].param < w[0].param + w[0].param_error + w[1].param_error,
+            "{} then {}",
+            w[0].param,
+            w[1].param
+        );
+        assert!(w[1].amplitude().unwrap() > w[0].amplitude().unwrap());
+    }
+    // The normal form's extrapolation of the small cycles to zero amplitude is the Hopf
+    // point; its coefficient is negative (subcritical: the cycles lie below it).
+    let (p0, c, res) = b.normal_form().unwrap();
+    eprintln!("normal form: p0 = {p0}, c = {c}, fit residual {res:.1e}");
+    let bound = b.points[..4].iter().map(|q| q.param_error).fold(0.0, f64::max);
+    assert!(c < 0.0, "{c}");
+    assert!(
+        (p0 - HOPF_MU).abs() < 3.0 * bound + 2e-9,
+        "normal form {p0} vs {HOPF_MU} (row bound {bound:.1e})"
+    );
+    // A multiplier within its error of 1 is unresolved, never stable or unstable.
+    use squeal::analysis::bifurcation::continuation::Verdict;
+    assert_eq!(b.points[0].verdict(), Verdict::Unresolved);
+    for q in &b.points {
+        let within = (q.max_multiplier - 1.0).abs() <= (10.0 * q.trivial_error).max(1e-6);
+        assert_eq!(q.verdict() == Verdict::Unresolved, within, "{}", q.param);
+    }
+    // Past the fold the cycles are stable.
+    let q = b.points.iter().find(|q| q.param > 0.3).unwrap();
+    assert_eq!(q.verdict(), Verdict::Stable);
+}
+
+#[test]
+fn the_undamped_case4_branch_is_unresolved_on_every_grid_and_exits_3() {
+    let scene = common::scene_path("paper/case4.toml");
+    for grid in ["0.1:0.2:0.01", "0.05:0.25:0.013", "0.1:0.15:0.005"] {
+        let dir = std::env::temp_dir().join(format!(
+            "squeal-bif-undamped-{}-{}",
+            std::process::id(),
+            grid.replace(':', "_")
+        ));
+        let o = squeal(&[
+            "bifurcation",
+            scene.to_str().unwrap(),
+            "--param",
+            &format!("friction.mu={grid}"),
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(3), "{grid}: {err}");
+        assert!(err.contains("unresolved"), "{grid}: {err}");
+        // The files are written whole, the branch marked, no fold or criticality claimed.
+        let text = std::fs::read_to_string(dir.join("bifurcation.json")).unwrap();
+        let json: serde_json::Value = serde_json::from_str(&text).unwrap();
+        assert!(json["branches"][1]["unresolved"].as_str().unwrap().len() > 10);
+        assert_eq!(json["folds"].as_array().unwrap().len(), 0, "{grid}");
+        assert_eq!(json["hopf_points"][0]["criticality"], "unresolved");
+        assert!(!text.contains("null"), "{text}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}
+
+#[test]
+fn the_trailing_edge_grazes_contact_loss_as_the_contact_damping_falls() {
+    let p = problem("cycle/case4-c30.toml", "contact.c", "5:80:5");
+    let d = diagram(&p, 2).unwrap();
+    assert_eq!(d.hopf.len(), 1, "{:?}", d.hopf);
+    let b = &d.cycles[0];
+    eprintln!("end: {}; unresolved: {:?}", b.end, b.unresolved);
+    assert_eq!(b.grazing.len(), 1, "{:?}", b.grazing);
+    let g = &b.grazing[0];
+    eprintln!("grazing: {g:?}");
+    assert_eq!(g.contact, "trailing");
+    assert!(g.param_error < 1e-6, "{}", g.param_error);
+    assert!(
+        (g.minimum - squeal::analysis::IN_CONTACT_THRESHOLD).abs() < 1e-7,
+        "{}",
+        g.minimum
+    );
+    assert_eq!(g.beyond_for, "decreasing");
+    // The branch's own points on either side bracket the threshold.
+    let mins: Vec<(f64, f64)> = b
+        .points
+        .iter()
+        .map(|q| (q.param, q.minima.as_ref().unwrap().force[1].value))
+        .collect();
+    let below = mins.iter().filter(|m| m.1 < 1e-3).map(|m| m.0);
+    assert!(below.into_iter().all(|c| c < g.param), "{mins:?}");
+    // Independently: `cycle` (transient and shooting, 2000 samples a period) on either side.
+    for (c, lost) in [(g.param - 1e-3, true), (g.param + 1e-3, false)] {
+        let scene = p.scene(c).unwrap();
+        let s = squeal::simulation::scene_settings(&scene);
+        let cy = cycle::find_cycle(&scene.model, &s, cycle::DEFAULT_FROM).unwrap();
+        let min = cy.stats.contacts[1].1.min;
+        eprintln!("c = {c}: trailing min {min}");
+        assert_eq!(min < 1e-3, lost, "c = {c}: min N {min}");
+    }
+}
+
+#[test]
+fn stick_onset_at_a_low_disc_speed_ends_the_coulomb_branch() {
+    let mut p = problem("cycle/case4-c30.toml", "friction.mu", "0.1:0.69:0.01");
+    let fast = p.clone();
+    p.src = p.src.replace("speed = 5.0", "speed = 1.2");
+    let d = diagram(&p, 2).unwrap();
+    let b = &d.cycles[0];
+    eprintln!("end: {}; stick: {:?}", b.end, b.stick_onset);
+    assert_eq!(b.stick_onset.len(), 1, "{}", b.end);
+    let s = &b.stick_onset[0];
+    assert!(b.end.contains("stick onset"), "{}", b.end);
+    assert!(s.param_error < 1e-6, "{}", s.param_error);
+    assert!(s.minimum.abs() < 1e-4, "{}", s.minimum);
+    // While it slides, a Coulomb cycle does not depend on the disc speed (the slip enters
+    // only through its sign), so at the onset for V = 1.2 the cycle at V = 5, found by
+    // `cycle` (transient and shooting; the equilibrium is unstable there), has a minimum
+    // slip speed of 5 - 1.2 = 3.8 m/s.
+    assert!(s.param > HOPF_MU + 1e-3, "{}", s.param);
+    let scene = fast.scene(s.param).unwrap();
+    let st = squeal::simulation::scene_settings(&scene);
+    let cy = cycle::find_cycle(&scene.model, &st, cycle::DEFAULT_FROM).unwrap();
+    let set = cycle::model_flow::shooting_settings(&scene.model, &st);
+    let omega = 2.0 * std::f64::consts::PI / cy.orbit.period;
+    let flow = cycle::ModelFlow::new(scene.model.clone(), set, &cy.start, omega);
+    let m = squeal::analysis::bifurcation::continuation::minima::period_minima(
+        &flow,
+        &cy.orbit.y0,
+        cy.orbit.period,
+    )
+    .unwrap();
+    eprintln!(
+        "stick onset {} +- {:.1e}; V = 5 cycle there: min slip {} m/s",
+        s.param, s.param_error, m.slip[0].value
+    );
+    // 7 m/s per unit mu along the branch there: 1e-6 in mu is 7e-6 m/s.
+    assert!((m.slip[0].value - 3.8).abs() < 2e-5, "{}", m.slip[0].value);
 }

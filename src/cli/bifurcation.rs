@@ -56,11 +56,13 @@ pub(super) fn bifurcation(
     let shown = dir.path().to_path_buf();
     dir.commit()?;
     println!(
-        "{}: {} grid points of {key}, {} Hopf point(s), {} fold(s), in {wall:.2} s on {jobs} thread(s)",
+        "{}: {} grid points of {key}, {} Hopf point(s), {} fold(s), {} grazing, {} stick onset(s), in {wall:.2} s on {jobs} thread(s)",
         base.name,
         problem.values.len(),
         report.hopf_points.len(),
-        report.folds.len()
+        report.folds.len(),
+        report.grazing.len(),
+        report.stick_onset.len()
     );
     for (k, h) in report.hopf_points.iter().enumerate() {
         println!(
@@ -72,12 +74,45 @@ pub(super) fn bifurcation(
             h.unstable_for
         );
     }
+    let num = crate::text::num;
+    for f in &report.folds {
+        println!(
+            "  fold (branch {}): {key} = {} (+- {}), period {} s",
+            f.branch_index,
+            num(f.param, 10),
+            num(f.param_error, 2),
+            num(f.period_s, 8)
+        );
+    }
+    for (what, list) in [("grazing", &report.grazing), ("stick onset", &report.stick_onset)] {
+        for g in list {
+            println!(
+                "  {what} of `{}` (branch {}): {key} = {} (+- {})",
+                g.crossing.contact,
+                g.branch_index,
+                num(g.crossing.param, 10),
+                num(g.crossing.param_error, 2)
+            );
+        }
+    }
+    let mut unresolved = Vec::new();
     for b in report.branches.iter().skip(1) {
         println!(
             "  cycle branch {}: {} points; ends: {}",
             b.index, b.points, b.end
         );
+        if let Some(why) = &b.unresolved {
+            println!("  cycle branch {} is unresolved: {why}", b.index);
+            unresolved.push(format!("cycle branch {} is unresolved: {why}", b.index));
+        }
     }
     println!("wrote {}", shown.display());
-    Ok(())
+    if unresolved.is_empty() {
+        Ok(())
+    } else {
+        Err(Failure::NoCycle {
+            path: path.to_path_buf(),
+            reason: unresolved.join("; "),
+        })
+    }
 }

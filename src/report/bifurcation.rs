@@ -2,6 +2,7 @@
 //! cycle of each branch), bifurcation.json (Hopf points, folds, branch ends) and
 //! bifurcation.svg (amplitude against the parameter; stable solid, unstable dashed).
 
+use crate::analysis::bifurcation::continuation::{minima::Minima, Crossing, Verdict};
 use crate::analysis::bifurcation::{Diagram, Hopf, Problem};
 use crate::analysis::cycle::STICK_TOLERANCE;
 use crate::analysis::IN_CONTACT_THRESHOLD;
@@ -29,6 +30,7 @@ pub fn columns(model: &Model) -> Vec<String> {
         "period_s",
         "growth_rate",
         "max_floquet_modulus",
+        "param_error",
     ]
     .map(String::from)
     .to_vec();
@@ -44,6 +46,12 @@ pub fn columns(model: &Model) -> Vec<String> {
     }
     for ct in &model.contacts {
         c.push(format!("in_contact.{}", ct.name));
+    }
+    for ct in &model.contacts {
+        c.push(format!("min.{}", ct.name));
+    }
+    for ct in &model.contacts {
+        c.push(format!("min_slip.{}", ct.name));
     }
     c.push("stick_fraction".into());
     c.push("error".into());
@@ -74,6 +82,7 @@ pub fn csv(model: &Model, d: &Diagram) -> String {
                     String::new(),
                     cell(Some(a.max_growth_rate)),
                     String::new(),
+                    String::new(),
                 ]);
                 r.extend(std::iter::repeat_n("0".to_string(), nq + nc));
                 r.extend(
@@ -81,12 +90,15 @@ pub fn csv(model: &Model, d: &Diagram) -> String {
                         .iter()
                         .map(|f| if *f > IN_CONTACT_THRESHOLD { "1" } else { "0" }.to_string()),
                 );
+                r.extend(a.contact_forces.iter().map(|f| cell(Some(*f))));
+                let slip = model.disc_speed.abs();
+                r.extend(std::iter::repeat_n(cell(Some(slip)), nc));
                 let stuck = model.disc_speed.abs() <= STICK_TOLERANCE * model.disc_speed.abs();
                 r.push(if stuck { "1" } else { "0" }.into());
                 r.push(String::new());
             }
             Err(err) => {
-                r.extend(std::iter::repeat_n(String::new(), 5 + nq + 2 * nc + 1));
+                r.extend(std::iter::repeat_n(String::new(), 6 + nq + 4 * nc + 1));
                 r.push(err.replace([',', '\n'], ";"));
             }
         }
@@ -99,22 +111,31 @@ pub fn csv(model: &Model, d: &Diagram) -> String {
                 format!("{}", p.param),
                 "cycle".into(),
                 (k + 1).to_string(),
-                p.stable.to_string(),
+                p.verdict().as_str().to_string(),
                 cell(Some(1.0 / p.period)),
                 cell(Some(p.period)),
                 String::new(),
                 cell(Some(p.max_multiplier)),
+                cell(Some(p.param_error)),
             ];
+            let mins = |f: &dyn Fn(&Minima) -> Vec<f64>| -> Vec<String> {
+                match &p.minima {
+                    Some(m) => f(m).into_iter().map(|v| cell(Some(v))).collect(),
+                    None => vec![String::new(); nc],
+                }
+            };
             match &p.stats {
                 Some(s) => {
                     r.extend(s.coordinate_pp.iter().take(nq).map(|(_, v)| cell(Some(*v))));
                     r.extend(s.contacts.iter().map(|(_, c)| cell(Some(c.pp))));
                     r.extend(s.contacts.iter().map(|(_, c)| cell(Some(c.in_contact))));
+                    r.extend(mins(&|m| m.force.iter().map(|x| x.value).collect()));
+                    r.extend(mins(&|m| m.slip.iter().map(|x| x.value).collect()));
                     r.push(cell(Some(s.stick_fraction)));
                     r.push(String::new());
                 }
                 None => {
-                    r.extend(std::iter::repeat_n(String::new(), nq + 2 * nc + 1));
+                    r.extend(std::iter::repeat_n(String::new(), nq + 4 * nc + 1));
                     r.push("no period statistics".into());
                 }
             }
@@ -132,18 +153,49 @@ pub struct BranchReport {
     /// Index of the Hopf point it is born at (cycles, from 1), 0 for the equilibrium.
     pub index: usize,
     pub points: usize,
+    /// The first and last point's parameter (omitted when the branch has no point).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub param_from: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub param_to: Option<f64>,
     pub stable_points: usize,
+    /// Cycle points whose largest non-trivial multiplier is 1 within its error.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub unresolved_points: Option<usize>,
     /// Where and why the branch ends.
     pub end: String,
+    /// Why the branch is not resolved (its folds and criticality are then not claimed).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub unresolved: Option<String>,
+    /// The Hopf parameter the first small cycles extrapolate to (p = p0 + c A^2 + d A^4, A
+    /// the amplitude), with c and the fit's largest residual.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub normal_form: Option<NormalForm>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct NormalForm {
+    pub hopf_param: f64,
+    pub coefficient: f64,
+    pub fit_residual: f64,
 }
 
 #[derive(Clone, Debug, Serialize)]
 pub struct FoldReport {
     pub branch_index: usize,
     pub param: f64,
+    pub param_error: f64,
     pub period_s: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub amplitude: Option<f64>,
+}
+
+/// A grazing or stick onset in bifurcation.json.
+#[derive(Clone, Debug, Serialize)]
+pub struct CrossingReport {
+    pub branch_index: usize,
+    #[serde(flatten)]
+    pub crossing: Crossing,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -159,11 +211,15 @@ pub struct BifurcationReport {
     pub scene: String,
     pub scene_file: String,
     pub key: String,
-    /// The key's value in the scene file (None when the scene leaves it to its default).
+    /// The key's value in the scene file (omitted when the scene leaves it to its default).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub scene_value: Option<f64>,
     pub grid_points: usize,
     pub hopf_points: Vec<Hopf>,
+    /// Folds of resolved branches.
     pub folds: Vec<FoldReport>,
+    pub grazing: Vec<CrossingReport>,
+    pub stick_onset: Vec<CrossingReport>,
     pub branches: Vec<BranchReport>,
     /// Stability changes that are not Hopf points, and equilibria lost.
     pub other_changes: Vec<Change>,
@@ -188,6 +244,9 @@ impl BifurcationReport {
                 .iter()
                 .filter(|e| e.stable() == Some(true))
                 .count(),
+            unresolved_points: None,
+            unresolved: None,
+            normal_form: None,
             end: if ok.len() == d.equilibria.len() {
                 "followed over the whole grid".into()
             } else {
@@ -199,21 +258,40 @@ impl BifurcationReport {
             },
         }];
         let mut folds = Vec::new();
+        let (mut grazing, mut stick_onset) = (Vec::new(), Vec::new());
         for (k, b) in d.cycles.iter().enumerate() {
+            let count = |v: Verdict| b.points.iter().filter(|p| p.verdict() == v).count();
             branches.push(BranchReport {
                 kind: "cycle",
                 index: k + 1,
                 points: b.points.len(),
                 param_from: b.points.first().map(|p| p.param),
                 param_to: b.points.last().map(|p| p.param),
-                stable_points: b.points.iter().filter(|p| p.stable).count(),
+                stable_points: count(Verdict::Stable),
+                unresolved_points: Some(count(Verdict::Unresolved)),
                 end: b.end.clone(),
+                unresolved: b.unresolved.clone(),
+                normal_form: b.normal_form().map(|(p0, c, r)| NormalForm {
+                    hopf_param: p0,
+                    coefficient: c,
+                    fit_residual: r,
+                }),
             });
-            folds.extend(b.folds.iter().map(|f| FoldReport {
+            if b.unresolved.is_none() {
+                folds.extend(b.folds.iter().map(|f| FoldReport {
+                    branch_index: k + 1,
+                    param: f.param,
+                    param_error: f.param_error,
+                    period_s: f.period_s,
+                    amplitude: f.amplitude,
+                }));
+            }
+            let tag = |c: &Crossing| CrossingReport {
                 branch_index: k + 1,
-                param: f.param,
-                period_s: f.period_s,
-            }));
+                crossing: c.clone(),
+            };
+            grazing.extend(b.grazing.iter().map(tag));
+            stick_onset.extend(b.stick_onset.iter().map(tag));
         }
         BifurcationReport {
             scene: name.to_string(),
@@ -223,6 +301,8 @@ impl BifurcationReport {
             grid_points: problem.values.len(),
             hopf_points: d.hopf.clone(),
             folds,
+            grazing,
+            stick_onset,
             branches,
             other_changes: d
                 .other_changes
@@ -245,9 +325,7 @@ impl BifurcationReport {
 
 /// The largest contact-force peak to peak (N/P0) of a cycle point: the diagram's amplitude.
 fn amplitude(p: &crate::analysis::bifurcation::CyclePoint) -> Option<f64> {
-    p.stats
-        .as_ref()
-        .map(|s| s.contacts.iter().map(|(_, c)| c.pp).fold(0.0, f64::max))
+    p.amplitude()
 }
 
 /// bifurcation.svg: amplitude (largest contact-force peak to peak) against the parameter.
@@ -292,7 +370,7 @@ pub fn figure(
             },
         ),
         (
-            "unstable: dashed".to_string(),
+            "unstable, unresolved: dashed".to_string(),
             Style {
                 colour: PALETTE[6],
                 dash: Some((6, 4)),
@@ -302,6 +380,27 @@ pub fn figure(
             "Hopf point".to_string(),
             Style {
                 colour: PALETTE[1],
+                dash: None,
+            },
+        ),
+        (
+            "fold (x)".to_string(),
+            Style {
+                colour: PALETTE[2],
+                dash: None,
+            },
+        ),
+        (
+            "grazing (triangle)".to_string(),
+            Style {
+                colour: PALETTE[3],
+                dash: None,
+            },
+        ),
+        (
+            "stick onset (square)".to_string(),
+            Style {
+                colour: PALETTE[4],
                 dash: None,
             },
         ),
@@ -356,7 +455,7 @@ pub fn figure(
                     seg(
                         (w[0].param, ya),
                         (w[1].param, yb),
-                        w[0].stable && w[1].stable,
+                        [&w[0], &w[1]].iter().all(|q| q.verdict() == Verdict::Stable),
                         col,
                     )?;
                 }
@@ -384,6 +483,30 @@ pub fn figure(
                     (h.param, 0.0),
                     (FAMILY, 12),
                 )
+            }))
+            .map_err(e2s)?;
+        let at = |a: Option<f64>| a.unwrap_or(0.0);
+        chart
+            .draw_series(
+                r.folds
+                    .iter()
+                    .map(|f| Cross::new((f.param, at(f.amplitude)), 6, PALETTE[2].stroke_width(2))),
+            )
+            .map_err(e2s)?;
+        chart
+            .draw_series(r.grazing.iter().map(|g| {
+                TriangleMarker::new(
+                    (g.crossing.param, at(g.crossing.amplitude)),
+                    7,
+                    PALETTE[3].filled(),
+                )
+            }))
+            .map_err(e2s)?;
+        chart
+            .draw_series(r.stick_onset.iter().map(|g| {
+                let (x, y) = (g.crossing.param, at(g.crossing.amplitude));
+                EmptyElement::at((x, y))
+                    + Rectangle::new([(-5, -5), (5, 5)], PALETTE[4].filled())
             }))
             .map_err(e2s)?;
         legend(&strip, &entries)

@@ -4,15 +4,22 @@
 //! `t . (x - x_pred) = 0` with t the branch tangent. Unknowns are scaled (state by the
 //! Hopf model's flow scale, T by the Hopf period, the parameter by the grid's width), so a
 //! step ds moves a comparable distance in each. The corrector is a chord Newton on the
-//! Jacobian of the last converged point; every converged point gets a fresh Jacobian by
-//! central differences, which gives its monodromy (Floquet stability) and the next tangent,
-//! so folds (the tangent's parameter component changing sign) are passed like any point.
+//! Jacobian of the last converged point, iterated until its update stops shrinking; every
+//! converged point gets a fresh Jacobian by central differences, which gives its monodromy
+//! (Floquet stability), the next tangent and a bound on its parameter error. Folds, grazing
+//! and stick onset are located between the points that bracket them ([`super::events`]).
 
+mod events;
+pub mod minima;
+
+pub use events::{Crossing, Fold};
+
+use events::Pending;
+use minima::{period_minima, Minima};
 use super::{equilibrium_state, Hopf, Problem};
 use crate::analysis::cycle::{floquet, model_flow, Flow, ModelFlow, PeriodObserver, PeriodStats};
 use crate::analysis::stability::Analysis;
 use nalgebra::{DMatrix, DVector};
-use serde::Serialize;
 
 /// Scaled amplitude of the first cycle (of the flow scale, P0/k for positions).
 pub const FIRST_AMPLITUDE: f64 = 0.05;
@@ -22,16 +29,42 @@ pub const DS_MAX: f64 = 0.4;
 pub const DS_MIN: f64 = 1e-4;
 /// Most points on one branch.
 pub const MAX_POINTS: usize = 300;
-/// Newton tolerance on the scaled residual and update.
+/// Newton tolerance on the scaled residual.
 pub const TOL: f64 = 1e-8;
+/// Newton stops when its scaled update is below this, or (with the residual below [`TOL`])
+/// when the update no longer shrinks: the integration's noise is reached.
+pub const UPDATE_TOL: f64 = 1e-11;
 /// Central-difference step (relative to each unknown's scale).
 pub const FD_STEP: f64 = 1e-5;
-const MAX_CHORD: usize = 12;
+/// The looser integration (this factor on rtol and atol) whose difference from the
+/// shooting's own bounds its integration error.
+const LOOSE: f64 = 10.0;
+const MAX_CHORD: usize = 30;
 const MAX_NEWTON: usize = 20;
 /// See [`CycleBranch::param_resolution`]: ten parameter difference steps.
 pub const RESOLUTION: f64 = 10.0 * FD_STEP;
 /// Samples per period of each point's statistics.
 const SAMPLES: usize = 1000;
+
+/// A cycle's stability as bifurcation.csv's `stable` column gives it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Verdict {
+    Stable,
+    Unstable,
+    /// The largest non-trivial multiplier is 1 within the monodromy's error.
+    Unresolved,
+}
+
+impl Verdict {
+    /// `true`, `false` or `unresolved`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Verdict::Stable => "true",
+            Verdict::Unstable => "false",
+            Verdict::Unresolved => "unresolved",
+        }
+    }
+}
 
 /// One converged cycle of a branch.
 #[derive(Clone, Debug)]
@@ -39,21 +72,39 @@ pub struct CyclePoint {
     pub param: f64,
     pub period: f64,
     pub stable: bool,
+    /// The largest non-trivial multiplier modulus is 1 within the monodromy's error
+    /// ([`crate::analysis::cycle::Floquet::neutral`]).
     pub neutral: bool,
     /// Largest non-trivial multiplier modulus, and |trivial - 1|.
     pub max_multiplier: f64,
     pub trivial_error: f64,
+    /// Bound on the error of `param`: the integration error (against a run at 10 times the
+    /// tolerances) and the last Newton update, carried through the bordered Jacobian.
+    pub param_error: f64,
     /// Statistics over one period (None when the run for them failed).
     pub stats: Option<PeriodStats>,
+    /// Per-contact minima over one period (None when the run for them failed).
+    pub minima: Option<Minima>,
 }
 
-/// A fold (turning point) of a cycle branch.
-#[derive(Clone, Debug, Serialize)]
-pub struct Fold {
-    pub param: f64,
-    pub period_s: f64,
-    /// Between points `index - 1` and `index` of the branch.
-    pub index: usize,
+impl CyclePoint {
+    /// Stable, unstable, or unresolved when the multiplier is 1 within its error.
+    pub fn verdict(&self) -> Verdict {
+        if self.neutral {
+            Verdict::Unresolved
+        } else if self.stable {
+            Verdict::Stable
+        } else {
+            Verdict::Unstable
+        }
+    }
+
+    /// The largest contact-force peak to peak (N/P0): the diagram's amplitude.
+    pub fn amplitude(&self) -> Option<f64> {
+        self.stats
+            .as_ref()
+            .map(|s| s.contacts.iter().map(|(_, c)| c.pp).fold(0.0, f64::max))
+    }
 }
 
 /// A cycle branch and why it ends.
@@ -61,52 +112,116 @@ pub struct Fold {
 pub struct CycleBranch {
     pub hopf_param: f64,
     /// Parameter differences below this are not resolved by the continuation
-    /// ([`RESOLUTION`] times the parameter scale): folds and the branch direction are
-    /// only read from larger excursions.
+    /// ([`RESOLUTION`] times the parameter scale): the branch direction is read only from
+    /// larger excursions (and ones larger than the points' own error bounds).
     pub param_resolution: f64,
     pub points: Vec<CyclePoint>,
     pub folds: Vec<Fold>,
+    pub grazing: Vec<Crossing>,
+    pub stick_onset: Vec<Crossing>,
     pub end: String,
+    /// Why the branch is not resolved (its folds and direction are then not claimed).
+    pub unresolved: Option<String>,
 }
 
 impl CycleBranch {
-    /// From the branch direction: the first point off the Hopf parameter on the
-    /// equilibrium's unstable side makes it supercritical, on the stable side subcritical.
+    /// From the branch direction: the first point off the Hopf parameter (by more than the
+    /// resolution and both error bounds) on the equilibrium's unstable side makes it
+    /// supercritical, on the stable side subcritical; `unresolved` for an unresolved branch.
     pub fn criticality(&self, h: &Hopf) -> &'static str {
-        let tol = self.param_resolution.max(1e3 * h.param_tolerance);
-        for p in &self.points {
-            let d = p.param - h.param;
-            if d.abs() > tol {
-                let up = d > 0.0;
-                return if up == (h.unstable_for == "increasing") {
-                    "supercritical"
-                } else {
-                    "subcritical"
-                };
-            }
+        if self.unresolved.is_some() {
+            return "unresolved";
         }
-        "undetermined"
+        match self.first_side(h) {
+            Some(up) if up == (h.unstable_for == "increasing") => "supercritical",
+            Some(_) => "subcritical",
+            None => "undetermined",
+        }
+    }
+
+    /// Whether the first resolved point lies above the Hopf parameter.
+    fn first_side(&self, h: &Hopf) -> Option<bool> {
+        let tol = self.param_resolution.max(1e3 * h.param_tolerance);
+        self.points
+            .iter()
+            .find(|p| (p.param - h.param).abs() > tol.max(p.param_error + h.param_tolerance))
+            .map(|p| p.param > h.param)
+    }
+
+    /// The normal form's Hopf parameter from the first small cycles: p = p0 + c A^2 + d A^4
+    /// fitted to the points before the first fold (at most four, at least three; A the
+    /// amplitude), as (p0, c, the largest residual of the fit).
+    pub fn normal_form(&self) -> Option<(f64, f64, f64)> {
+        let end = self.folds.first().map_or(self.points.len(), |f| f.index);
+        let pts: Vec<(f64, f64)> = self.points[..end.min(self.points.len())]
+            .iter()
+            .take(4)
+            .filter_map(|p| p.amplitude().map(|a| (a * a, p.param)))
+            .collect();
+        if pts.len() < 3 {
+            return None;
+        }
+        let cols = if pts.len() >= 4 { 3 } else { 2 };
+        // In u = A^2 / max A^2, so the columns are of one size.
+        let u_max = pts.iter().map(|p| p.0).fold(0.0, f64::max);
+        if !(u_max > 0.0) {
+            return None;
+        }
+        let a = DMatrix::from_fn(pts.len(), cols, |r, c| (pts[r].0 / u_max).powi(c as i32));
+        let b = DVector::from_iterator(pts.len(), pts.iter().map(|p| p.1));
+        let x = a.clone().svd(true, true).solve(&b, 1e-12).ok()?;
+        let res = (a * &x - b).amax();
+        let x1 = x[1] / u_max;
+        let x = [x[0], x1];
+        Some((x[0], x[1], res))
     }
 }
 
 /// The continuation's scaled problem.
-struct Cont<'a> {
+pub(super) struct Cont<'a> {
     problem: &'a Problem,
     /// Locked state components (and the Hopf equilibrium).
     base: Vec<f64>,
-    n: usize,
+    pub n: usize,
     s: Vec<f64>,
     t_s: f64,
-    p_s: f64,
+    pub p_s: f64,
     omega: f64,
+    /// Contact names (model order) and the disc speed, m/s.
+    names: Vec<String>,
+    disc_speed: f64,
+}
+
+/// A converged point in scaled unknowns, with what the next step needs.
+#[derive(Clone)]
+pub(super) struct Node {
+    pub x: Vec<f64>,
+    j: DMatrix<f64>,
+    g: Vec<f64>,
+    /// Unit tangent, oriented along the previous one.
+    pub t: DVector<f64>,
 }
 
 impl Cont<'_> {
-    fn flow_at(&self, p: f64) -> Result<ModelFlow, String> {
+    pub(super) fn contact_names(&self) -> Vec<String> {
+        self.names.clone()
+    }
+
+    pub(super) fn disc_speed(&self) -> f64 {
+        self.disc_speed
+    }
+
+    fn flow_with(&self, p: f64, loose: f64) -> Result<ModelFlow, String> {
         let scene = self.problem.scene(p).map_err(|e| e.to_string())?;
         let st = crate::simulation::scene_settings(&scene);
-        let set = model_flow::shooting_settings(&scene.model, &st);
+        let mut set = model_flow::shooting_settings(&scene.model, &st);
+        set.solver.rtol *= loose;
+        set.solver.atol *= loose;
         Ok(ModelFlow::new(scene.model, set, &self.base, self.omega))
+    }
+
+    fn flow_at(&self, p: f64) -> Result<ModelFlow, String> {
+        self.flow_with(p, 1.0)
     }
 
     fn unscale(&self, x: &[f64]) -> (Vec<f64>, f64, f64) {
@@ -114,14 +229,18 @@ impl Cont<'_> {
         (y, x[self.n] * self.t_s, x[self.n + 1] * self.p_s)
     }
 
-    /// Scaled residual (phi - y)/s at x.
-    fn residual(&self, x: &[f64]) -> Result<Vec<f64>, String> {
+    /// Scaled residual (phi - y)/s at x, with the flow's integration tolerances times `loose`.
+    fn residual_with(&self, x: &[f64], loose: f64) -> Result<Vec<f64>, String> {
         let (y, t, p) = self.unscale(x);
         if !(t > 0.0) {
             return Err(format!("the period went to {t} s"));
         }
-        let e = self.flow_at(p)?.flow(&y, t)?;
+        let e = self.flow_with(p, loose)?.flow(&y, t)?;
         Ok((0..self.n).map(|i| (e[i] - y[i]) / self.s[i]).collect())
+    }
+
+    fn residual(&self, x: &[f64]) -> Result<Vec<f64>, String> {
+        self.residual_with(x, 1.0)
     }
 
     /// Scaled field at x's state (unit length), the section normal.
@@ -162,8 +281,37 @@ impl Cont<'_> {
         Ok((j, m))
     }
 
-    /// The point's record (stability from `m`, statistics from one more run).
-    fn record(&self, x: &[f64], m: &DMatrix<f64>) -> Result<CyclePoint, String> {
+    /// The node at the converged `x`: its Jacobian, section normal and the tangent (the null
+    /// vector of dR with the section row, oriented by the row `orient`), and its record;
+    /// `update` bounds the distance left to the solution in the parameter (scaled).
+    fn node(
+        &self,
+        x: Vec<f64>,
+        orient: &[f64],
+        update: f64,
+    ) -> Result<(Node, CyclePoint), String> {
+        let n = self.n;
+        let (j, m) = self.jacobian(&x)?;
+        let g = self.normal(&x)?;
+        let mut e = DVector::zeros(n + 2);
+        e[n + 1] = 1.0;
+        let mut t = solve(bordered(&j, &[pad(&g), orient.to_vec()]), e.clone())?;
+        t /= t.norm();
+        // The parameter's sensitivity to residual errors: row n+1 of the bordered inverse.
+        let a = bordered(&j, &[pad(&g), t.iter().copied().collect()]);
+        let w = solve(a.transpose(), e)?;
+        let tight = self.residual(&x)?;
+        let loose = self.residual_with(&x, LOOSE)?;
+        let noise: f64 = (0..n)
+            .map(|i| w[i].abs() * (tight[i].abs() + (loose[i] - tight[i]).abs()))
+            .sum();
+        let param_error = self.p_s * (noise + update.abs());
+        let point = self.record(&x, &m, param_error)?;
+        Ok((Node { x, j, g, t }, point))
+    }
+
+    /// The point's record (stability from `m`, statistics and minima from more runs).
+    fn record(&self, x: &[f64], m: &DMatrix<f64>, param_error: f64) -> Result<CyclePoint, String> {
         let (y, t, p) = self.unscale(x);
         let fq = floquet(m)?;
         let fl = self.flow_at(p)?;
@@ -177,8 +325,67 @@ impl Cont<'_> {
             neutral: fq.neutral,
             max_multiplier: fq.max_nontrivial,
             trivial_error: fq.trivial_error,
+            param_error,
             stats,
+            minima: period_minima(&fl, &y, t).ok(),
         })
+    }
+
+    /// The point at arclength `ds` from `from` along its tangent: chord Newton on `from`'s
+    /// Jacobian, then its node.
+    pub(super) fn point_at(&self, from: &Node, ds: f64) -> Result<(Node, CyclePoint), String> {
+        let n = self.n;
+        let t: Vec<f64> = from.t.iter().copied().collect();
+        let pred: Vec<f64> = (0..n + 2).map(|i| from.x[i] + ds * t[i]).collect();
+        let lu = bordered(&from.j, &[pad(&from.g), t.clone()]).lu();
+        let mut xn = pred.clone();
+        let mut prev = f64::INFINITY;
+        for k in 0..MAX_CHORD {
+            let r = self.residual(&xn)?;
+            let phase: f64 = (0..n).map(|i| from.g[i] * (xn[i] - from.x[i])).sum();
+            let arc: f64 = (0..n + 2).map(|i| t[i] * (xn[i] - pred[i])).sum();
+            let mut b = DVector::from_iterator(n + 2, r.iter().map(|v| -v).chain([0.0, 0.0]));
+            b[n] = -phase;
+            b[n + 1] = -arc;
+            let dx = lu.solve(&b).ok_or("singular continuation matrix")?;
+            for (xi, d) in xn.iter_mut().zip(dx.iter()) {
+                *xi += d;
+            }
+            let step = dx.amax();
+            let res = max_abs(&r);
+            if let Some(f) = converged(res, step, prev) {
+                return self.node(xn, &t, f * dx[n + 1]);
+            }
+            if k + 1 == MAX_CHORD && res < TOL && step < TOL.sqrt() {
+                // Slow but small: the remaining distance bounded as for a rate of 0.9.
+                return self.node(xn, &t, 10.0 * dx[n + 1]);
+            }
+            prev = step;
+        }
+        Err(format!(
+            "the corrector did not converge in {MAX_CHORD} iterations"
+        ))
+    }
+}
+
+/// Newton has converged when the residual is below [`TOL`] and the update below
+/// [`UPDATE_TOL`], or below sqrt(TOL) and no longer shrinking by a tenth (the integration's
+/// noise is reached); the factor on the last update that bounds the distance left to the
+/// solution, if so.
+fn converged(res: f64, step: f64, prev: f64) -> Option<f64> {
+    if !(res < TOL && step < TOL.sqrt()) {
+        return None;
+    }
+    let rate = step / prev;
+    if step < UPDATE_TOL {
+        Some(2.0)
+    } else if rate >= 1.0 {
+        Some(2.0)
+    } else if rate > 0.9 {
+        // Geometric convergence at this rate leaves rate / (1 - rate) updates.
+        Some((rate / (1.0 - rate)).min(100.0))
+    } else {
+        None
     }
 }
 
@@ -218,12 +425,79 @@ pub fn from_hopf(problem: &Problem, h: &Hopf, an: &Analysis) -> CycleBranch {
         param_resolution: 0.0,
         points: Vec::new(),
         folds: Vec::new(),
+        grazing: Vec::new(),
+        stick_onset: Vec::new(),
         end: String::new(),
+        unresolved: None,
     };
     if let Err(e) = follow(problem, h, an, &mut branch) {
         branch.end = e;
     }
+    events::check_consistency(&mut branch, h);
     branch
+}
+
+/// The first cycle near the Hopf point: the critical eigenvector's real part at
+/// [`FIRST_AMPLITUDE`] on the Hopf equilibrium, solved by Newton with that amplitude held.
+fn first_cycle(
+    c: &Cont,
+    h: &Hopf,
+    an: &Analysis,
+    eq: &Analysis,
+    template: &ModelFlow,
+) -> Result<(Node, CyclePoint), String> {
+    let n = c.n;
+    let nq = n / 2;
+    let mode = eq
+        .modes
+        .iter()
+        .chain(an.modes.iter())
+        .filter(|m| m.frequency_hz > 0.0 && !m.shape.is_empty())
+        .min_by(|a, b| {
+            (a.frequency_hz - h.frequency_hz)
+                .abs()
+                .total_cmp(&(b.frequency_hz - h.frequency_hz).abs())
+        })
+        .ok_or("no critical mode shape at the Hopf point")?;
+    // Eigenvector (u, i omega u), its real part in scaled units, unit length.
+    let y_h = template.reduce(&c.base);
+    let mut a = vec![0.0; n];
+    for i in 0..nq {
+        let [re, im] = mode.shape[i];
+        a[i] = re / c.s[i];
+        a[nq + i] = -c.omega * im / c.s[nq + i];
+    }
+    let an_norm = a.iter().map(|v| v * v).sum::<f64>().sqrt();
+    a.iter_mut().for_each(|v| *v /= an_norm);
+    let z_h: Vec<f64> = (0..n).map(|i| y_h[i] / c.s[i]).collect();
+    let mut x: Vec<f64> = (0..n).map(|i| z_h[i] + FIRST_AMPLITUDE * a[i]).collect();
+    x.extend([1.0, h.param / c.p_s]);
+    let g0 = c.normal(&x)?;
+    let x_guess = x.clone();
+    let mut last_res = f64::INFINITY;
+    let mut prev = f64::INFINITY;
+    for _ in 0..MAX_NEWTON {
+        let r = c.residual(&x)?;
+        let (j, _) = c.jacobian(&x)?;
+        let phase: f64 = (0..n).map(|i| g0[i] * (x[i] - x_guess[i])).sum();
+        let amp: f64 = (0..n).map(|i| a[i] * (x[i] - z_h[i])).sum::<f64>() - FIRST_AMPLITUDE;
+        let mut b = DVector::from_iterator(n + 2, r.iter().map(|v| -v).chain([0.0, 0.0]));
+        b[n] = -phase;
+        b[n + 1] = -amp;
+        let dx = solve(bordered(&j, &[pad(&g0), pad(&a)]), b)?;
+        for (xi, d) in x.iter_mut().zip(dx.iter()) {
+            *xi += d;
+        }
+        last_res = max_abs(&r);
+        let step = dx.amax();
+        if let Some(f) = converged(last_res, step, prev) {
+            return c.node(x, &pad(&a), f * dx[n + 1]);
+        }
+        prev = step;
+    }
+    Err(format!(
+        "no first cycle near the Hopf point: residual {last_res:.2e}"
+    ))
 }
 
 fn follow(problem: &Problem, h: &Hopf, an: &Analysis, br: &mut CycleBranch) -> Result<(), String> {
@@ -240,8 +514,6 @@ fn follow(problem: &Problem, h: &Hopf, an: &Analysis, br: &mut CycleBranch) -> R
         &base,
         omega,
     );
-    let n = template.dim();
-    let nq = n / 2;
     let (lo, hi) = problem.bounds();
     let step = if problem.values.len() > 1 {
         (hi - lo) / (problem.values.len() - 1) as f64
@@ -251,158 +523,42 @@ fn follow(problem: &Problem, h: &Hopf, an: &Analysis, br: &mut CycleBranch) -> R
     let c = Cont {
         problem,
         base: base.clone(),
-        n,
+        n: template.dim(),
         s: template.scale(),
         t_s: 1.0 / h.frequency_hz,
         p_s: (hi - lo).max(h.param.abs() * 1e-3).max(1e-12),
         omega,
+        names: model.contacts.iter().map(|k| k.name.clone()).collect(),
+        disc_speed: model.disc_speed,
     };
+    let n = c.n;
     br.param_resolution = RESOLUTION * c.p_s;
-    // Parameter of the last turning candidate and the direction before it.
-    let mut turn: Option<(usize, f64)> = None;
-    let mode = eq
-        .modes
-        .iter()
-        .chain(an.modes.iter())
-        .filter(|m| m.frequency_hz > 0.0 && !m.shape.is_empty())
-        .min_by(|a, b| {
-            (a.frequency_hz - h.frequency_hz)
-                .abs()
-                .total_cmp(&(b.frequency_hz - h.frequency_hz).abs())
-        })
-        .ok_or("no critical mode shape at the Hopf point")?;
-    // Eigenvector (u, i omega u), its real part in scaled units, unit length.
-    let y_h = template.reduce(&base);
-    let mut a = vec![0.0; n];
-    for i in 0..nq {
-        let [re, im] = mode.shape[i];
-        a[i] = re / c.s[i];
-        a[nq + i] = -omega * im / c.s[nq + i];
-    }
-    let an_norm = a.iter().map(|v| v * v).sum::<f64>().sqrt();
-    a.iter_mut().for_each(|v| *v /= an_norm);
-    let z_h: Vec<f64> = (0..n).map(|i| y_h[i] / c.s[i]).collect();
-    let mut x: Vec<f64> = (0..n).map(|i| z_h[i] + FIRST_AMPLITUDE * a[i]).collect();
-    x.extend([1.0, h.param / c.p_s]);
-    // First cycle: amplitude fixed along a, section through the guess.
-    let g0 = c.normal(&x)?;
-    let x_guess = x.clone();
-    let mut converged = false;
-    let mut last_res = f64::INFINITY;
-    for _ in 0..MAX_NEWTON {
-        let r = c.residual(&x)?;
-        let (j, _) = c.jacobian(&x)?;
-        let phase: f64 = (0..n).map(|i| g0[i] * (x[i] - x_guess[i])).sum();
-        let amp: f64 = (0..n).map(|i| a[i] * (x[i] - z_h[i])).sum::<f64>() - FIRST_AMPLITUDE;
-        let mut b = DVector::from_iterator(n + 2, r.iter().map(|v| -v).chain([0.0, 0.0]));
-        b[n] = -phase;
-        b[n + 1] = -amp;
-        let dx = solve(bordered(&j, &[pad(&g0), pad(&a)]), b)?;
-        for (xi, d) in x.iter_mut().zip(dx.iter()) {
-            *xi += d;
-        }
-        last_res = max_abs(&r);
-        if last_res < TOL && dx.amax() < TOL.sqrt() {
-            converged = true;
-            break;
-        }
-    }
-    if !converged {
-        return Err(format!(
-            "no first cycle near the Hopf point: residual {last_res:.2e}"
-        ));
-    }
-    let (mut j, m) = c.jacobian(&x)?;
-    br.points.push(c.record(&x, &m)?);
-    let mut g = c.normal(&x)?;
-    let mut t = solve(bordered(&j, &[pad(&g), pad(&a)]), {
-        let mut e = DVector::zeros(n + 2);
-        e[n + 1] = 1.0;
-        e
-    })?;
-    t /= t.norm();
+    let (mut node, first) = first_cycle(&c, h, an, &eq, &template)?;
+    br.points.push(first);
+    let mut pending: Option<Pending> = None;
     let mut ds = DS_FIRST;
     while br.points.len() < MAX_POINTS {
-        let pred: Vec<f64> = (0..n + 2).map(|i| x[i] + ds * t[i]).collect();
-        let lu = bordered(&j, &[pad(&g), t.iter().copied().collect()]).lu();
-        let mut xn = pred.clone();
-        let mut ok = false;
-        let mut why = String::new();
-        for _ in 0..MAX_CHORD {
-            let r = match c.residual(&xn) {
-                Ok(r) => r,
-                Err(e) => {
-                    why = e;
-                    break;
-                }
-            };
-            let phase: f64 = (0..n).map(|i| g[i] * (xn[i] - x[i])).sum();
-            let arc: f64 = (0..n + 2).map(|i| t[i] * (xn[i] - pred[i])).sum();
-            let mut b = DVector::from_iterator(n + 2, r.iter().map(|v| -v).chain([0.0, 0.0]));
-            b[n] = -phase;
-            b[n + 1] = -arc;
-            let Some(dx) = lu.solve(&b) else {
-                why = "singular continuation matrix".into();
-                break;
-            };
-            for (xi, d) in xn.iter_mut().zip(dx.iter()) {
-                *xi += d;
-            }
-            if max_abs(&r) < TOL && dx.amax() < TOL.sqrt() {
-                ok = true;
-                break;
-            }
-            why = format!(
-                "the corrector did not converge (residual {:.2e})",
-                max_abs(&r)
-            );
-        }
-        if !ok {
-            ds *= 0.5;
-            if ds < DS_MIN {
-                br.end = format!(
-                    "{why} at step ds = {ds:.1e} after param = {}",
-                    x[n + 1] * c.p_s
-                );
-                return Ok(());
-            }
-            continue;
-        }
-        let (jn, mn) = match c.jacobian(&xn) {
+        let (next, point) = match c.point_at(&node, ds) {
             Ok(v) => v,
-            Err(e) => {
-                br.end = e;
-                return Ok(());
+            Err(why) => {
+                ds *= 0.5;
+                if ds < DS_MIN {
+                    let last = br.points.last().expect("the first point").clone();
+                    let stop = events::stick_at_end(&c, &node, &last, br, &why, 2.0 * ds);
+                    br.end = stop.unwrap_or_else(|| {
+                        format!(
+                            "{why} at step ds = {ds:.1e} after param = {}",
+                            node.x[n + 1] * c.p_s
+                        )
+                    });
+                    events::close_pending(&mut pending, br);
+                    return Ok(());
+                }
+                continue;
             }
         };
-        let gn = c.normal(&xn)?;
-        let mut tn = solve(bordered(&jn, &[pad(&gn), t.iter().copied().collect()]), {
-            let mut e = DVector::zeros(n + 2);
-            e[n + 1] = 1.0;
-            e
-        })?;
-        tn /= tn.norm();
-        let point = c.record(&xn, &mn)?;
-        // A fold: the parameter turns, by more than the resolution on both sides.
-        if tn[n + 1] * t[n + 1] < 0.0 {
-            let prev = br.points.last().map_or(point.param, |q| q.param);
-            turn = Some((br.points.len(), prev));
-        }
-        if let Some((i, at)) = turn {
-            let before = br.points[..i]
-                .iter()
-                .map(|q| (q.param - at).abs())
-                .fold(0.0, f64::max);
-            if (point.param - at).abs() > br.param_resolution && before > br.param_resolution {
-                let q = &br.points[i - 1];
-                br.folds.push(Fold {
-                    param: q.param,
-                    period_s: q.period,
-                    index: i - 1,
-                });
-                turn = None;
-            }
-        }
+        let prev = br.points.last().expect("the first point").clone();
+        events::between(&c, &node, &prev, &next, &point, ds, br, &mut pending);
         let p = point.param;
         let small = point.stats.as_ref().is_some_and(|s| {
             s.contacts
@@ -410,27 +566,30 @@ fn follow(problem: &Problem, h: &Hopf, an: &Analysis, br: &mut CycleBranch) -> R
                 .all(|(_, c)| c.pp < 1e-3 * FIRST_AMPLITUDE)
         });
         br.points.push(point);
-        (x, j, g, t) = (xn, jn, gn, tn);
+        node = next;
         ds = (ds * 1.5).min(DS_MAX);
-        if p < lo - step || p > hi + step {
-            br.end = format!("left the parameter range at {} = {p}", problem.key);
-            return Ok(());
-        }
-        if small {
-            br.end = format!(
+        let end = if p < lo - step || p > hi + step {
+            Some(format!("left the parameter range at {} = {p}", problem.key))
+        } else if small {
+            Some(format!(
                 "the cycle shrinks back to the equilibrium at {} = {p}",
                 problem.key
-            );
-            return Ok(());
-        }
-        if x[n] > 10.0 {
-            br.end = format!(
+            ))
+        } else if node.x[n] > 10.0 {
+            Some(format!(
                 "the period grew past 10 Hopf periods at {} = {p}",
                 problem.key
-            );
+            ))
+        } else {
+            None
+        };
+        if let Some(end) = end {
+            br.end = end;
+            events::close_pending(&mut pending, br);
             return Ok(());
         }
     }
     br.end = format!("the step budget of {MAX_POINTS} points was used");
+    events::close_pending(&mut pending, br);
     Ok(())
 }
