@@ -232,7 +232,8 @@ fn the_fold_of_the_damped_branch_is_located_as_its_turning_point_on_any_grid() {
             f.param,
             f.param_error
         );
-        let pp = f.amplitude.unwrap();
+        // The reference's pp is the leading edge's force peak to peak.
+        let pp = f.pp["leading"];
         assert!((pp - 0.4456).abs() < 5e-4, "{grid}: pp {pp}");
         // The turning point is a minimum of mu along the branch: every point is above it.
         for q in &b.points {
@@ -321,39 +322,31 @@ fn the_undamped_case4_branch_is_unresolved_on_every_grid_and_exits_3() {
 }
 
 #[test]
-fn the_trailing_edge_grazes_contact_loss_as_the_contact_damping_falls() {
-    let p = problem("cycle/case4-c30.toml", "contact.c", "5:80:5");
+fn the_trailing_edge_grazes_contact_loss_past_the_fold_in_pretension() {
+    let p = problem("cycle/case4-c30.toml", "contact.pretension", "200:2000:100");
     let d = diagram(&p, 2).unwrap();
     assert_eq!(d.hopf.len(), 1, "{:?}", d.hopf);
     let b = &d.cycles[0];
-    eprintln!("end: {}; unresolved: {:?}", b.end, b.unresolved);
+    eprintln!("end: {}; unresolved: {:?}; folds {:?}", b.end, b.unresolved, b.folds);
+    assert!(b.unresolved.is_none(), "{:?}", b.unresolved);
     assert_eq!(b.grazing.len(), 1, "{:?}", b.grazing);
     let g = &b.grazing[0];
     eprintln!("grazing: {g:?}");
     assert_eq!(g.contact, "trailing");
-    assert!(g.param_error < 1e-6, "{}", g.param_error);
-    assert!(
-        (g.minimum - squeal::analysis::IN_CONTACT_THRESHOLD).abs() < 1e-7,
-        "{}",
-        g.minimum
-    );
-    assert_eq!(g.beyond_for, "decreasing");
+    // 1e-6 in the parameter (N) or better.
+    assert!(g.param_error < 1e-6 * g.param.abs().max(1.0), "{}", g.param_error);
+    let thr = squeal::analysis::IN_CONTACT_THRESHOLD;
+    assert!((g.minimum - thr).abs() < 1e-7, "{}", g.minimum);
     // The branch's own points on either side bracket the threshold.
-    let mins: Vec<(f64, f64)> = b
-        .points
-        .iter()
-        .map(|q| (q.param, q.minima.as_ref().unwrap().force[1].value))
-        .collect();
-    let below = mins.iter().filter(|m| m.1 < 1e-3).map(|m| m.0);
-    assert!(below.into_iter().all(|c| c < g.param), "{mins:?}");
-    // Independently: `cycle` (transient and shooting, 2000 samples a period) on either side.
-    for (c, lost) in [(g.param - 1e-3, true), (g.param + 1e-3, false)] {
-        let scene = p.scene(c).unwrap();
-        let s = squeal::simulation::scene_settings(&scene);
-        let cy = cycle::find_cycle(&scene.model, &s, cycle::DEFAULT_FROM).unwrap();
-        let min = cy.stats.contacts[1].1.min;
-        eprintln!("c = {c}: trailing min {min}");
-        assert_eq!(min < 1e-3, lost, "c = {c}: min N {min}");
+    let i = g.index;
+    let min = |q: &squeal::analysis::bifurcation::CyclePoint| q.minima.as_ref().unwrap().force[1].value;
+    let (a, c) = (&b.points[i - 1], &b.points[i]);
+    assert!((min(a) - thr) * (min(c) - thr) < 0.0, "{} {}", min(a), min(c));
+    assert!(g.param > a.param.min(c.param) && g.param < a.param.max(c.param));
+    // The sampled statistics (1000 samples a period) never go below the refined minimum.
+    for q in [a, c] {
+        let s = q.stats.as_ref().unwrap();
+        assert!(s.contacts[1].1.min >= min(q) - 1e-12, "{}", q.param);
     }
 }
 

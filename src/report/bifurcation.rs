@@ -188,6 +188,8 @@ pub struct FoldReport {
     pub period_s: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub amplitude: Option<f64>,
+    /// Each contact's force peak to peak (N/P0).
+    pub pp: std::collections::BTreeMap<String, f64>,
 }
 
 /// A grazing or stick onset in bifurcation.json.
@@ -284,6 +286,7 @@ impl BifurcationReport {
                     param_error: f.param_error,
                     period_s: f.period_s,
                     amplitude: f.amplitude,
+                    pp: f.pp.clone(),
                 }));
             }
             let tag = |c: &Crossing| CrossingReport {

@@ -13,6 +13,7 @@ use super::{Cont, CycleBranch, CyclePoint, Node};
 use crate::analysis::bifurcation::Hopf;
 use crate::analysis::IN_CONTACT_THRESHOLD;
 use serde::Serialize;
+use std::collections::BTreeMap;
 
 /// A located event ends its search when its parameter bound is below this times the
 /// parameter scale.
@@ -28,6 +29,8 @@ pub struct Fold {
     pub period_s: f64,
     /// The largest contact-force peak to peak there (N/P0).
     pub amplitude: Option<f64>,
+    /// Each contact's force peak to peak there (N/P0).
+    pub pp: BTreeMap<String, f64>,
     /// Between points `index - 1` and `index` of the branch.
     pub index: usize,
 }
@@ -168,6 +171,12 @@ pub(super) fn between(
                     param_error: l.param_error,
                     period_s: l.point.period,
                     amplitude: l.point.amplitude(),
+                    pp: l
+                        .point
+                        .stats
+                        .iter()
+                        .flat_map(|s| s.contacts.iter().map(|(n, c)| (n.clone(), c.pp)))
+                        .collect(),
                     index,
                 };
                 candidate(fold, pa, pb, br, pending);
@@ -363,14 +372,23 @@ pub(super) fn stick_at_end(
     ))
 }
 
-/// A branch is unresolved when, before its first fold, resolved points lie on both sides of
-/// the Hopf point, or when its parameter reverses (beyond the error bounds of consecutive
-/// points) where no fold was located.
+/// A branch is unresolved when it has no point, when, before its first fold, resolved
+/// points lie on both sides of the Hopf point (its uncertainty taken as its tolerance plus
+/// its distance from the normal form's extrapolation), or when its parameter reverses
+/// (beyond the error bounds of consecutive points) where no fold was located: each located
+/// fold accounts for one reversal.
 pub(super) fn check_consistency(br: &mut CycleBranch, h: &Hopf) {
+    if br.points.is_empty() {
+        let why = format!("no cycle near the Hopf point converged: {}", br.end);
+        unresolve(br, why);
+        return;
+    }
+    let spread = br.normal_form().map_or(0.0, |(p0, _, r)| (p0 - h.param).abs() + r);
+    let tol = h.param_tolerance + spread;
     let end = br.folds.first().map_or(br.points.len(), |f| f.index);
     let sides: Vec<(f64, bool)> = br.points[..end.min(br.points.len())]
         .iter()
-        .filter(|p| (p.param - h.param).abs() > p.param_error + h.param_tolerance)
+        .filter(|p| (p.param - h.param).abs() > p.param_error + tol)
         .map(|p| (p.param, p.param > h.param))
         .collect();
     if let Some(&(p0, up)) = sides.first() {
@@ -387,6 +405,7 @@ pub(super) fn check_consistency(br: &mut CycleBranch, h: &Hopf) {
     }
     // (index of the move's end point, its direction) of the last resolved move.
     let mut last: Option<(usize, bool)> = None;
+    let mut used = vec![false; br.folds.len()];
     for k in 1..br.points.len() {
         let (p, q) = (&br.points[k - 1], &br.points[k]);
         let d = q.param - p.param;
@@ -394,16 +413,21 @@ pub(super) fn check_consistency(br: &mut CycleBranch, h: &Hopf) {
             continue;
         }
         if let Some((i, up)) = last {
-            if up != (d > 0.0) && !br.folds.iter().any(|f| f.index >= i && f.index <= k) {
-                unresolve(
-                    br,
-                    format!(
-                        "the parameter reverses between {} and {} where no fold is located: \
-                         the continuation does not follow the branch consistently",
-                        p.param, q.param
-                    ),
-                );
-                return;
+            if up != (d > 0.0) {
+                let fold = (0..br.folds.len())
+                    .find(|&f| !used[f] && br.folds[f].index >= i && br.folds[f].index <= k);
+                match fold {
+                    Some(f) => used[f] = true,
+                    None => {
+                        let why = format!(
+                            "the parameter reverses between {} and {} where no fold is located: \
+                             the continuation does not follow the branch consistently",
+                            p.param, q.param
+                        );
+                        unresolve(br, why);
+                        return;
+                    }
+                }
             }
         }
         last = Some((k, d > 0.0));
