@@ -8,7 +8,7 @@
 //! lives in [`laws`] (a contact's law is part of the model), and every consumer calls it.
 
 pub mod analysis;
-pub mod cli;
+mod cli;
 pub mod engine;
 pub mod laws;
 pub mod mechanics;
@@ -30,3 +30,10 @@ pub use run::{Backend, Observer, RunError, RunStats};
 pub use scene::{Scene, SceneError};
 pub use settings::Settings;
 pub use simulation::{simulate, Simulation};
+
+/// The `squeal` command line (`src/main.rs` calls it): parses `std::env::args`, runs the
+/// command and returns its exit code (0 ok, 1 I/O, 2 bad input, 3 simulation or analysis
+/// failure, 4 backends disagree). The command-line modules themselves are not public API.
+pub fn cli_main() -> std::process::ExitCode {
+    cli::main()
+}

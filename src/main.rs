@@ -8,5 +8,5 @@ fn main() -> std::process::ExitCode {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
-    squeal::cli::main()
+    squeal::cli_main()
 }

@@ -30,6 +30,7 @@ pub enum Failure {
     GridTooLarge { sizes: Vec<usize>, max: usize },
     /// The scene asks the engine for an output step it cannot sample on (exit 2).
     #[error("{}: {error}", .path.display())]
+    #[allow(dead_code)] // not constructed at present; kept for the exit-code table
     Sampling { path: PathBuf, error: RunError },
     /// The simulation of the scene at `path` failed (exit 3).
     #[error("{}: {error}", .path.display())]
@@ -54,6 +55,7 @@ pub enum Failure {
     OutputDir(#[from] crate::output::OutputError),
     /// An output directory could not be created (exit 1).
     #[error("cannot create {}: {source}", .path.display())]
+    #[allow(dead_code)] // not constructed at present; kept for the exit-code table
     CreateDir {
         path: PathBuf,
         source: std::io::Error,

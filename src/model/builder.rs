@@ -22,7 +22,7 @@
 
 use super::validate::{self, finite, non_negative, positive, Element, ModelError};
 use super::{world_point, Anchor, Body, Contact, Face, Initial, Model, Slip, Spring, Start};
-use crate::laws::{ContactSpring, Friction, Switch};
+use crate::laws::{ContactKinematics, ContactLaw, ContactSpring, Friction, Switch};
 use nalgebra::Vector2;
 
 pub use super::spec::{
@@ -44,6 +44,7 @@ pub struct ModelBuilder {
     bodies: Vec<BodySpec>,
     springs: Vec<SpringSpec>,
     contacts: Vec<ContactSpec>,
+    laws: Vec<(String, super::CustomLaw)>,
 }
 
 impl ModelBuilder {
@@ -64,6 +65,7 @@ impl ModelBuilder {
             bodies: Vec::new(),
             springs: Vec::new(),
             contacts: Vec::new(),
+            laws: Vec::new(),
         }
     }
     /// Rayleigh damping C = alpha M + beta K (alpha 1/s, beta s; both >= 0).
@@ -113,6 +115,15 @@ impl ModelBuilder {
     }
     pub fn contact(mut self, c: ContactSpec) -> Self {
         self.contacts.push(c);
+        self
+    }
+    /// Give the contact named `contact` a custom force law (instead of the paper's spring
+    /// and the model's friction), checked by [`ModelBuilder::build`]: the contact must exist
+    /// and the law must give finite forces and press the pad (normal force > 0) at the
+    /// contact's rest compression, sliding at the disc speed.
+    pub fn contact_law(mut self, contact: &str, law: impl ContactLaw + 'static) -> Self {
+        self.laws
+            .push((contact.to_string(), super::CustomLaw::new(law)));
         self
     }
 
@@ -318,6 +329,41 @@ impl ModelBuilder {
                 free_length,
                 c: damping,
             });
+        }
+        for (name, law) in &self.laws {
+            let Some(j) = contacts.iter().position(|c| &c.name == name) else {
+                return Err(ModelError::new(
+                    Element::Model,
+                    "contact_law",
+                    format!("no contact named `{name}`"),
+                ));
+            };
+            let el = Element::Contact {
+                index: j,
+                name: name.clone(),
+            };
+            let sp = &contacts[j].spring;
+            let p = self.contacts[j].pretension.unwrap_or(p0);
+            let rest = ContactKinematics {
+                l: sp.free_length - p / sp.k,
+                dl_dt: 0.0,
+                v_slip: self.disc_speed,
+            };
+            let (n, t) = law.0.forces(&rest);
+            if !(n.is_finite() && t.is_finite() && n > 0.0) {
+                return Err(ModelError::new(
+                    el,
+                    "law",
+                    format!(
+                        "the custom law gives (normal, tangential) = ({}, {}) N at its rest compression (l = {:e} m, sliding at {} m/s): it must be finite and press the pad (normal > 0)",
+                        fmt_num(n),
+                        fmt_num(t),
+                        rest.l,
+                        fmt_num(self.disc_speed)
+                    ),
+                ));
+            }
+            contacts[j].law = super::Law::Custom(law.clone());
         }
         let model = Model {
             name: self.name,
