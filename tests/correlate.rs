@@ -5,7 +5,7 @@ mod common;
 
 use common::{oscillator, record, scene_path, settings, settings_of};
 use nalgebra::Vector2;
-use squeal::analysis::correlate::{correlate, fit};
+use squeal::analysis::correlate::{correlate, correlate_auto, fit, DOMINANCE};
 use squeal::{Backend, Scene};
 use std::process::Command;
 
@@ -58,12 +58,13 @@ fn case4_transient_grows_at_the_eigenvalue_rate() {
         "{}",
         c.cea.growth_rate
     );
+    // The pair leads by DOMINANCE only at 0.132 s, after the run's half: the second half.
     assert_eq!(c.transient.window_s, [0.1, 0.2]);
-    // Measured: -0.105 at 0.2 s (-0.383 at 0.1 s, -0.050 at 0.25 s): the growing and the
-    // decaying mode of the coupled pair share a frequency, and a window of 0.1 s separates
-    // them only partly.
+    assert!(c.window.reason.contains("run ends before"), "{}", c.window.reason);
+    // The pencil of order 2n + 9 separates the coupled pair (the same frequency, +-8.7 1/s)
+    // even where the growing mode does not dominate yet.
     assert!(
-        c.rel_diff.growth_rate.abs() < 0.15,
+        c.rel_diff.growth_rate.abs() < 0.01,
         "{}",
         c.rel_diff.growth_rate
     );
@@ -72,6 +73,34 @@ fn case4_transient_grows_at_the_eigenvalue_rate() {
         "{}",
         c.rel_diff.frequency_hz
     );
+}
+
+/// `squeal correlate scenes/paper/case4.toml` with no options (issue 23 item 5): the run's
+/// length is chosen from the eigenvalues and the fitted mode is the eigenvalue's own.
+#[test]
+fn case4_without_options_picks_its_window_and_matches_the_growing_mode() {
+    let scene = Scene::load(&scene_path("paper/case4.toml")).unwrap();
+    let c = correlate_auto(&scene.name, &scene.model, settings_of(&scene)).unwrap();
+    eprintln!("{}", c.to_json());
+    // ln(10) / (8.695 - (-8.695)) = 0.1324 s, then as long again.
+    let t_dom = DOMINANCE.ln() / (2.0 * c.cea.growth_rate);
+    assert!((c.window.dominance_s - t_dom).abs() < 1e-9 * t_dom);
+    assert!((c.transient.window_s[0] - t_dom).abs() < 1e-9 * t_dom);
+    assert!((c.transient.window_s[1] - 2.0 * t_dom).abs() < 1e-9 * t_dom);
+    assert!(c.window.contact_lost_s.is_none());
+    assert!((c.window.lead_at_start.unwrap() - DOMINANCE).abs() < 1e-9);
+    assert!(c.rel_diff.growth_rate.abs() < 0.05, "{}", c.rel_diff.growth_rate);
+    // Measured: 8.693 1/s against 8.695 (-0.02 %).
+    assert!(c.rel_diff.growth_rate.abs() < 0.005, "{}", c.rel_diff.growth_rate);
+    assert!(c.rel_diff.frequency_hz.abs() < 1e-4, "{}", c.rel_diff.frequency_hz);
+    // The decaying partner is fitted too and paired with the other mode of the pair.
+    let partner = c
+        .fitted
+        .iter()
+        .find(|m| m.mode.is_some() && m.growth_rate < 0.0 && (m.frequency_hz - 973.25).abs() < 1.0)
+        .expect("the decaying partner is fitted");
+    assert!((partner.growth_rate + 8.695).abs() < 0.1 * 8.695, "{partner:?}");
+    assert_ne!(partner.mode, c.fitted.iter().find(|m| m.growth_rate > 0.0 && m.mode.is_some()).unwrap().mode);
 }
 
 #[test]
@@ -122,6 +151,11 @@ fn cli_writes_correlate_json_and_rejects_a_bad_t_end() {
         assert!(json[key]["frequency_hz"].is_f64(), "{key}");
     }
     assert_eq!(json["transient"]["window_s"][1].as_f64(), Some(0.05));
+    assert!(json["window"]["reason"].is_string());
+    assert!(json["fitted"].as_array().is_some_and(|f| !f.is_empty()));
+    // No null in an output file: an unpaired pole has no `mode` key.
+    assert!(!String::from_utf8_lossy(&std::fs::read(out.join("correlate.json")).unwrap())
+        .contains("null"));
     let bad = Command::new(BIN)
         .args(["correlate", scene.to_str().unwrap(), "--t-end=0", "--out"])
         .arg(&out)

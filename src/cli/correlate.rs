@@ -26,7 +26,11 @@ pub(super) fn correlate(
         settings.t_end = t;
     }
     let dir = OutDir::create(&out.unwrap_or_else(|| default_out(path, "-correlate")))?;
-    let c = correlate::correlate(&scene.name, &scene.model, settings).map_err(|e| match e {
+    let run = match t_end {
+        Some(_) => correlate::correlate,
+        None => correlate::correlate_auto,
+    };
+    let c = run(&scene.name, &scene.model, settings).map_err(|e| match e {
         CorrelateError::Stability(error) => Failure::Stability {
             path: path.to_path_buf(),
             error,
@@ -52,6 +56,7 @@ pub(super) fn correlate(
         num(w[0], 6),
         num(w[1], 6)
     );
+    println!("  window: {}", c.window.reason);
     println!("             growth rate (1/s)   frequency (Hz)");
     println!(
         "  eigenvalue {:>18} {:>16}",
