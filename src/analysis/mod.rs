@@ -10,6 +10,7 @@ pub mod spectrum;
 pub mod stability;
 pub mod sweep;
 pub mod table;
+pub mod validity;
 
 use crate::model::Model;
 use crate::run::{Observer, Samples, Stopped};

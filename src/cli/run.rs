@@ -27,13 +27,14 @@ pub(super) fn run(
     let mut stats = Statistics::new(&scene.model, 0.0);
     let mut buf = ForceBuffer::new(&scene.model, scene.solver.output_dt, transient, DEFAULT_CAP);
     let samples = Sampler::new(scene.t_end, scene.solver.output_dt).count();
+    let mut valid = crate::analysis::validity::Validity::new(&scene.model);
     let mut hist = plot.then(|| History::new(&scene.model, samples, ENVELOPE_BUCKETS));
     let csv_path = dir.file("timeseries.csv");
     let run = {
         let mut progress = Progress::new(scene.t_end);
         let mut obs = (
             &mut stats,
-            (&mut buf, (OptObs(hist.as_mut()), &mut progress)),
+            (&mut buf, (OptObs(hist.as_mut()), (&mut valid, &mut progress))),
         );
         let r = if no_csv {
             crate::simulate(&scene, backend, &mut obs)
@@ -53,6 +54,7 @@ pub(super) fn run(
     let run = run.map_err(Failure::run(path))?;
     let mut summary = Summary::new(&scene, &stats, &run);
     summary.spectrum = buf.dominant().into_iter().collect();
+    summary.warnings = valid.warnings();
     let sum_path = dir.file("summary.json");
     write_atomic(&sum_path, summary_json(&summary, &keys).as_bytes())
         .map_err(Failure::write(&dir.dest("summary.json")))?;
@@ -66,6 +68,7 @@ pub(super) fn run(
     let (fp, sp) = (dir.dest("forces.svg"), dir.dest("spectrum.svg"));
     let shown = dir.path().to_path_buf();
     dir.commit()?;
+    text::print_warnings(&summary.warnings);
     print!("{}", text::summary_table(&summary));
     if plots {
         println!("plots: {}, {}", fp.display(), sp.display());

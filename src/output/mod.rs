@@ -3,6 +3,7 @@
 //! when complete, and a run's files are staged in a locked [`RunDir`] and moved into place
 //! together.
 
+pub mod png;
 mod run_dir;
 pub use run_dir::{OutputError, RunDir, LOCK_FILE, STAGING_PREFIX};
 
@@ -217,6 +218,10 @@ pub struct Summary {
     /// (`analysis::spectrum::ForceBuffer`).
     #[serde(skip_serializing_if = "BTreeMap::is_empty")]
     pub spectrum: BTreeMap<String, crate::analysis::spectrum::SpectrumSummary>,
+    /// Where the run leaves the model's range (`analysis::validity`), by time; absent when
+    /// there is none. Filled by the caller that watched the run.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<crate::analysis::validity::Warning>,
 }
 
 impl Summary {
@@ -241,6 +246,7 @@ impl Summary {
             states: (body_states.len() == 1).then(|| *body_states.values().next().unwrap()),
             body_states,
             spectrum: BTreeMap::new(),
+            warnings: Vec::new(),
         }
     }
 

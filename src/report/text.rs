@@ -8,6 +8,13 @@ use crate::report::labels::mechanism;
 use crate::text::{fixed, list, num};
 use std::fmt::Write;
 
+/// Print each validity warning once on stderr (`squeal: warning: at t = ... s: ...`).
+pub fn print_warnings(w: &[crate::analysis::validity::Warning]) {
+    for w in w {
+        eprintln!("squeal: warning: at t = {} s: {}", num(w.at_s, 6), w.message);
+    }
+}
+
 /// A short table of a run's summary: cost, then mean/pp/min/max/in-contact per contact
 /// and the contact-state fractions of each pad.
 pub fn summary_table(s: &Summary) -> String {

@@ -1,0 +1,248 @@
+//! Validity warnings: where a run leaves the range the minimal-order model was made for.
+//!
+//! The paper's pad model is a small-motion model of a pad pressed on a disc: its springs are
+//! linear, its contacts a compliant spring, its friction a law of the slip speed. A run that
+//! rotates a pad by tens of degrees, lifts it by centimetres, hammers it onto the disc at
+//! metres per second or loads a contact with many times its preload still integrates, but its
+//! numbers no longer describe a brake. [`Validity`] watches the samples and reports, once per
+//! kind and element, the first time a limit is passed and the extreme reached:
+//!
+//! | kind | limit | measured from |
+//! |---|---|---|
+//! | `rotation` | [`MAX_ROTATION_DEG`] degrees | the body's angle at the first sample |
+//! | `displacement` | [`MAX_DISPLACEMENT_FRACTION`] of the body's larger side | the centre at the first sample |
+//! | `impact_speed` | [`MAX_IMPACT_SPEED`] m/s | approach speed -dl/dt of the contact point at the first sample back in contact |
+//! | `contact_force` | [`MAX_CONTACT_FORCE_P0`] P0 | the contact's normal force N/P0 |
+
+use super::IN_CONTACT_THRESHOLD;
+use crate::model::{Model, BODY_DOF};
+use crate::run::{Observer, Samples, Stopped};
+use crate::text::num;
+use serde::Serialize;
+
+/// A body rotated further than this from its start, degrees (sin x = x within 0.5 % there).
+pub const MAX_ROTATION_DEG: f64 = 10.0;
+/// A body's centre moved further than this fraction of its larger side from its start.
+pub const MAX_DISPLACEMENT_FRACTION: f64 = 0.1;
+/// A contact re-engaged approaching faster than this, m/s (on the paper's pad, 1 m/s
+/// compresses a contact spring by about 0.3 mm, three times the preload's 0.1 mm).
+pub const MAX_IMPACT_SPEED: f64 = 1.0;
+/// A contact force above this multiple of the preload P0.
+pub const MAX_CONTACT_FORCE_P0: f64 = 10.0;
+
+/// One validity warning (summary.json `warnings`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Warning {
+    /// `rotation`, `displacement`, `impact_speed` or `contact_force`.
+    pub kind: &'static str,
+    /// What happened, the extreme reached and the limit, in one sentence.
+    pub message: String,
+    /// When the limit was first passed, s.
+    pub at_s: f64,
+}
+
+/// The extreme of one watched quantity and when it first passed its limit.
+#[derive(Clone, Copy, Debug, Default)]
+struct Watch {
+    extreme: f64,
+    first: Option<f64>,
+}
+
+impl Watch {
+    #[inline]
+    fn take(&mut self, t: f64, v: f64, limit: f64) {
+        if v > self.extreme {
+            self.extreme = v;
+        }
+        if v > limit && self.first.is_none() {
+            self.first = Some(t);
+        }
+    }
+}
+
+/// Streaming validity watch over a run's samples (an [`Observer`]).
+#[derive(Clone, Debug)]
+pub struct Validity {
+    bodies: Vec<(String, f64)>,
+    contacts: Vec<(String, usize, [f64; 2], f64)>,
+    start: Option<Vec<f64>>,
+    rotation: Vec<Watch>,
+    displacement: Vec<Watch>,
+    speed: Vec<Watch>,
+    force: Vec<Watch>,
+    touching: Vec<bool>,
+}
+
+impl Validity {
+    /// A watch over `model`'s bodies and contacts.
+    pub fn new(model: &Model) -> Validity {
+        let nb = model.bodies.len();
+        let nc = model.contacts.len();
+        Validity {
+            bodies: model
+                .bodies
+                .iter()
+                .map(|b| (b.name.clone(), 2.0 * b.half_width.max(b.half_height)))
+                .collect(),
+            contacts: model
+                .contacts
+                .iter()
+                .map(|c| (c.name.clone(), c.body, [c.point.x, c.point.y], c.face.normal))
+                .collect(),
+            start: None,
+            rotation: vec![Watch::default(); nb],
+            displacement: vec![Watch::default(); nb],
+            speed: vec![Watch::default(); nc],
+            force: vec![Watch::default(); nc],
+            touching: vec![true; nc],
+        }
+    }
+
+    fn take(&mut self, t: f64, state: &[f64], forces: &[f64]) {
+        let start = self.start.get_or_insert_with(|| state.to_vec());
+        for (b, (_, size)) in self.bodies.iter().enumerate() {
+            let s = &state[BODY_DOF * b..BODY_DOF * (b + 1)];
+            let s0 = &start[BODY_DOF * b..BODY_DOF * (b + 1)];
+            let rot = (s[2] - s0[2]).abs().to_degrees();
+            self.rotation[b].take(t, rot, MAX_ROTATION_DEG);
+            let d = (s[0] - s0[0]).hypot(s[1] - s0[1]) / size;
+            self.displacement[b].take(t, d, MAX_DISPLACEMENT_FRACTION);
+        }
+        for (j, &(_, b, p, normal)) in self.contacts.iter().enumerate() {
+            let f = forces[j];
+            self.force[j].take(t, f, MAX_CONTACT_FORCE_P0);
+            let touching = f > IN_CONTACT_THRESHOLD;
+            if touching && !self.touching[j] {
+                let s = &state[BODY_DOF * b..BODY_DOF * (b + 1)];
+                let (sin, cos) = s[2].sin_cos();
+                let rx = cos * p[0] - sin * p[1];
+                let vy = s[4] + s[5] * rx;
+                self.speed[j].take(t, -normal * vy, MAX_IMPACT_SPEED);
+            }
+            self.touching[j] = touching;
+        }
+    }
+
+    /// The warnings of the run so far, ordered by time (then kind and element).
+    pub fn warnings(&self) -> Vec<Warning> {
+        let mut w = Vec::new();
+        for (b, (name, size)) in self.bodies.iter().enumerate() {
+            if let Some(at) = self.rotation[b].first {
+                w.push(Warning {
+                    kind: "rotation",
+                    message: format!(
+                        "body `{name}` rotates by up to {} degrees from its start (limit {}): outside the small-rotation range of the model",
+                        num(self.rotation[b].extreme, 3),
+                        num(MAX_ROTATION_DEG, 3)
+                    ),
+                    at_s: at,
+                });
+            }
+            if let Some(at) = self.displacement[b].first {
+                let e = self.displacement[b].extreme;
+                w.push(Warning {
+                    kind: "displacement",
+                    message: format!(
+                        "body `{name}` moves by up to {} m from its start, {} % of its size {} m (limit {} %): outside the small-motion range of the model",
+                        num(e * size, 3),
+                        num(100.0 * e, 3),
+                        num(*size, 3),
+                        num(100.0 * MAX_DISPLACEMENT_FRACTION, 3)
+                    ),
+                    at_s: at,
+                });
+            }
+        }
+        for (j, (name, ..)) in self.contacts.iter().enumerate() {
+            if let Some(at) = self.speed[j].first {
+                w.push(Warning {
+                    kind: "impact_speed",
+                    message: format!(
+                        "contact `{name}` re-engages at up to {} m/s (limit {} m/s): the compliant contact spring is not an impact model",
+                        num(self.speed[j].extreme, 3),
+                        num(MAX_IMPACT_SPEED, 3)
+                    ),
+                    at_s: at,
+                });
+            }
+            if let Some(at) = self.force[j].first {
+                w.push(Warning {
+                    kind: "contact_force",
+                    message: format!(
+                        "contact `{name}` carries up to {} P0 (limit {} P0): far beyond the preload the contact stiffness describes",
+                        num(self.force[j].extreme, 3),
+                        num(MAX_CONTACT_FORCE_P0, 3)
+                    ),
+                    at_s: at,
+                });
+            }
+        }
+        w.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
+        w
+    }
+}
+
+impl Observer for Validity {
+    fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> std::io::Result<()> {
+        self.take(t, state, forces);
+        Ok(())
+    }
+
+    fn samples(&mut self, s: &Samples<'_>) -> Result<(), Stopped> {
+        for i in 0..s.len() {
+            self.take(s.t[i], s.state(i), s.forces(i));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pad() -> Model {
+        crate::scene::Scene::load(std::path::Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/scenes/paper/case3.toml"
+        )))
+        .unwrap()
+        .model
+    }
+
+    #[test]
+    fn each_limit_warns_once_with_its_first_time_and_extreme() {
+        let model = pad();
+        let mut v = Validity::new(&model);
+        let mut s = vec![0.0; BODY_DOF];
+        let f = [1.0, 1.0];
+        v.take(0.0, &s, &f);
+        assert!(v.warnings().is_empty());
+        // 5 degrees, 1 cm (10 % of 0.1 m is the limit): no warning.
+        s[2] = 5f64.to_radians();
+        s[1] = 0.009;
+        v.take(1.0, &s, &f);
+        assert!(v.warnings().is_empty());
+        s[2] = 12f64.to_radians();
+        v.take(2.0, &s, &f);
+        s[2] = 20f64.to_radians();
+        s[1] = 0.02;
+        v.take(3.0, &s, &[0.0, 11.0]);
+        // Back in contact approaching at 2 m/s (pad moving down onto the top face).
+        s[4] = -2.0;
+        s[5] = 0.0;
+        v.take(4.0, &s, &[0.5, 1.0]);
+        let w = v.warnings();
+        let kinds: Vec<_> = w.iter().map(|w| (w.kind, w.at_s)).collect();
+        assert_eq!(
+            kinds,
+            [
+                ("rotation", 2.0),
+                ("displacement", 3.0),
+                ("contact_force", 3.0),
+                ("impact_speed", 4.0)
+            ]
+        );
+        assert!(w[0].message.contains("20 degrees"), "{}", w[0].message);
+        assert!(w[3].message.contains("2 m/s"), "{}", w[3].message);
+    }
+}
