@@ -276,6 +276,40 @@ pub fn amplitude_spectrum(x: &[f64], dt: f64) -> (Vec<f64>, Vec<f64>) {
     (f, a)
 }
 
+/// [`amplitude_spectrum`] with the windowed samples zero-padded to at least `factor` times
+/// their length (a power of two): the same amplitudes at `factor` times finer frequency
+/// spacing, for drawing (the resolution stays 1 / (n dt)).
+pub fn padded_amplitude_spectrum(x: &[f64], dt: f64, factor: usize) -> (Vec<f64>, Vec<f64>) {
+    let n = x.len();
+    if n < 4 {
+        return (Vec::new(), Vec::new());
+    }
+    let len = (n * factor.max(1)).next_power_of_two();
+    let mean = x.iter().sum::<f64>() / n as f64;
+    let mut buf: Vec<f64> = (0..len)
+        .map(|i| {
+            if i < n {
+                let w = 0.5 - 0.5 * (2.0 * std::f64::consts::PI * i as f64 / n as f64).cos();
+                (x[i] - mean) * w
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let out = PLANS.with_borrow_mut(|(planner, _)| {
+        let fft = planner.plan_fft_forward(len);
+        let mut out = fft.make_output_vec();
+        fft.process(&mut buf, &mut out)
+            .expect("lengths from the plan");
+        out
+    });
+    let scale = 4.0 / n as f64;
+    let df = 1.0 / (len as f64 * dt);
+    let f = (0..out.len()).map(|k| k as f64 * df).collect();
+    let a = out.iter().map(|c| c.norm() * scale).collect();
+    (f, a)
+}
+
 /// A spectral peak.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Peak {

@@ -12,6 +12,8 @@ use std::path::Path;
 pub enum FailureClass {
     /// The point's scene failed validation.
     InvalidPoint,
+    /// No rest position on the disc at all: held as plain springs, a contact would pull.
+    NoRestPosition,
     /// No static equilibrium with friction (stability) or to start from.
     NoEquilibrium,
     /// The pad reaches the disc speed and Coulomb friction chatters.
@@ -22,6 +24,8 @@ pub enum FailureClass {
     Diverged,
     /// Anything else.
     Other,
+    /// No failure, but the metric has no value (a dominant frequency of a static run).
+    NoValue,
 }
 
 impl FailureClass {
@@ -32,12 +36,16 @@ impl FailureClass {
             FailureClass::InvalidPoint
         } else if m.contains("sticks") {
             FailureClass::PadSticks
+        } else if m.contains("no rest position") {
+            FailureClass::NoRestPosition
         } else if m.contains("too many steps") {
             FailureClass::StepBudget
         } else if m.contains("equilibrium") {
             FailureClass::NoEquilibrium
         } else if m.contains("diverged") || m.contains("non-finite") {
             FailureClass::Diverged
+        } else if m.trim().is_empty() {
+            FailureClass::NoValue
         } else {
             FailureClass::Other
         }
@@ -47,11 +55,13 @@ impl FailureClass {
     pub fn label(self) -> &'static str {
         match self {
             FailureClass::InvalidPoint => "invalid point (scene check)",
-            FailureClass::NoEquilibrium => "no friction equilibrium",
+            FailureClass::NoRestPosition => "no rest position",
+            FailureClass::NoEquilibrium => "no equilibrium with friction",
             FailureClass::PadSticks => "pad sticks (friction chatters)",
             FailureClass::StepBudget => "step budget exhausted",
             FailureClass::Diverged => "diverged",
             FailureClass::Other => "other failure",
+            FailureClass::NoValue => "no value (static run)",
         }
     }
 
@@ -59,11 +69,13 @@ impl FailureClass {
     pub fn colour(self) -> RGBColor {
         match self {
             FailureClass::InvalidPoint => RGBColor(0, 0, 0),
+            FailureClass::NoRestPosition => RGBColor(170, 170, 170),
             FailureClass::NoEquilibrium => RGBColor(150, 150, 150),
             FailureClass::PadSticks => RGBColor(120, 80, 40),
             FailureClass::StepBudget => RGBColor(200, 200, 200),
             FailureClass::Diverged => RGBColor(90, 90, 90),
             FailureClass::Other => RGBColor(235, 235, 235),
+            FailureClass::NoValue => RGBColor(250, 250, 250),
         }
     }
 }
@@ -99,6 +111,29 @@ pub fn diverging_scale(values: impl Iterator<Item = f64>) -> SymLog {
     let m = values.map(f64::abs).fold(0.0, f64::max);
     let m = if m > 0.0 { m } else { 1.0 };
     SymLog { c: m / 1000.0, m }
+}
+
+/// Round tick values of a diverging colour bar: 0 and, each side, 1, 2 or 5 times the
+/// powers of ten from the largest magnitude down to the linear range (at most 4 a side).
+fn diverging_ticks(sym: &SymLog) -> Vec<f64> {
+    let top = sym.m;
+    let mut v = 10f64.powf(top.log10().floor());
+    for f in [5.0, 2.0] {
+        if f * v <= top * (1.0 + 1e-12) {
+            v *= f;
+            break;
+        }
+    }
+    let mut side = Vec::new();
+    while v >= sym.c && side.len() < 4 {
+        side.push(v);
+        v /= 10.0;
+    }
+    let mut out: Vec<f64> = side.iter().rev().map(|v| -v).collect();
+    out.push(0.0);
+    out.extend(side.iter().copied());
+    out.sort_by(f64::total_cmp);
+    out
 }
 
 /// Viridis colour map (five anchors, linear between them), `u` in [0, 1].
@@ -215,18 +250,61 @@ pub fn heat_map(
             }
         }
         chart.draw_series(cells).map_err(e2s)?;
+        if scale == Scale::Diverging {
+            // The stability boundary, growth = 0: the cell edges between neighbours of
+            // opposite sign (growing against not growing).
+            let grows = |c: &Cell| c.as_ref().ok().map(|v| *v > 0.0);
+            let mut edges_drawn = Vec::new();
+            for i in 0..values.len() {
+                for j in 0..values[i].len() {
+                    let here = grows(&values[i][j]);
+                    if i + 1 < values.len() {
+                        if let (Some(a), Some(b)) = (here, grows(&values[i + 1][j])) {
+                            if a != b {
+                                edges_drawn.push([(ex[i + 1], ey[j]), (ex[i + 1], ey[j + 1])]);
+                            }
+                        }
+                    }
+                    if j + 1 < values[i].len() {
+                        if let (Some(a), Some(b)) = (here, grows(&values[i][j + 1])) {
+                            if a != b {
+                                edges_drawn.push([(ex[i], ey[j + 1]), (ex[i + 1], ey[j + 1])]);
+                            }
+                        }
+                    }
+                }
+            }
+            chart
+                .draw_series(
+                    edges_drawn
+                        .into_iter()
+                        .map(|e| PathElement::new(e.to_vec(), BLACK.stroke_width(2))),
+                )
+                .map_err(e2s)?;
+        }
         let (b0, b1) = match scale {
             Scale::Sequential => (vmin, vmax),
             Scale::Diverging => (-1.0, 1.0),
         };
+        // Diverging: round values (1, 2 or 5 times a power of ten) placed where the
+        // symmetric log puts them, not round positions with odd values.
+        let round_values = diverging_ticks(&sym);
         let bar_ticks: Vec<f64> = match scale {
             Scale::Sequential => axes::ticks(vmin, vmax, false),
-            Scale::Diverging => vec![-1.0, -0.5, 0.0, 0.5, 1.0],
+            Scale::Diverging => round_values.iter().map(|&v| sym.to_unit(v)).collect(),
         };
         let bstep = axes::step(vmin, vmax);
         let bar_label = |u: &f64| match scale {
             Scale::Sequential => axes::label(*u, bstep),
-            Scale::Diverging => crate::text::num(sym.from_unit(*u), 2),
+            Scale::Diverging => {
+                // The round value this tick stands for (exact, not the mapping's round trip).
+                let v = round_values
+                    .iter()
+                    .copied()
+                    .min_by(|a, b| (sym.to_unit(*a) - u).abs().total_cmp(&(sym.to_unit(*b) - u).abs()))
+                    .unwrap_or(0.0);
+                crate::text::num(v, 2)
+            }
         };
         let desc = match scale {
             Scale::Sequential => metric.to_string(),
@@ -266,7 +344,19 @@ pub fn heat_map(
         .map_err(e2s)?;
         if !classes.is_empty() {
             classes_area
-                .draw(&Text::new("failed points:", (6, 20), (FAMILY, 13)))
+                .draw(&Text::new("points without a value:", (6, 20), (FAMILY, 13)))
+                .map_err(e2s)?;
+        }
+        if scale == Scale::Diverging {
+            let y = 44 + 24 * classes.len() as i32 + 10;
+            classes_area
+                .draw(&PathElement::new(vec![(6, y), (22, y)], BLACK.stroke_width(2)))
+                .map_err(e2s)?;
+            classes_area
+                .draw(&Text::new("growth = 0 (stability", (28, y - 7), (FAMILY, 12)))
+                .map_err(e2s)?;
+            classes_area
+                .draw(&Text::new("boundary, on cell edges)", (28, y + 7), (FAMILY, 12)))
                 .map_err(e2s)?;
         }
         for (k, (class, n)) in classes.iter().enumerate() {

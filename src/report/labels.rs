@@ -55,10 +55,34 @@ pub fn label_of(key: &str) -> String {
             } else if let Some(c) = k.strip_suffix(".dominant_hz") {
                 format!("{c} dominant frequency (Hz)")
             } else {
-                k.to_string()
+                match unit_of(k) {
+                    Some(u) => format!("{k} ({u})"),
+                    None => k.to_string(),
+                }
             }
         }
     }
+}
+
+/// The unit of a numeric scene key (its last segment, an index `[i]` dropped), when known.
+pub fn unit_of(key: &str) -> Option<&'static str> {
+    let k = key.split('[').next().unwrap_or(key);
+    let last = k.rsplit('.').next().unwrap_or(k);
+    Some(match last {
+        "c" => "N s/m",
+        "k" => "N/m",
+        "free_length" | "width" | "height" | "x" | "y" | "disc_thickness" | "thickness" => "m",
+        "pretension" => "N",
+        "speed" | "disc_speed" | "v_stribeck" | "vs" => "m/s",
+        "mass" => "kg",
+        "inertia" => "kg m^2",
+        "sigma" => "1/m",
+        "t_end" | "output_dt" | "dt" | "beta" => "s",
+        "alpha" => "1/s",
+        "mu" | "mu_static" | "mu_kinetic" | "mu_s" | "mu_k" => "-",
+        s if s.ends_with("_deg") => "deg",
+        _ => return None,
+    })
 }
 
 /// The last segment of a dotted key (`support.a1_deg` -> `a1_deg`).

@@ -21,12 +21,12 @@ pub const SHOWN_FRACTION: f64 = 0.15;
 /// Panel width in pixels (eight per row).
 const PANEL_W: f64 = 124.0;
 const MARGIN: f64 = 8.0;
-const TITLE_H: f64 = 44.0;
+const TITLE_H: f64 = 57.0;
 /// Okabe-Ito colours, one per body.
 const COLOURS: [&str; 4] = ["#0072b2", "#d55e00", "#009e73", "#cc79a7"];
 
 /// The bodies' poses (x, y, theta; 3 per body) at the equilibrium of `an`.
-fn equilibrium_poses(model: &Model, an: &Analysis) -> Vec<f64> {
+pub(crate) fn equilibrium_poses(model: &Model, an: &Analysis) -> Vec<f64> {
     let mut q: Vec<f64> = model
         .bodies
         .iter()
@@ -39,7 +39,7 @@ fn equilibrium_poses(model: &Model, an: &Analysis) -> Vec<f64> {
 }
 
 /// Displacements (3 per body) of the unit `shape` at phase `phi`.
-fn displacement(model: &Model, shape: &[[f64; 2]], phi: f64) -> Vec<f64> {
+pub(crate) fn displacement(model: &Model, shape: &[[f64; 2]], phi: f64) -> Vec<f64> {
     let mut d = vec![0.0; 3 * model.bodies.len()];
     let (s, c) = phi.sin_cos();
     for (&(b, k), u) in free_coords(model).iter().zip(shape) {
@@ -81,6 +81,31 @@ pub fn amplitude(model: &Model, shape: &[[f64; 2]]) -> f64 {
     } else {
         1.0
     }
+}
+
+/// The largest motion over the cycle of each body corner (m per unit shape, linearised
+/// about the equilibrium poses `q0`): `[bottom-left, bottom-right, top-right, top-left]` per
+/// body.
+pub(crate) fn corner_amplitudes(model: &Model, q0: &[f64], shape: &[[f64; 2]]) -> Vec<[f64; 4]> {
+    let mut out = vec![[0.0; 4]; model.bodies.len()];
+    for p in 0..4 * PHASES {
+        let d = displacement(
+            model,
+            shape,
+            std::f64::consts::TAU * p as f64 / (4 * PHASES) as f64,
+        );
+        for (b, body) in model.bodies.iter().enumerate() {
+            let (w, h) = (body.half_width, body.half_height);
+            let (s, c) = q0[3 * b + 2].sin_cos();
+            for (k, (x, y)) in [(-w, -h), (w, -h), (w, h), (-w, h)].into_iter().enumerate() {
+                let (rx, ry) = (c * x - s * y, s * x + c * y);
+                let dx = d[3 * b] - d[3 * b + 2] * ry;
+                let dy = d[3 * b + 1] + d[3 * b + 2] * rx;
+                out[b][k] = f64::max(out[b][k], dx.hypot(dy));
+            }
+        }
+    }
+    out
 }
 
 /// World bounds (xmin, xmax, ymin, ymax) of the drawing: bodies, ground anchors, disc faces.
@@ -197,8 +222,30 @@ fn panel(o: &mut String, model: &Model, q0: &[f64], q: &[f64], v: &View, w: f64,
     }
 }
 
-/// A mode's caption (two lines): frequency, growth rate, damping ratio; the exaggeration.
-fn caption(k: usize, m: &Mode, a: f64) -> [String; 2] {
+/// A mode's caption (three lines): frequency, growth rate, damping ratio; the shape as
+/// corner displacements in metres, normalised to 1 mm at the largest corner; the exaggeration.
+fn caption(model: &Model, k: usize, m: &Mode, a: f64, corners: &[[f64; 4]]) -> [String; 3] {
+    let big = corners.iter().flatten().copied().fold(0.0, f64::max);
+    let per_mm = if big > 0.0 { 1e-3 / big } else { 1.0 };
+    const NAMES: [&str; 4] = ["bottom-left", "bottom-right", "top-right", "top-left"];
+    let list: Vec<String> = if model.bodies.len() <= 2 {
+        model
+            .bodies
+            .iter()
+            .zip(corners)
+            .flat_map(|(b, c)| {
+                c.iter().zip(NAMES).map(move |(v, n)| {
+                    format!("{} {n} {}", b.name, crate::text::fixed(1e3 * v * per_mm, 3))
+                })
+            })
+            .collect()
+    } else {
+        vec![format!(
+            "{} bodies (largest corner 1 mm)",
+            model.bodies.len()
+        )]
+    };
+    let real = m.frequency_hz == 0.0;
     [
         format!(
             "Mode {}: {} Hz, growth rate {} 1/s, damping ratio {}",
@@ -208,9 +255,17 @@ fn caption(k: usize, m: &Mode, a: f64) -> [String; 2] {
             num(m.damping_ratio, 4)
         ),
         format!(
-            "Displacements exaggerated: a shape entry of 1 (m or rad) is drawn as {} m or {} rad, so the largest point motion is {} % of the widest body",
-            num(a, 3),
-            num(a, 3),
+            "Corner motion amplitudes, mm per 1 mm at the largest corner: {}",
+            list.join(", ")
+        ),
+        format!(
+            "{}; the largest corner motion is drawn as {} mm, {} % of the widest body (a mode's size is arbitrary)",
+            if real {
+                "A real (0 Hz) mode: its static displacement, no cycle"
+            } else {
+                "Eight phases of one cycle"
+            },
+            num(1e3 * a * big, 3),
             num(SHOWN_FRACTION * 100.0, 3)
         ),
     ]
@@ -239,14 +294,17 @@ pub fn svg(model: &Model, an: &Analysis) -> Option<String> {
     for (k, m) in modes.iter().enumerate() {
         let a = amplitude(model, &m.shape);
         let top = MARGIN + k as f64 * row;
-        for (i, line) in caption(k, m, a).iter().enumerate() {
+        let corners = corner_amplitudes(model, &q0, &m.shape);
+        for (i, line) in caption(model, k, m, a, &corners).iter().enumerate() {
             let _ = writeln!(
                 o,
                 "<text x=\"{MARGIN}\" y=\"{:.2}\">{line}</text>",
                 top + 13.0 + 13.0 * i as f64
             );
         }
-        for p in 0..PHASES {
+        // A real mode does not oscillate: one panel, its static displacement.
+        let phases = if m.frequency_hz == 0.0 { 1 } else { PHASES };
+        for p in 0..phases {
             let phi = std::f64::consts::TAU * p as f64 / PHASES as f64;
             let d = displacement(model, &m.shape, phi);
             let q: Vec<f64> = q0.iter().zip(&d).map(|(q, d)| q + a * d).collect();
@@ -258,12 +316,16 @@ pub fn svg(model: &Model, an: &Analysis) -> Option<String> {
                 ymax,
             };
             panel(&mut o, model, &q0, &q, &v, PANEL_W, ph);
+            let label = if phases == 1 {
+                "static displacement".to_string()
+            } else {
+                format!("phase {} deg", 360 * p / PHASES)
+            };
             let _ = writeln!(
                 o,
-                "<text x=\"{:.2}\" y=\"{:.2}\" fill=\"#555\">phase {} deg</text>",
+                "<text x=\"{:.2}\" y=\"{:.2}\" fill=\"#555\">{label}</text>",
                 v.ox + 2.0,
-                top + TITLE_H - 4.0,
-                360 * p / PHASES
+                top + TITLE_H - 4.0
             );
         }
     }

@@ -344,8 +344,14 @@ pub fn time_histories(
                 .draw()
                 .map_err(e2s)?;
             let mut entries = Vec::new();
+            let single = mine.len() == 1;
             for (i, pts) in &mine {
-                let st = style_of(traces[*i].label);
+                let mut st = style_of(traces[*i].label);
+                // A panel's only trace is solid (dashes hide spikes and turn dense
+                // signals to fuzz).
+                if single {
+                    st.dash = None;
+                }
                 let line = st.colour.stroke_width(1);
                 match st.dash {
                     None => chart.draw_series(LineSeries::new(pts.iter().copied(), line)),
@@ -381,61 +387,105 @@ pub fn time_histories(
     })
 }
 
-/// One spectrum panel: caption, frequencies (Hz), amplitudes, dominant frequency (Hz).
-pub type SpectrumPanel = (String, Vec<f64>, Vec<f64>, Option<f64>);
+/// One spectrum panel.
+#[derive(Clone, Debug)]
+pub struct SpectrumPanel {
+    pub caption: String,
+    /// Frequencies, Hz, and amplitudes, N/P0.
+    pub f: Vec<f64>,
+    pub a: Vec<f64>,
+    /// The dominant peak (Hz, amplitude), drawn as a dot on the curve.
+    pub peak: Option<(f64, f64)>,
+}
 
-/// Amplitude spectra, one panel each: (caption, frequencies Hz, amplitudes, dominant Hz).
-/// The x axis spans 0 to `f_max` Hz.
+/// Amplitude spectra, one panel each, the x axis from 0 to `f_max` Hz; `marks` (Hz, whether
+/// the mode grows) drawn as vertical dashed lines (red: growing), each labelled; with `log`
+/// the amplitude is drawn as log10 (6 decades below the panel's peak).
 pub fn spectra(
     path: &Path,
     title: &str,
     series: &[SpectrumPanel],
     f_max: f64,
+    marks: &[(f64, bool)],
+    log: bool,
 ) -> Result<(), PlotError> {
     let h = 60 + 260 * series.len() as u32;
     render(path, (1000, h), |root| {
         let root = root.titled(title, (FAMILY, 22)).map_err(e2s)?;
         let areas = root.split_evenly((series.len().max(1), 1));
-        for (i, ((cap, f, a, dom), area)) in series.iter().zip(areas).enumerate() {
-            let pts: Vec<(f64, f64)> = f
+        for (i, (p, area)) in series.iter().zip(areas).enumerate() {
+            let raw_top = p
+                .f
                 .iter()
-                .zip(a)
+                .zip(&p.a)
                 .filter(|(f, _)| **f <= f_max)
-                .map(|(f, a)| (*f, *a))
+                .map(|(_, a)| *a)
+                .fold(0.0, f64::max);
+            let floor = raw_top * 1e-6;
+            let tr = |a: f64| if log { a.max(floor).max(f64::MIN_POSITIVE).log10() } else { a };
+            let pts: Vec<(f64, f64)> = p
+                .f
+                .iter()
+                .zip(&p.a)
+                .filter(|(f, _)| **f <= f_max)
+                .map(|(f, a)| (*f, tr(*a)))
                 .collect();
-            let top = pts.iter().map(|p| p.1).fold(0.0, f64::max);
-            let top = if top > 0.0 { top * 1.1 } else { 1.0 };
-            let caption = match dom {
-                Some(d) => format!("{cap}: dominant {} Hz", crate::text::fixed(*d, 1)),
-                None => format!("{cap}: no oscillation"),
+            let (lo, top) = if log {
+                let hi = tr(raw_top);
+                (hi - 6.0, hi + 0.3)
+            } else {
+                (0.0, if raw_top > 0.0 { raw_top * 1.1 } else { 1.0 })
+            };
+            let caption = match p.peak {
+                Some((d, _)) => format!("{}: dominant {} Hz", p.caption, crate::text::fixed(d, 1)),
+                None => format!("{}: no oscillation", p.caption),
             };
             let mut chart = ChartBuilder::on(&area)
                 .margin(12)
                 .caption(caption, (FAMILY, 17))
                 .x_label_area_size(42)
                 .y_label_area_size(70)
-                .build_cartesian_2d(keyed(0.0, f_max, false), keyed(0.0, top, false))
+                .build_cartesian_2d(keyed(0.0, f_max, false), keyed(lo, top, false))
                 .map_err(e2s)?;
             chart
                 .configure_mesh()
                 .x_desc("frequency (Hz)")
-                .y_desc("amplitude (N/P0)")
+                .y_desc(if log { "log10 amplitude (N/P0)" } else { "amplitude (N/P0)" })
                 .label_style((FAMILY, 13))
                 .axis_desc_style((FAMILY, 15))
                 .light_line_style(WHITE.mix(0.0))
                 .draw()
                 .map_err(e2s)?;
+            for (k, &(hz, grows)) in marks.iter().enumerate() {
+                if !(hz > 0.0 && hz <= f_max) {
+                    continue;
+                }
+                let c = if grows { RED } else { RGBColor(120, 120, 120) };
+                chart
+                    .draw_series(DashedLineSeries::new(
+                        [(hz, lo), (hz, top)],
+                        5,
+                        4,
+                        c.stroke_width(1),
+                    ))
+                    .map_err(e2s)?;
+                // Labels stagger down the panel so neighbouring modes do not overlap.
+                let y = top - (top - lo) * (0.06 + 0.09 * (k % 4) as f64);
+                chart
+                    .draw_series(std::iter::once(Text::new(
+                        format!("{} Hz", crate::text::fixed(hz, 0)),
+                        (hz, y),
+                        (FAMILY, 12).into_font().color(&c),
+                    )))
+                    .map_err(e2s)?;
+            }
             let c = PALETTE[i % PALETTE.len()];
             chart
                 .draw_series(LineSeries::new(pts, c.stroke_width(1)))
                 .map_err(e2s)?;
-            if let Some(d) = dom {
+            if let Some((d, a)) = p.peak {
                 chart
-                    .draw_series(std::iter::once(Circle::new(
-                        (*d, top / 1.1),
-                        4,
-                        RED.filled(),
-                    )))
+                    .draw_series(std::iter::once(Circle::new((d, tr(a)), 4, RED.filled())))
                     .map_err(e2s)?;
             }
         }
