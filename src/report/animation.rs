@@ -130,6 +130,47 @@ impl Frames {
     }
 }
 
+/// Frames of the dominant mode's animation over one cycle.
+pub const MODE_FRAMES: usize = 48;
+
+/// The dominant mode of `an` (the fastest-growing; the slowest-decaying when stable) for the
+/// animation: its shape about the equilibrium over one cycle ([`MODE_FRAMES`] phases; one
+/// frame, the static displacement, for a real mode), scaled as the mode-shape figure is
+/// (`crate::report::modes::amplitude`). `None` without a mode or a shape.
+pub fn mode_json(model: &Model, an: &crate::analysis::stability::Analysis) -> Option<Value> {
+    let (i, m) = an
+        .modes
+        .iter()
+        .enumerate()
+        .filter(|(_, m)| !m.shape.is_empty())
+        .fold(None, |b: Option<(usize, &crate::analysis::stability::Mode)>, (i, m)| match b {
+            Some((_, bm)) if bm.growth_rate >= m.growth_rate => b,
+            _ => Some((i, m)),
+        })?;
+    let a = crate::report::modes::amplitude(model, &m.shape);
+    let rest = crate::report::modes::equilibrium_poses(model, an);
+    let phases = if m.frequency_hz > 0.0 { MODE_FRAMES } else { 1 };
+    let mut dq = Vec::with_capacity(phases * rest.len());
+    for p in 0..phases {
+        let phi = std::f64::consts::TAU * p as f64 / phases as f64;
+        dq.extend(
+            crate::report::modes::displacement(model, &m.shape, phi)
+                .iter()
+                .map(|d| a * d),
+        );
+    }
+    Some(json!({
+        "index": i,
+        "frequency_hz": m.frequency_hz,
+        "growth_rate": m.growth_rate,
+        "unstable": an.unstable && m.growth_rate > 0.0,
+        "amplitude": a,
+        "rest": round(&rest),
+        "dq": round(&dq),
+        "n": round(&an.contact_forces),
+    }))
+}
+
 /// `x` to five significant digits (shorter JSON, same drawing).
 fn round(xs: &[f64]) -> Vec<f64> {
     xs.iter()

@@ -10,7 +10,8 @@
 //! - [`history`]: the bounded force envelope kept during a run for plotting;
 //! - [`maps`]: heat maps of sweep metrics;
 //! - [`animation`]: the decimated poses of a run; [`html`]: the self-contained report page;
-//! - [`modes`]: the mode-shape figure (eight phases of each mode).
+//! - [`modes`]: the mode-shape figure (eight phases of each mode);
+//! - [`spectrogram`]: short-time spectra of the contact forces.
 
 pub mod animation;
 pub mod axes;
@@ -25,5 +26,6 @@ pub mod loci_plot;
 pub mod maps;
 pub mod modes;
 pub mod plot;
+pub mod spectrogram;
 pub mod stability;
 pub mod text;
