@@ -33,6 +33,9 @@ use std::process::ExitCode;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Also write a PNG beside every SVG figure the command writes (resvg), for e-mail and slides
+    #[arg(long, global = true)]
+    png: bool,
 }
 
 #[derive(Subcommand, Debug)]
@@ -223,6 +226,9 @@ enum Command {
 /// Entry point of the binary: every failure is printed once, on stderr.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
+    if cli.png {
+        crate::output::png::enable();
+    }
     match dispatch(cli.command) {
         Ok(()) => ExitCode::SUCCESS,
         Err(f) => {

@@ -122,6 +122,13 @@ impl RunDir {
     /// The `.json` files move last, so a reader who sees a run's summary sees its other
     /// files too. A directory in the way of any file fails before anything moves.
     pub fn commit(mut self) -> Result<(), OutputError> {
+        // `--png`: PNG copies of the staged SVGs, committed with them (crate::output::png).
+        if super::png::enabled() {
+            super::png::render_dir(&self.staging).map_err(|(path, e)| OutputError::Io {
+                path,
+                source: std::io::Error::other(e),
+            })?;
+        }
         let mut names: Vec<String> = fs::read_dir(&self.staging)
             .map_err(io_at(&self.staging))?
             .filter_map(|e| e.ok())
