@@ -233,3 +233,28 @@ fn a_screenshot_shows_the_pad() {
         "the disc is not drawn: {disc} pixels of its colour"
     );
 }
+
+/// Case 4's page (unstable): the verdict, the spectrogram and the mode's animation are
+/// there, and the animation of the mode (`#mode`) runs without script errors.
+#[test]
+fn the_verdict_spectrogram_and_mode_animation_are_shown() {
+    static PAGE: OnceLock<PathBuf> = OnceLock::new();
+    let page = PAGE.get_or_init(|| write_report("case4"));
+    let out = headless_url(
+        &["--virtual-time-budget=3000".into(), "--dump-dom".into()],
+        page,
+        "#mode",
+    );
+    let dom = String::from_utf8(out.stdout).unwrap();
+    let errors = element_text(&dom, "errors");
+    assert!(errors.trim().is_empty(), "script errors: {errors}");
+    assert!(!dom.contains("data-errors="), "script errors recorded");
+    assert!(
+        dom.contains("Unstable: the pad squeals at 973.3 Hz"),
+        "no verdict text in the DOM"
+    );
+    assert!(dom.contains("id=\"spectrogram\""), "no spectrogram in the DOM");
+    assert!(dom.contains("<option value=\"mode\">mode 2 (973.3 Hz"), "no mode switch");
+    let mode: u64 = element_text(&dom, "mode-frames").parse().unwrap();
+    assert!(mode >= 30, "only {mode} frames of the mode drawn in 3 s");
+}

@@ -125,21 +125,28 @@ fn compare_plot_has_difference_panels_distinct_styles_and_legends_outside() {
     for panel in ["(a) leading edge (C3)", "(b) trailing edge (C4)"] {
         assert!(has_text(&c, |t| t == panel), "{panel}");
         assert!(
-            has_text(&c, |t| t == format!("{panel}: difference engine - ode")),
+            has_text(&c, |t| t.starts_with(&format!("{panel}: difference engine - ode"))),
             "no difference panel under {panel}"
         );
     }
     assert!(has_text(&c, |t| t == "d N3 / P0 (-)") && has_text(&c, |t| t == "d N4 / P0 (-)"));
-    assert!(has_text(&c, |t| t.starts_with("tolerance +-")));
+    // Case 3's difference (a few 1e-5) is far inside the tolerance (5e-3): the panel is
+    // scaled to the data and its caption states the band instead of drawing it flat.
+    assert!(
+        has_text(&c, |t| t.contains("% of the tolerance +-0.005, off this scale")),
+        "the band is neither drawn nor stated"
+    );
+    assert!(!has_text(&c, |t| t.starts_with("tolerance +-")));
     // Three series (ode, engine, difference), each its own colour in every panel.
     assert_eq!(series_colours(&c).len(), 3, "{:?}", series_colours(&c));
-    // Legends sit right of the 1000 px data column, never over the curves.
+    // Legends sit right of the 1000 px data column, never over the curves (a difference
+    // panel holds one trace and no band here: no legend).
     let legend: Vec<f64> = texts(&c)
         .into_iter()
         .filter(|(_, t)| t == "ode" || t == "engine" || t == "engine - ode")
         .map(|(x, _)| x)
         .collect();
-    assert_eq!(legend.len(), 6, "a legend per panel");
+    assert_eq!(legend.len(), 4, "a legend per force panel");
     assert!(
         legend.iter().all(|x| *x > 1000.0),
         "legend inside the data: {legend:?}"
@@ -243,10 +250,16 @@ fn heat_maps_centre_growth_on_zero_and_name_failure_classes() {
         "diverging scale"
     );
     assert!(has_text(&g, |t| t == "0"), "the colour bar is centred on 0");
+    // Points where the pad has no rest position at all are told apart from points without
+    // an equilibrium with friction.
     assert!(
-        has_text(&g, |t| t.starts_with("no friction equilibrium (")),
+        has_text(&g, |t| t.starts_with("no rest position (")
+            || t.starts_with("no equilibrium with friction (")),
         "failure class in the legend"
     );
+    // The stability boundary is drawn and named.
+    assert!(has_text(&g, |t| t == "growth = 0 (stability"), "no growth = 0 contour");
+    assert!(g.contains("stroke=\"#000000\" stroke-width=\"2\""), "no contour segment");
     // The unstable point (a1 = 140, a2 = 160 in this grid) is red, stable points white.
     assert!(
         g.contains("fill=\"#B2182B\"") || g.contains("fill=\"#B3182B\""),
@@ -277,7 +290,21 @@ fn the_report_is_self_contained_bounded_and_deterministic() {
     ] {
         assert!(!page.contains(banned), "report.html references `{banned}`");
     }
+    // The verdict comes first, before any section.
+    let v = page.find("id=\"verdict\"").expect("no verdict block");
+    assert!(v < page.find("<h2>").unwrap(), "the verdict is not first");
+    assert!(page.contains("Stable: every mode decays"), "case 3 is stable");
+    assert!(page.contains("id=\"window\"") && page.contains("id=\"validity\">Validity: no warning"));
+    // Table 1 beside the paper's: case 3's leading edge, mean 0.54 and pp 0.34.
+    assert!(page.contains("<th>paper mean</th>") && page.contains("<td>0.54</td><td>0.34</td>"));
     for part in [
+        "<h2>Parameters</h2>",
+        "id=\"parameters\"",
+        "id=\"impacts\"",
+        "<h2>Spectrograms</h2>",
+        "id=\"spectrogram\"",
+        "log amplitude axis",
+        "id=\"view\"",
         "Statistics (Table 1 style)",
         "Force histories",
         "Spectra",
@@ -335,5 +362,104 @@ fn case_1_report_stays_small() {
     let n = std::fs::metadata(d.join("report.html")).unwrap().len();
     // 0.3 s at 1 us is 300 001 samples; the page keeps a bounded few thousand frames.
     assert!(n < 3_000_000, "report.html of case 1 is {n} bytes");
+    // Case 1 leaves the small-motion range: its pad rotates by tens of degrees and lifts
+    // by centimetres. summary.json says so, and the page's verdict block too.
+    let s: serde_json::Value = serde_json::from_str(&read(&d.join("summary.json"))).unwrap();
+    let kinds: Vec<&str> = s["warnings"]
+        .as_array()
+        .expect("case 1 has warnings")
+        .iter()
+        .map(|w| w["kind"].as_str().unwrap())
+        .collect();
+    assert!(kinds.contains(&"rotation") && kinds.contains(&"displacement"), "{kinds:?}");
+    for w in s["warnings"].as_array().unwrap() {
+        assert!(w["at_s"].as_f64().is_some_and(|t| (0.0..=0.3).contains(&t)));
+        assert!(w["message"].as_str().unwrap().contains("limit"));
+    }
+    let page = read(&d.join("report.html"));
+    assert!(page.contains("<b>Validity: "), "no warning in the verdict");
     let _ = std::fs::remove_dir_all(d);
+}
+
+#[test]
+fn case_4_verdict_names_the_unstable_mode_and_the_transient() {
+    let d = tmp("case4");
+    let o = squeal(&[
+        "report",
+        "scenes/paper/case4.toml",
+        "--out",
+        d.to_str().unwrap(),
+    ]);
+    // No validity warning on case 4's 10 ms: nothing on stderr.
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("warning"));
+    let page = read(&d.join("report.html"));
+    assert!(
+        page.contains("Unstable: the pad squeals at 973.3 Hz"),
+        "no unstable verdict"
+    );
+    assert!(page.contains("mode coupling") || page.contains("coupling"));
+    // 10 ms is 0.087 growth times of the 8.695 1/s mode: the start of the transient.
+    assert!(page.contains("start of the transient"), "the window is not judged");
+    // The spectra and the spectrogram mark the eigenfrequencies.
+    let sp = read(&d.join("spectrum.svg"));
+    assert!(has_text(&sp, |t| t == "973 Hz") && has_text(&sp, |t| t == "1298 Hz"));
+    let sg = read(&d.join("spectrogram.svg"));
+    assert!(sg.contains("973.25 Hz (unstable)"), "no unstable mark");
+    // The mode's animation data: one cycle of the growing mode.
+    let i = page.find("id=\"run-data\">").unwrap() + "id=\"run-data\">".len();
+    let j = i + page[i..].find("</script>").unwrap();
+    let data: serde_json::Value = serde_json::from_str(&page[i..j].replace("<\\/", "</")).unwrap();
+    assert_eq!(data["mode"]["index"].as_u64(), Some(1));
+    assert!(data["mode"]["unstable"].as_bool().unwrap());
+    assert_eq!(
+        data["mode"]["dq"].as_array().unwrap().len(),
+        3 * squeal::report::animation::MODE_FRAMES
+    );
+    let _ = std::fs::remove_dir_all(d);
+}
+
+/// `--png` (issue 23): a PNG beside every SVG the command writes, rendered at twice the
+/// SVG's size, with its text drawn, the same bytes twice.
+#[test]
+fn png_copies_sit_beside_the_svgs() {
+    let d = tmp("png");
+    squeal(&[
+        "run",
+        "scenes/paper/case3.toml",
+        "--plot",
+        "--no-csv",
+        "--png",
+        "--out",
+        d.to_str().unwrap(),
+    ]);
+    for name in ["forces", "spectrum"] {
+        let svg = read(&d.join(format!("{name}.svg")));
+        let bytes = std::fs::read(d.join(format!("{name}.png"))).expect("no PNG");
+        let dec = png::Decoder::new(std::io::Cursor::new(&bytes));
+        let reader = dec.read_info().unwrap();
+        let (w, h) = (reader.info().width, reader.info().height);
+        let width: f64 = svg
+            .split("width=\"")
+            .nth(1)
+            .and_then(|r| r.split('"').next())
+            .and_then(|v| v.parse().ok())
+            .unwrap();
+        assert_eq!(w as f64, 2.0 * width, "{name}: {w} x {h}");
+        assert!(h > 100);
+    }
+    let first = std::fs::read(d.join("forces.png")).unwrap();
+    let d2 = tmp("png2");
+    squeal(&[
+        "run",
+        "scenes/paper/case3.toml",
+        "--plot",
+        "--no-csv",
+        "--png",
+        "--out",
+        d2.to_str().unwrap(),
+    ]);
+    assert!(std::fs::read(d2.join("forces.png")).unwrap() == first, "PNG bytes differ");
+    for x in [d, d2] {
+        let _ = std::fs::remove_dir_all(x);
+    }
 }
