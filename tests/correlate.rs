@@ -90,7 +90,7 @@ fn case4_without_options_picks_its_window_and_matches_the_growing_mode() {
     assert!(c.window.contact_lost_s.is_none());
     assert!((c.window.lead_at_start.unwrap() - DOMINANCE).abs() < 1e-9);
     assert!(c.rel_diff.growth_rate.abs() < 0.05, "{}", c.rel_diff.growth_rate);
-    // Measured: 8.693 1/s against 8.695 (-0.02 %).
+    // Measured: 8.6927 1/s against 8.69497 (-0.026 %).
     assert!(c.rel_diff.growth_rate.abs() < 0.005, "{}", c.rel_diff.growth_rate);
     assert!(c.rel_diff.frequency_hz.abs() < 1e-4, "{}", c.rel_diff.frequency_hz);
     // The decaying partner is fitted too and paired with the other mode of the pair.
