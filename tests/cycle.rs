@@ -323,32 +323,6 @@ fn the_cycle_command_writes_json_and_one_period_of_csv() {
 }
 
 #[test]
-fn no_cycle_exits_3_and_says_why() {
-    // Contact damping of 100 N s/m makes the equilibrium stable: the transient decays.
-    let scene = common::scene_path("damping/case4-contact-damped.toml");
-    let dir = std::env::temp_dir().join(format!("squeal-nocycle-{}", std::process::id()));
-    let o = std::process::Command::new(BIN)
-        .args([
-            "cycle",
-            scene.to_str().unwrap(),
-            "--out",
-            dir.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(3), "{err}");
-    assert!(err.contains("cycle"), "{err}");
-    assert!(!dir.join("cycle.json").exists());
-    let o = std::process::Command::new(BIN)
-        .args(["cycle", scene.to_str().unwrap(), "--from=-1"])
-        .output()
-        .unwrap();
-    assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("--from"));
-}
-
-#[test]
 fn an_early_start_follows_the_transient_on_to_the_same_cycle() {
     // At 0.5 s case4-c30's transient is still growing towards the cycle: the shooting stalls
     // there and restarts further along the trajectory until it converges.
@@ -368,4 +342,189 @@ fn an_early_start_follows_the_transient_on_to_the_same_cycle() {
     );
     assert!(rel < 1e-9, "{rel}");
     assert!(early.floquet.stable && late.floquet.stable);
+}
+
+/// `squeal cycle` on `scene` with `args`: (exit code, cycle.json if written, stderr, stdout).
+fn run_cycle(scene: &std::path::Path, name: &str, args: &[&str]) -> (Option<i32>, Option<serde_json::Value>, String, String) {
+    let dir = std::env::temp_dir().join(format!("squeal-cycle-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let o = std::process::Command::new(BIN)
+        .arg("cycle")
+        .arg(scene)
+        .arg("--out")
+        .arg(&dir)
+        .args(args)
+        .output()
+        .unwrap();
+    let json = std::fs::read_to_string(dir.join("cycle.json"))
+        .ok()
+        .map(|t| serde_json::from_str(&t).unwrap());
+    let _ = std::fs::remove_dir_all(&dir);
+    (
+        o.status.code(),
+        json,
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+    )
+}
+
+#[test]
+fn the_damped_scene_decays_to_the_equilibrium() {
+    // Contact damping of 100 N s/m makes the equilibrium stable (growth -1.378 1/s): the
+    // transient decays, exit 0, and cycle.json says so.
+    let scene = common::scene_path("damping/case4-contact-damped.toml");
+    let (code, json, err, out) = run_cycle(&scene, "decays", &[]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(out.contains("the transient decays to the equilibrium"), "{out}");
+    let json = json.expect("cycle.json");
+    assert_eq!(json["verdict"], "decays");
+    assert!(json["swing"].as_f64().unwrap() < json["decay_swing"].as_f64().unwrap());
+    // Bad transients are refused up front: negative, or more samples than a t_end may ask.
+    for bad in ["--from=-1", "--from=1e10"] {
+        let (code, json, err, _) = run_cycle(&scene, "bad", &[bad]);
+        assert_eq!(code, Some(2), "{bad}: {err}");
+        assert!(err.contains("--from") && json.is_none(), "{bad}: {err}");
+    }
+}
+
+#[test]
+fn the_belt_stick_slip_cycle_matches_its_closed_form() {
+    // The mass on the belt (scenes/benchmarks/belt-stick-slip.toml): k = 1e4 N/m, m = 1 kg,
+    // V = 0.1 m/s, N = 2 P0 = 200 N, mu_s 0.6, mu_k 0.4 (tests/stick_slip.rs derives it).
+    let scene = common::scene_path("benchmarks/belt-stick-slip.toml");
+    let (code, json, err, _) = run_cycle(&scene, "belt", &[]);
+    assert_eq!(code, Some(0), "{err}");
+    let j = json.unwrap();
+    let (k, m, v, n) = (1.0e4, 1.0, 0.1, 200.0);
+    let omega = (k / m as f64).sqrt();
+    let d = (0.6 - 0.4) * n / k;
+    let stick = 2.0 * d / v;
+    let period = stick + (std::f64::consts::PI + 2.0 * (v / omega).atan2(d)) / omega;
+    let t = j["period_s"].as_f64().unwrap();
+    let f = j["stick_fraction"].as_f64().unwrap();
+    eprintln!(
+        "belt: period {t} vs {period} (rel {:.1e}), stick fraction {f} vs {} (rel {:.1e})",
+        (t - period).abs() / period,
+        stick / period,
+        (f - stick / period).abs() / (stick / period)
+    );
+    assert!((t - period).abs() < 1e-6 * period, "period {t} vs {period}");
+    assert_eq!(j["stick_from"], "events");
+    assert!((f - stick / period).abs() < 1e-6 * stick / period, "stick {f}");
+    // Multipliers: the trivial 1, the stick phase's exact 0 (the velocity perturbation is
+    // forgotten at slip -> stick), and the clamp's undamped vertical mode, a pair on the
+    // unit circle: the cycle is neutral, not stable.
+    let mu: Vec<(f64, f64)> = j["floquet_multipliers"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|z| (z[0].as_f64().unwrap(), z[1].as_f64().unwrap()))
+        .collect();
+    assert_eq!(mu.len(), 4);
+    let smallest = mu.iter().map(|z| z.0.hypot(z.1)).fold(f64::INFINITY, f64::min);
+    eprintln!("belt multipliers {mu:?}, tolerance {}", j["floquet_tolerance"]);
+    assert!(smallest < 1e-9, "the nontrivial multiplier {smallest} is not 0");
+    let tol = j["floquet_tolerance"].as_f64().unwrap();
+    let pair: Vec<&(f64, f64)> = mu.iter().filter(|z| z.1 != 0.0).collect();
+    assert_eq!(pair.len(), 2, "{mu:?}");
+    assert!((pair[0].0.hypot(pair[0].1) - 1.0).abs() <= tol, "{mu:?} {tol}");
+    assert!(tol < 1e-3, "{tol}");
+    assert_eq!(j["stability"], "neutral");
+}
+
+#[test]
+fn case4_c30_gives_the_same_stable_cycle_from_every_start() {
+    let scene = squeal::Scene::load(&common::scene_path("cycle/case4-c30.toml")).unwrap();
+    let s = squeal::simulation::scene_settings(&scene);
+    let reference = cycle::find_cycle(&scene.model, &s, cycle::DEFAULT_FROM).unwrap();
+    assert_eq!(reference.floquet.verdict, cycle::Verdict::Stable);
+    for from in [0.01, 0.1, 0.5, 2.0] {
+        let c = cycle::find_cycle(&scene.model, &s, from).unwrap();
+        let rel = (c.orbit.period - reference.orbit.period).abs() / reference.orbit.period;
+        eprintln!(
+            "from {from}: period {} (rel {rel:.1e}), shot at {} s, {}",
+            c.orbit.period,
+            c.from,
+            c.floquet.verdict.as_str()
+        );
+        assert!(rel < 1e-9, "from {from}: {rel}");
+        assert_eq!(c.floquet.verdict, cycle::Verdict::Stable, "from {from}");
+    }
+}
+
+#[test]
+fn case4_c30_at_mu_025_settles_by_default() {
+    // At mu = 0.25 the transient takes about 13 s to settle: the default finds it.
+    let src = std::fs::read_to_string(common::scene_path("cycle/case4-c30.toml")).unwrap();
+    assert!(src.contains("mu = 0.39"));
+    let dir = std::env::temp_dir().join(format!("squeal-cycle-mu025-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("case4-c30-mu025.toml");
+    std::fs::write(&p, src.replace("mu = 0.39", "mu = 0.25")).unwrap();
+    let (code, json, err, out) = run_cycle(&p, "mu025", &[]);
+    let _ = std::fs::remove_dir_all(&dir);
+    assert_eq!(code, Some(0), "{err}");
+    let j = json.unwrap();
+    eprintln!("mu 0.25: {out}");
+    assert_eq!(j["verdict"], "cycle");
+    assert_eq!(j["stability"], "stable");
+    assert!(j["shooting"]["from_s"].as_f64().unwrap() > 5.0, "{}", j["shooting"]);
+}
+
+/// Peak resident memory (VmHWM, kB) of a running child, polled until it exits.
+fn peak_memory_kb(child: &mut std::process::Child) -> (u64, std::process::ExitStatus) {
+    let status = format!("/proc/{}/status", child.id());
+    let mut peak = 0;
+    loop {
+        if let Ok(t) = std::fs::read_to_string(&status) {
+            if let Some(l) = t.lines().find(|l| l.starts_with("VmHWM:")) {
+                let kb: u64 = l.split_whitespace().nth(1).unwrap().parse().unwrap();
+                peak = peak.max(kb);
+            }
+        }
+        if let Some(s) = child.try_wait().unwrap() {
+            return (peak, s);
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+}
+
+#[test]
+fn a_long_period_is_streamed_with_bounded_memory() {
+    // The belt with a 10 000 kg mass (omega = 1 rad/s) at V = 1 mm/s: a period of 11.6 s
+    // (8 s stuck), which at the output step of 1e-5 s would be 1.16e6 rows. cycle.csv is
+    // capped at 1e6 rows and every other buffer is per lap, so the peak memory stays below
+    // 200 MB.
+    let src =
+        std::fs::read_to_string(common::scene_path("benchmarks/belt-stick-slip.toml")).unwrap();
+    let src = src
+        .replace("mass = 1.0                  # kg", "mass = 1.0e4")
+        .replace("speed = 0.1                 # m/s", "speed = 0.001");
+    assert!(src.contains("mass = 1.0e4") && src.contains("speed = 0.001"));
+    let dir = std::env::temp_dir().join(format!("squeal-cycle-long-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("heavy-belt.toml");
+    std::fs::write(&p, src).unwrap();
+    let out = dir.join("out");
+    let mut child = std::process::Command::new(BIN)
+        .arg("cycle")
+        .arg(&p)
+        .arg("--out")
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let (peak, status) = peak_memory_kb(&mut child);
+    assert!(status.success(), "{status:?}");
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("cycle.json")).unwrap()).unwrap();
+    let period = j["period_s"].as_f64().unwrap();
+    let rows = std::fs::read_to_string(out.join("cycle.csv")).unwrap().lines().count() - 1;
+    let _ = std::fs::remove_dir_all(&dir);
+    eprintln!("heavy belt: period {period} s, {rows} rows, peak memory {peak} kB");
+    assert!((period - 11.63).abs() < 0.01, "{period}");
+    assert!((j["csv_dt_s"].as_f64().unwrap() - period / 1e6).abs() < 1e-12 * period);
+    assert!(rows as f64 <= 1e6 + 1.0 && rows as f64 > 0.99e6, "{rows}");
+    assert!(peak > 0 && peak < 200_000, "peak memory {peak} kB");
 }

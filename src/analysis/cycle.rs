@@ -4,10 +4,12 @@
 //! period (contact forces, contact states, stick).
 
 pub mod floquet;
+pub mod hybrid;
 pub mod model_flow;
+pub mod settle;
 pub mod shooting;
 
-pub use floquet::{floquet, Floquet};
+pub use floquet::{floquet, floquet_bounded, Floquet, Verdict};
 pub use model_flow::{ModelFlow, STICK_TOLERANCE};
 pub use shooting::{return_time, shoot, Flow, Orbit, ShootError, ShootOptions};
 
@@ -16,40 +18,53 @@ use crate::model::Model;
 use crate::run::{Observer, RunError};
 use crate::settings::Settings;
 use std::collections::BTreeMap;
+use std::time::Instant;
 
-/// Default transient before the shooting, s: long enough for the damped case-4 scenes of
-/// scenes/cycle/ to settle (their slowest growth is about 3 1/s).
-pub const DEFAULT_FROM: f64 = 2.0;
+/// Default minimum transient, s: none (the transient ends when the envelope settles,
+/// [`settle`]).
+pub const DEFAULT_FROM: f64 = 0.0;
 /// Output samples per period for the period statistics (when not written to a CSV).
 pub const STAT_SAMPLES: usize = 2000;
-/// Below this scaled amplitude (of P0/k) the transient is taken to have decayed to a point.
-pub const MIN_AMPLITUDE: f64 = 1e-4;
 
-/// Restarts of a stalled shooting, each RETRY_PERIODS periods further along the trajectory
-/// (20: case4-c30 from 0.5 s, still far inside its cycle, converges after 14).
+/// Restarts of a stalled shooting, each RETRY_PERIODS periods further along the trajectory.
 pub const RETRIES: usize = 20;
 pub const RETRY_PERIODS: f64 = 100.0;
 
-/// Why no bounded cycle was found.
+/// What `cycle` may spend.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Budget {
+    /// Simulated time of the automatic transient after `from`, s.
+    pub transient_s: f64,
+    /// Wall time of the whole analysis, s.
+    pub wall_s: f64,
+    /// Flows of the shooting (whole runs and monodromy segment runs).
+    pub flows: u64,
+}
+
+impl Default for Budget {
+    /// 300 s of transient (case4-c30 at mu = 0.25 settles after about 13 s), 600 s of wall
+    /// time, 20 000 flows.
+    fn default() -> Self {
+        Budget {
+            transient_s: 300.0,
+            wall_s: 600.0,
+            flows: 20_000,
+        }
+    }
+}
+
+/// Why no cycle was found.
 #[derive(Debug, thiserror::Error)]
 pub enum CycleError {
-    /// The transient or a shooting run failed (e.g. the pad left the disc, or stuck).
-    #[error("no bounded cycle: {0}")]
+    /// A run of the model failed (e.g. the pad left the disc, or stuck under Coulomb friction).
+    #[error("the run failed: {0}")]
     Run(#[from] RunError),
-    /// The transient decayed to the equilibrium: nothing periodic to shoot on.
-    #[error("no cycle: the transient decayed to a point (amplitude {amplitude:.2e} of P0/k over {window_s:.3e} s after t = {from} s)")]
-    Decayed {
-        amplitude: f64,
-        window_s: f64,
-        from: f64,
-    },
-    /// The trajectory did not come back to the section within the window.
-    #[error(
-        "no cycle: the trajectory did not return to its Poincare section within {window_s:.3e} s"
-    )]
-    NoReturn { window_s: f64 },
-    #[error("no bounded cycle: {0}")]
-    Shoot(#[from] ShootError),
+    /// The transient decayed to the equilibrium (from [`find_cycle`], which wants a cycle).
+    #[error("the transient decays to the equilibrium (swing {swing:.2e} of P0 at t = {t} s)")]
+    Decayed { swing: f64, t: f64 },
+    /// The budget ran out (transient, flows or wall time) before a cycle was found.
+    #[error("no cycle found within the budget: {why}; tried: {tried}")]
+    Budget { why: String, tried: String },
     #[error("Floquet multipliers: {0}")]
     Floquet(String),
 }
@@ -72,6 +87,8 @@ pub struct PeriodStats {
     /// counted over the second of two periods, so a separation begun before the section
     /// is timed from its true start).
     pub impacts: Vec<(String, crate::analysis::impacts::ImpactStats)>,
+    /// The stick fractions come from event times (stick-slip friction), not samples.
+    pub stick_exact: bool,
 }
 
 /// Feeds an impact tracker over two periods and restarts its counts at the second.
@@ -152,6 +169,7 @@ impl<'a> PeriodObserver<'a> {
                 .collect(),
             samples: self.n,
             impacts: Vec::new(),
+            stick_exact: false,
         }
     }
 }
@@ -193,6 +211,19 @@ pub struct Cycle {
     /// any periods followed after a stalled Newton.
     pub from: f64,
     pub stats: PeriodStats,
+    /// The user's minimum transient, s.
+    pub min_from: f64,
+    /// Laps compared to decide that the transient settled.
+    pub settle_change: f64,
+    /// The transient's mean lap (the period guess), s.
+    pub lap_s: f64,
+    /// Flows the shooting ran.
+    pub flows: u64,
+    /// |phi(y0, T) - y0| / scale (max norm) by the ODE driver's own run: a check of the
+    /// hybrid flow the shooting used.
+    pub driver_residual: f64,
+    /// For an unstable cycle: where a run from near it goes.
+    pub fate: Option<Fate>,
 }
 
 /// Statistics of one period of `orbit`, sampled [`STAT_SAMPLES`] times.
@@ -213,125 +244,372 @@ pub fn period_stats(flow: &ModelFlow, orbit: &Orbit) -> Result<PeriodStats, RunE
     Ok(stats)
 }
 
-/// Keeps every sample of a run (for the section's return time).
-struct Samples<'a>(&'a ModelFlow, Vec<(f64, Vec<f64>)>);
+/// How a transient ended in the equilibrium.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Decay {
+    /// When every swing was below [`settle::DECAY_SWING`], s.
+    pub t: f64,
+    /// The largest swing of the last laps then (P0, or scale units).
+    pub swing: f64,
+}
 
-impl Observer for Samples<'_> {
+/// Where a run from near an unstable cycle goes.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Fate {
+    /// It decays to the equilibrium.
+    Decays { t: f64 },
+    /// It settles onto a cycle of this lap period and swing (of `observable`).
+    Settles {
+        t: f64,
+        period: f64,
+        swing: f64,
+        observable: String,
+    },
+    /// Neither within the budget, or the run failed: the reason.
+    Unknown(String),
+}
+
+/// The outcome of `cycle`: one verdict.
+#[derive(Clone, Debug)]
+pub enum Outcome {
+    Cycle(Box<Cycle>),
+    Decays(Decay),
+}
+
+/// Run `model` (from its initial state, `settings` as the scene gives them) for at least
+/// `from` s and until the transient settles, then find the periodic orbit there by shooting.
+/// A transient that decays is an error here ([`analyse`] returns it as an outcome).
+pub fn find_cycle(model: &Model, settings: &Settings, from: f64) -> Result<Cycle, CycleError> {
+    match analyse(model, settings, from, &Budget::default())? {
+        Outcome::Cycle(c) => Ok(*c),
+        Outcome::Decays(d) => Err(CycleError::Decayed {
+            swing: d.swing,
+            t: d.t,
+        }),
+    }
+}
+
+/// Outcome of a transient run from `y0` (full) for at least `from` s and at most
+/// `from + transient_s`, sampled every `dt`.
+fn transient(
+    flow: &ModelFlow,
+    settings: &Settings,
+    y0: &[f64],
+    from: f64,
+    transient_s: f64,
+    deadline: Instant,
+) -> Result<settle::Settled, CycleError> {
+    let dt = settings.solver.output_dt;
+    let mut s = settings.clone();
+    s.t_end = from + transient_s;
+    let mut obs = settle::Settle::new(flow, from, dt, deadline);
+    let r = crate::Simulation::new(&flow.model)
+        .settings(s)
+        .run_from(crate::Backend::Ode, y0, &mut obs);
+    match r {
+        Ok(_) => Ok(obs.budget(format!(
+            "the envelope did not settle within the transient budget of {} s (after t = {} s)",
+            crate::text::num(transient_s, 6),
+            crate::text::num(from, 6)
+        ))),
+        Err(RunError::Output(e)) if e.to_string() == settle::STOP => {
+            Ok(obs.outcome.expect("a stopped transient has decided"))
+        }
+        Err(e) => Err(e.into()),
+    }
+}
+
+/// The laps of a settled transient, described.
+fn describe_laps(observable: &str, laps: &[settle::Lap]) -> String {
+    match laps.last() {
+        Some(l) => format!(
+            "{observable} swinging {} over laps of {} s",
+            crate::text::num(l.swing(), 4),
+            crate::text::num(l.duration, 6)
+        ),
+        None => format!("no lap of any observable ({observable})"),
+    }
+}
+
+/// Samples of a run in reduced coordinates, with the scaled field's norm (for the section).
+struct Section<'a> {
+    flow: &'a ModelFlow,
+    h: hybrid::Hybrid<'a>,
+    samples: Vec<(f64, Vec<f64>, f64)>,
+}
+
+impl Observer for Section<'_> {
     fn sample(&mut self, t: f64, state: &[f64], _: &[f64]) -> std::io::Result<()> {
-        self.1.push((t, self.0.reduce(state)));
+        let mut full = state.to_vec();
+        let mode = self.h.initial_mode(&mut full);
+        let mut dy = vec![0.0; full.len()];
+        self.h.rhs(&full, &mode, &mut dy);
+        let s = self.flow.scale_red();
+        let f = self.flow.reduce(&dy);
+        let stuck = mode.phases.contains(&crate::mechanics::stick::Phase::Stick);
+        let norm = if stuck {
+            -1.0
+        } else {
+            f.iter().zip(s).map(|(a, b)| (a / b).powi(2)).sum::<f64>().sqrt()
+        };
+        self.samples.push((t, self.flow.reduce(state), norm));
         Ok(())
     }
 }
 
-/// The frequency (Hz) of the least stable oscillating mode of the linearisation, as the
-/// scale of the period search; `None` when the analysis fails.
-pub fn linear_frequency(model: &Model) -> Option<f64> {
-    let a = super::stability::analyse(model, model.friction).ok()?;
-    a.modes
+/// The section's reference state and the return time nearest `t_guess`: the sample of the
+/// first lap where the scaled field is largest (no body stuck), and the trajectory's
+/// crossings of the hyperplane there normal to the field.
+fn section(flow: &ModelFlow, y: &[f64], t_guess: f64) -> Result<(Vec<f64>, f64), CycleError> {
+    let n = STAT_SAMPLES;
+    let dt = t_guess / n as f64;
+    let mut obs = Section {
+        flow,
+        h: hybrid::Hybrid::new(flow, None),
+        samples: Vec::with_capacity(3 * n),
+    };
+    flow.observe(&flow.reduce(y), 2.6 * t_guess, dt, &mut obs)?;
+    let samples = obs.samples;
+    let (i, best) = samples
         .iter()
-        .filter(|m| m.frequency_hz > 0.0)
-        .max_by(|x, y| x.growth_rate.total_cmp(&y.growth_rate))
-        .map(|m| m.frequency_hz)
+        .enumerate()
+        .take(n)
+        .max_by(|a, b| a.1 .2.total_cmp(&b.1 .2))
+        .map(|(i, x)| (i, x.2))
+        .unwrap_or((0, -1.0));
+    let no_section = |why: &str| CycleError::Budget {
+        why: format!("no Poincare section: {why}"),
+        tried: format!("a lap of {} s", crate::text::num(t_guess, 6)),
+    };
+    if !(best > 0.0) {
+        return Err(no_section("the trajectory is stuck or at rest over a whole lap"));
+    }
+    let (t_ref, y_ref) = (samples[i].0, samples[i].1.clone());
+    let s = flow.scale_red();
+    let mut h = hybrid::Hybrid::new(flow, None);
+    let _ = &mut h;
+    let mut full = flow.full(&y_ref);
+    let mode = h.initial_mode(&mut full);
+    let mut dy = vec![0.0; full.len()];
+    h.rhs(&full, &mode, &mut dy);
+    let f = flow.reduce(&dy);
+    let side = |z: &[f64]| -> f64 {
+        z.iter()
+            .zip(&y_ref)
+            .zip(f.iter().zip(s))
+            .map(|((a, b), (f, s))| (a - b) * f / (s * s))
+            .sum()
+    };
+    // Upward crossings after the reference, the one whose time is nearest the lap's.
+    let mut best_t: Option<f64> = None;
+    let mut prev: Option<(f64, f64)> = None;
+    for (t, z, _) in &samples[i + 1..] {
+        let d = side(z);
+        if let Some((tp, dp)) = prev {
+            if dp < 0.0 && d >= 0.0 {
+                let tc = tp + (t - tp) * (-dp) / (d - dp) - t_ref;
+                if best_t.is_none_or(|b| (tc - t_guess).abs() < (b - t_guess).abs()) {
+                    best_t = Some(tc);
+                }
+            }
+        }
+        prev = Some((*t, d));
+    }
+    let t0 = best_t.ok_or_else(|| no_section("the trajectory did not return to it"))?;
+    Ok((y_ref, t0))
 }
 
-/// Run `model` (from its initial state, `settings` as the scene gives them) to `from`, then
-/// find the periodic orbit through the state reached there by shooting.
-pub fn find_cycle(model: &Model, settings: &Settings, from: f64) -> Result<Cycle, CycleError> {
+/// The one outcome of `model` from its initial state: the transient (at least `from` s, then
+/// until it settles or decays), then shooting from where it settled, Floquet multipliers
+/// with saltation matrices, and for an unstable cycle where a run from near it goes.
+pub fn analyse(
+    model: &Model,
+    settings: &Settings,
+    from: f64,
+    budget: &Budget,
+) -> Result<Outcome, CycleError> {
+    let started = Instant::now();
+    let deadline = started + std::time::Duration::from_secs_f64(budget.wall_s);
     let sim = crate::Simulation::new(model);
     let y_init = sim.initial_state()?;
-    let f_lin = linear_frequency(model).unwrap_or(1000.0);
-    let flow = ModelFlow::new(
+    let probe = ModelFlow::new(
         model.clone(),
         model_flow::shooting_settings(model, settings),
         &y_init,
-        2.0 * std::f64::consts::PI * f_lin,
+        1.0,
     );
-    // The transient at the scene's own settings.
-    let y_from = if from > 0.0 {
-        let mut s = settings.clone();
-        s.t_end = from;
-        s.solver.output_dt = from;
-        let mut last = Samples(&flow, Vec::new());
-        crate::Simulation::new(model).settings(s).run_from(
-            crate::Backend::Ode,
-            &y_init,
-            &mut last,
-        )?;
-        last.1
-            .pop()
-            .map(|x| x.1)
-            .unwrap_or_else(|| flow.reduce(&y_init))
-    } else {
-        flow.reduce(&y_init)
-    };
-    cycle_from(flow, &y_from, f_lin, from)
-}
+    let (t_settle, y_settle, laps, observable) =
+        match transient(&probe, settings, &y_init, from, budget.transient_s, deadline)? {
+            settle::Settled::Decayed { t, swing, .. } => {
+                return Ok(Outcome::Decays(Decay { t, swing }))
+            }
+            settle::Settled::Budget {
+                why,
+                observable,
+                laps,
+                ..
+            } => {
+                return Err(CycleError::Budget {
+                    tried: describe_laps(&observable, &laps),
+                    why,
+                })
+            }
+            settle::Settled::Cycle {
+                t,
+                state,
+                laps,
+                observable,
+                ..
+            } => (t, state, laps, observable),
+        };
+    let lap = laps.iter().map(|l| l.duration).sum::<f64>() / laps.len() as f64;
 
-/// The cycle through the section at the reduced state `y_ref` of `flow`, the period searched
-/// over four periods of `f_guess` (Hz); `from` is only named in messages.
-pub fn cycle_from(
-    mut flow: ModelFlow,
-    y_ref: &[f64],
-    f_guess: f64,
-    from: f64,
-) -> Result<Cycle, CycleError> {
-    let window = 4.0 / f_guess;
-    let mut samples = Samples(&flow, Vec::new());
-    flow.observe(y_ref, window, 1.0 / (f_guess * 400.0), &mut samples)?;
-    let samples = samples.1;
-    let s = flow.scale();
-    let amplitude = (0..flow.dim())
-        .map(|i| {
-            let (lo, hi) = samples
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |a, x| {
-                    (a.0.min(x.1[i]), a.1.max(x.1[i]))
-                });
-            (hi - lo) / s[i]
-        })
-        .fold(0.0, f64::max);
-    if amplitude < MIN_AMPLITUDE {
-        return Err(CycleError::Decayed {
-            amplitude,
-            window_s: window,
-            from,
-        });
-    }
-    let f_ref = flow
-        .field(y_ref)
-        .map_err(|e| CycleError::Shoot(ShootError::Flow(e)))?;
-    let fz: Vec<f64> = f_ref.iter().zip(&s).map(|(f, s)| f / (s * s)).collect();
-    let t0 = return_time(&samples, y_ref, &fz).ok_or(CycleError::NoReturn { window_s: window })?;
-    // Newton from a state still far from the cycle can stall short of the tolerance (or
-    // slide onto the unstable equilibrium, also a fixed point of the flow): then
-    // the trajectory is followed RETRY_PERIODS more periods (nearer an attracting cycle)
-    // and the shooting restarted there, at most RETRIES times.
-    let mut y_ref = y_ref.to_vec();
+    let mut flow = ModelFlow::new(
+        model.clone(),
+        model_flow::shooting_settings(model, settings),
+        &y_settle,
+        std::f64::consts::TAU / lap,
+    )
+    .with_saltation(Some(deadline));
+    let tried = |flow: &ModelFlow, extra: f64| {
+        format!(
+            "{}; shooting from t = {} s, {} flows",
+            describe_laps(&observable, &laps),
+            crate::text::num(t_settle + extra, 6),
+            flow.flows.get()
+        )
+    };
+    let (mut y_ref, t0) = section(&flow, &y_settle, lap)?;
+
+    // Newton from a state still off the cycle can stall short of the tolerance: then the
+    // trajectory is followed RETRY_PERIODS more periods and the shooting restarted.
     let mut extra = 0.0;
     let mut attempt = 0;
     let orbit = loop {
+        let over = |flow: &ModelFlow| {
+            flow.flows.get() > budget.flows || Instant::now() > deadline
+        };
         match shoot(&mut flow, &y_ref, t0, &ShootOptions::default()) {
             Ok(o) => break o,
-            Err(ShootError::NoConvergence { .. } | ShootError::Point { .. })
-                if attempt < RETRIES =>
+            Err(e @ (ShootError::NoConvergence { .. } | ShootError::Point { .. } | ShootError::Singular))
+                if attempt < RETRIES && !over(&flow) =>
             {
-                let dt = RETRY_PERIODS * t0;
-                y_ref = flow
-                    .flow(&y_ref, dt)
-                    .map_err(|e| CycleError::Shoot(ShootError::Flow(e)))?;
+                let _ = e;
+                let dt = (RETRY_PERIODS * t0 / lap).round().max(1.0) * lap;
+                y_ref = flow.flow(&y_ref, dt).map_err(|e| CycleError::Budget {
+                    why: format!("a run between the shooting's attempts failed: {e}"),
+                    tried: tried(&flow, extra),
+                })?;
                 extra += dt;
                 attempt += 1;
             }
-            Err(e) => return Err(e.into()),
+            Err(e) => {
+                let why = if over(&flow) {
+                    format!("the budget ({} flows, {} s of wall time) ran out; last: {e}", budget.flows, budget.wall_s)
+                } else {
+                    format!("the shooting failed: {e}")
+                };
+                return Err(CycleError::Budget {
+                    why,
+                    tried: tried(&flow, extra),
+                });
+            }
         }
     };
-    let fl = floquet(&orbit.monodromy).map_err(CycleError::Floquet)?;
-    let stats = period_stats(&flow, &orbit)?;
-    Ok(Cycle {
-        from: from + extra,
+    let floor = hybrid::Hybrid::new(&flow, None).fd_error(&flow.full(&orbit.y0));
+    let fl = floquet_bounded(&orbit.monodromy, floor).map_err(CycleError::Floquet)?;
+    let stats = cycle_stats(&flow, &orbit)?;
+    // The ODE driver's own run over the period (the shooting used the hybrid flow).
+    let back = flow.flow(&orbit.y0, orbit.period).map_err(|e| CycleError::Budget {
+        why: format!("the driver's run over the period failed: {e}"),
+        tried: tried(&flow, extra),
+    })?;
+    let driver_residual = back
+        .iter()
+        .zip(&orbit.y0)
+        .zip(flow.scale_red())
+        .map(|((a, b), s)| ((a - b) / s).abs())
+        .fold(0.0, f64::max);
+    let fate = if fl.verdict == Verdict::Unstable {
+        Some(fate(&flow, settings, &orbit, budget, deadline))
+    } else {
+        None
+    };
+    Ok(Outcome::Cycle(Box::new(Cycle {
+        from: t_settle + extra,
         start: flow.full(&orbit.y0),
+        settle_change: laps.len() as f64,
+        min_from: from,
+        lap_s: lap,
+        flows: flow.flows.get(),
+        driver_residual,
         orbit,
         floquet: fl,
         stats,
-    })
+        fate,
+    })))
+}
+
+/// Statistics of the orbit's period; for stick-slip friction the stick fractions from the
+/// hybrid flow's event times (exact to the event location, not to the sampling).
+fn cycle_stats(flow: &ModelFlow, orbit: &Orbit) -> Result<PeriodStats, CycleError> {
+    let mut stats = period_stats(flow, orbit)?;
+    if flow.model.friction.stick_slip().is_some() {
+        let h = hybrid::Hybrid::new(flow, flow.deadline());
+        let mut full = flow.full(&orbit.y0);
+        let mode = h.initial_mode(&mut full);
+        let tr = h
+            .propagate(&full, &mode, orbit.period, true)
+            .map_err(|e| CycleError::Budget {
+                why: format!("the hybrid run over the period failed: {e}"),
+                tried: "the stick fractions".into(),
+            })?;
+        stats.stick_fraction = tr.any_stuck_s / orbit.period;
+        for (j, c) in flow.model.contacts.iter().enumerate() {
+            if c.law == crate::model::Law::Paper {
+                stats.stick[j].1 = tr.stuck_s[c.body] / orbit.period;
+            }
+        }
+        stats.stick_exact = true;
+    }
+    Ok(stats)
+}
+
+/// Where a run from near the unstable `orbit` goes: its start pushed by 1e-3 of the scale
+/// along the monodromy's dominant direction, then the automatic transient.
+fn fate(
+    flow: &ModelFlow,
+    settings: &Settings,
+    orbit: &Orbit,
+    budget: &Budget,
+    deadline: Instant,
+) -> Fate {
+    let n = orbit.y0.len();
+    let s = flow.scale_red();
+    // Dominant direction by power iteration on the scaled monodromy.
+    let mut v = vec![1.0; n];
+    for _ in 0..50 {
+        let w: Vec<f64> = (0..n)
+            .map(|i| (0..n).map(|j| orbit.monodromy[(i, j)] * s[j] * v[j]).sum::<f64>() / s[i])
+            .collect();
+        let norm = w.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if !(norm > 0.0) {
+            break;
+        }
+        v = w.iter().map(|x| x / norm).collect();
+    }
+    let y: Vec<f64> = (0..n).map(|i| orbit.y0[i] + 1e-3 * s[i] * v[i]).collect();
+    match transient(flow, settings, &flow.full(&y), 0.0, budget.transient_s, deadline) {
+        Ok(settle::Settled::Decayed { t, .. }) => Fate::Decays { t },
+        Ok(settle::Settled::Cycle {
+            t, laps, observable, ..
+        }) => Fate::Settles {
+            t,
+            period: laps.iter().map(|l| l.duration).sum::<f64>() / laps.len() as f64,
+            swing: laps.last().map_or(0.0, settle::Lap::swing),
+            observable,
+        },
+        Ok(settle::Settled::Budget { why, .. }) => Fate::Unknown(why),
+        Err(e) => Fate::Unknown(e.to_string()),
+    }
 }

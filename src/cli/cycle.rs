@@ -4,7 +4,7 @@
 use super::{default_out, Failure, OutDir};
 use crate::analysis::cycle::{self, model_flow, ModelFlow};
 use crate::output::{write_atomic, CsvWriter};
-use crate::report::cycle::{figure, CycleReport, PeriodSamples};
+use crate::report::cycle::{figure, CycleReport, DecayReport, PeriodSamples};
 use crate::run::Observer;
 use crate::scene::Scene;
 use std::path::{Path, PathBuf};
@@ -16,6 +16,27 @@ impl Observer for Before<'_> {
     fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> std::io::Result<()> {
         if t < self.0 {
             self.1.sample(t, state, forces)
+        } else {
+            Ok(())
+        }
+    }
+}
+
+/// Most rows of cycle.csv: a longer period is written at a coarser step (period / this),
+/// said in cycle.json (`csv_dt_s`), so the file stays below about 150 MB.
+pub const MAX_CSV_ROWS: f64 = 1e6;
+/// Most points per curve of cycle.svg (the samples are thinned evenly beyond it).
+pub const MAX_PLOT_POINTS: usize = 20_000;
+
+/// Keeps every k-th sample for the figure.
+struct Thin<'a>(u64, u64, &'a mut PeriodSamples);
+
+impl Observer for Thin<'_> {
+    fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> std::io::Result<()> {
+        let keep = self.1 % self.0 == 0;
+        self.1 += 1;
+        if keep {
+            self.2.sample(t, state, forces)
         } else {
             Ok(())
         }
@@ -36,15 +57,46 @@ pub(super) fn cycle(
             format!("{from} s: the transient must be a finite time >= 0"),
         ));
     }
+    let dt = scene.solver.output_dt;
+    if from / dt > crate::scene::MAX_SAMPLES {
+        return Err(Failure::argument(
+            "--from",
+            format!(
+                "{from} s over the output step {dt:e} s is {:.3e} samples of transient; at most {:e} (as for t_end)",
+                from / dt,
+                crate::scene::MAX_SAMPLES
+            ),
+        ));
+    }
     crate::simulation::check_scene(&scene, &[crate::Backend::Ode])?;
     let settings = crate::simulation::scene_settings(&scene);
     let t0 = std::time::Instant::now();
-    let c = cycle::find_cycle(&scene.model, &settings, from).map_err(|e| Failure::NoCycle {
+    let no_cycle = |e: cycle::CycleError| Failure::NoCycle {
         path: path.to_path_buf(),
         reason: e.to_string(),
-    })?;
+    };
+    let outcome = cycle::analyse(&scene.model, &settings, from, &cycle::Budget::default())
+        .map_err(no_cycle)?;
     let wall = t0.elapsed().as_secs_f64();
     let dir = OutDir::create(&out.unwrap_or_else(|| default_out(path, "-cycle")))?;
+    let c = match outcome {
+        cycle::Outcome::Decays(d) => {
+            let report = DecayReport::new(&scene, &d);
+            write_atomic(&dir.file("cycle.json"), report.to_json().as_bytes())
+                .map_err(Failure::write(&dir.dest("cycle.json")))?;
+            let shown_dir = dir.path().to_path_buf();
+            dir.commit()?;
+            println!(
+                "{}: the transient decays to the equilibrium (every swing below {} of P0 at t = {} s), found in {wall:.2} s",
+                scene.name,
+                crate::text::num(cycle::settle::DECAY_SWING, 2),
+                crate::text::num(d.t, 6)
+            );
+            println!("wrote {}", shown_dir.display());
+            return Ok(());
+        }
+        cycle::Outcome::Cycle(c) => c,
+    };
     let model = &scene.model;
     let flow = ModelFlow::new(
         model.clone(),
@@ -53,23 +105,25 @@ pub(super) fn cycle(
         2.0 * std::f64::consts::PI / c.orbit.period,
     );
     let period = c.orbit.period;
+    let csv_dt = dt.max(period / MAX_CSV_ROWS);
     let shown = dir.dest("cycle.csv");
     let mut csv =
         CsvWriter::create(&dir.file("cycle.csv"), &shown, model).map_err(Failure::write(&shown))?;
     let mut samples = PeriodSamples::default();
     {
-        let mut both = (&mut csv, &mut samples);
+        let every = if plot {
+            ((period / csv_dt) as u64 / MAX_PLOT_POINTS as u64).max(1)
+        } else {
+            u64::MAX
+        };
+        let mut thin = Thin(every, 0, &mut samples);
+        let mut both = (&mut csv, &mut thin);
         let mut obs = Before(period, &mut both);
-        flow.observe(
-            &flow.reduce(&c.start),
-            period,
-            scene.solver.output_dt,
-            &mut obs,
-        )
-        .map_err(Failure::run(path))?;
+        flow.observe(&flow.reduce(&c.start), period, csv_dt, &mut obs)
+            .map_err(Failure::run(path))?;
     }
     csv.commit().map_err(Failure::write(&shown))?;
-    let report = CycleReport::new(&scene, &c);
+    let report = CycleReport::new(&scene, &c, csv_dt);
     write_atomic(&dir.file("cycle.json"), report.to_json().as_bytes())
         .map_err(Failure::write(&dir.dest("cycle.json")))?;
     if plot {
@@ -85,18 +139,18 @@ pub(super) fn cycle(
     let shown_dir = dir.path().to_path_buf();
     dir.commit()?;
     println!(
-        "{}: limit cycle after {} s: period {} s ({} Hz), {} (largest non-trivial Floquet multiplier {}), found in {wall:.2} s",
+        "{}: cycle found after {} s: period {} s ({} Hz), {} (largest non-trivial Floquet multiplier {} +- {}), found in {wall:.2} s",
         scene.name,
         crate::text::num(c.from, 6),
         crate::text::num(period, 8),
         crate::text::num(1.0 / period, 8),
-        match (c.floquet.stable, c.floquet.neutral) {
-            (_, true) => "neutral",
-            (true, _) => "stable",
-            _ => "unstable",
-        },
+        c.floquet.verdict.as_str(),
         crate::text::num(c.floquet.max_nontrivial, 6),
+        crate::text::num(c.floquet.tolerance, 2),
     );
+    if let Some(f) = &c.fate {
+        println!("  a run from near it {}", crate::report::cycle::describe_fate(f));
+    }
     for (name, s) in &c.stats.contacts {
         println!(
             "  {name}: mean {} pp {} min {} max {} in contact {}",
@@ -109,8 +163,16 @@ pub(super) fn cycle(
     }
     println!(
         "  stick fraction {}",
-        crate::text::num(c.stats.stick_fraction, 4)
+        crate::text::num(c.stats.stick_fraction, 7)
     );
+    if csv_dt > dt {
+        println!(
+            "  cycle.csv at {} s per row (the period over {} rows), not the scene's {} s",
+            crate::text::num(csv_dt, 6),
+            MAX_CSV_ROWS,
+            crate::text::num(dt, 6)
+        );
+    }
     if plot {
         println!("plot: {}", svg.display());
     }

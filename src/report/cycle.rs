@@ -2,7 +2,7 @@
 //! cycle.svg: the phase portrait of each free coordinate and the contact forces over one
 //! period.
 
-use crate::analysis::cycle::{Cycle, STICK_TOLERANCE};
+use crate::analysis::cycle::{Cycle, Decay, Fate, STICK_TOLERANCE};
 use crate::analysis::{ContactStats, StateFractions};
 use crate::report::plot::{e2s, keyed, range, render, PlotError, FAMILY, PALETTE};
 use crate::scene::Scene;
@@ -26,6 +26,87 @@ pub struct Shooting {
     pub rtol: f64,
     /// |trivial multiplier - 1|: the accuracy of the monodromy.
     pub trivial_multiplier_error: f64,
+    /// How the monodromy was computed.
+    pub monodromy: &'static str,
+    /// Flows the shooting ran (whole runs and monodromy segments).
+    pub flows: u64,
+    /// |phi(y0, T) - y0| / scale by the ODE driver's own run (the shooting used the hybrid
+    /// flow of the monodromy): a cross-check of the two integrations.
+    pub driver_residual: f64,
+}
+
+/// How the automatic transient ended.
+#[derive(Clone, Debug, Serialize)]
+pub struct Transient {
+    /// The user's minimum transient (--from), s.
+    pub min_s: f64,
+    /// The transient's mean lap (the period guess from the trajectory's own returns), s.
+    pub lap_s: f64,
+    /// Consecutive laps whose extremes agreed within `tolerance` of the swing.
+    pub laps_compared: f64,
+    pub tolerance: f64,
+}
+
+/// Where a run from near an unstable cycle goes.
+#[derive(Clone, Debug, Serialize)]
+pub struct FateReport {
+    /// "decays", "settles" or "unknown".
+    pub outcome: &'static str,
+    pub description: String,
+}
+
+/// The words for a [`Fate`] ("decays to the equilibrium by t = ... s", ...).
+pub fn describe_fate(f: &Fate) -> String {
+    match f {
+        Fate::Decays { t } => format!("decays to the equilibrium (by t = {} s)", num(*t, 6)),
+        Fate::Settles {
+            t,
+            period,
+            swing,
+            observable,
+        } => format!(
+            "settles by t = {} s onto a cycle of lap {} s ({observable} swinging {})",
+            num(*t, 6),
+            num(*period, 8),
+            num(*swing, 4)
+        ),
+        Fate::Unknown(why) => format!("goes nowhere this analysis could follow: {why}"),
+    }
+}
+
+/// cycle.json when the transient decays.
+#[derive(Clone, Debug, Serialize)]
+pub struct DecayReport {
+    pub scene: String,
+    pub scene_file: String,
+    /// "decays": the transient decays to the equilibrium.
+    pub verdict: &'static str,
+    pub message: String,
+    /// When every swing was below `decay_swing`, s.
+    pub t_s: f64,
+    /// The largest swing then (contact forces in P0, coordinates in units of P0/k).
+    pub swing: f64,
+    pub decay_swing: f64,
+}
+
+impl DecayReport {
+    pub fn new(scene: &Scene, d: &Decay) -> DecayReport {
+        DecayReport {
+            scene: scene.name.clone(),
+            scene_file: scene.path.display().to_string(),
+            verdict: "decays",
+            message: "the transient decays to the equilibrium".into(),
+            t_s: d.t,
+            swing: d.swing,
+            decay_swing: crate::analysis::cycle::settle::DECAY_SWING,
+        }
+    }
+
+    pub fn to_json(&self) -> String {
+        let mut s = serde_json::to_string_pretty(self).expect("decay report serialises");
+        s.push('\n');
+        s
+    }
 }
 
 /// cycle.json.
@@ -33,6 +114,14 @@ pub struct Shooting {
 pub struct CycleReport {
     pub scene: String,
     pub scene_file: String,
+    /// "cycle": a cycle was found (`stability` says which kind).
+    pub verdict: &'static str,
+    /// "stable", "unstable", "neutral" or "unresolved" (docs/nonlinear.md).
+    pub stability: &'static str,
+    /// Error bound of the multipliers' moduli.
+    pub floquet_tolerance: f64,
+    /// For an unstable cycle: where a run from near it goes.
+    pub fate: Option<FateReport>,
     pub period_s: f64,
     pub frequency_hz: f64,
     /// Eigenvalues of the monodromy, `[re, im]`, by decreasing modulus.
@@ -49,6 +138,9 @@ pub struct CycleReport {
     pub contact_states: BTreeMap<String, StateFractions>,
     /// Fraction of the period in which any contact sticks (|slip speed| <= stick_tolerance).
     pub stick_fraction: f64,
+    /// "events": the stick phases' own event times (stick-slip friction); "samples": the
+    /// fraction of STAT_SAMPLES samples within the tolerance.
+    pub stick_from: &'static str,
     pub stick: BTreeMap<String, f64>,
     /// m/s: STICK_TOLERANCE times the disc speed.
     pub stick_tolerance_m_s: f64,
@@ -61,17 +153,31 @@ pub struct CycleReport {
     /// The start state on the section: column names as in cycle.csv, and values.
     pub start_columns: Vec<String>,
     pub start_state: Vec<f64>,
+    /// Step of cycle.csv's rows, s: the scene's output_dt, or period / 1e6 when coarser.
+    pub csv_dt_s: f64,
+    pub transient: Transient,
     pub shooting: Shooting,
 }
 
 impl CycleReport {
     /// The report of `c`, found after a transient of `from` s.
-    pub fn new(scene: &Scene, c: &Cycle) -> CycleReport {
+    pub fn new(scene: &Scene, c: &Cycle, csv_dt: f64) -> CycleReport {
         let m = &scene.model;
         let cols = m.columns();
         CycleReport {
             scene: scene.name.clone(),
             scene_file: scene.path.display().to_string(),
+            verdict: "cycle",
+            stability: c.floquet.verdict.as_str(),
+            floquet_tolerance: c.floquet.tolerance,
+            fate: c.fate.as_ref().map(|f| FateReport {
+                outcome: match f {
+                    Fate::Decays { .. } => "decays",
+                    Fate::Settles { .. } => "settles",
+                    Fate::Unknown(_) => "unknown",
+                },
+                description: describe_fate(f),
+            }),
             period_s: c.orbit.period,
             frequency_hz: 1.0 / c.orbit.period,
             floquet_multipliers: c.floquet.multipliers.iter().map(|z| [z.re, z.im]).collect(),
@@ -81,6 +187,7 @@ impl CycleReport {
             contacts: c.stats.contacts.iter().cloned().collect(),
             contact_states: c.stats.states.clone(),
             stick_fraction: c.stats.stick_fraction,
+            stick_from: if c.stats.stick_exact { "events" } else { "samples" },
             stick: c.stats.stick.iter().cloned().collect(),
             stick_tolerance_m_s: STICK_TOLERANCE * m.disc_speed.abs(),
             coordinate_pp: c.stats.coordinate_pp.iter().cloned().collect(),
@@ -88,15 +195,26 @@ impl CycleReport {
             impacts: c.stats.impacts.iter().cloned().collect(),
             start_columns: cols[1..=m.state_len()].to_vec(),
             start_state: c.start.clone(),
+            csv_dt_s: csv_dt,
+            transient: Transient {
+                min_s: c.min_from,
+                lap_s: c.lap_s,
+                laps_compared: c.settle_change,
+                tolerance: crate::analysis::cycle::settle::SETTLE_TOL,
+            },
             shooting: Shooting {
                 from_s: c.from,
-                section: "the hyperplane through the state reached at t = from_s, normal to \
-                          the (scaled) vector field there",
+                section: "the hyperplane normal to the (scaled) vector field through the state \
+                          of the lap after from_s where that field is largest, no body stuck",
                 residual: c.orbit.residual,
                 iterations: c.orbit.iterations,
                 method: "dop853",
                 rtol: crate::analysis::cycle::model_flow::SHOOT_RTOL,
                 trivial_multiplier_error: c.floquet.trivial_error,
+                monodromy: "segment sensitivities (central differences of the frozen-mode \
+                            flow) times the saltation matrix of each event",
+                flows: c.flows,
+                driver_residual: c.driver_residual,
             },
         }
     }

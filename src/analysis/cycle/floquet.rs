@@ -22,6 +22,39 @@ pub struct Floquet {
     /// (NEUTRAL_FACTOR x the trivial multiplier's error, at least 1e-6): an orbit of a
     /// conservative-like system, neither attracting nor repelling at this accuracy.
     pub neutral: bool,
+    /// The one verdict of the orbit at the accuracy `tolerance` ([`Verdict`]).
+    pub verdict: Verdict,
+    /// The error bound of the moduli: NEUTRAL_FACTOR x the trivial multiplier's error, at
+    /// least 1e-6 (the central differences' own accuracy).
+    pub tolerance: f64,
+}
+
+/// What the multipliers say, at their error bound `tol`: exactly one of these.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Verdict {
+    /// Every nontrivial modulus below 1 - tol: perturbations die out.
+    Stable,
+    /// Some nontrivial modulus above 1 + tol: perturbations grow.
+    Unstable,
+    /// None above 1 + tol, and those within tol of the unit circle are complex pairs
+    /// (undamped modes riding on the orbit, e.g. the belt's vertical contact mode).
+    Neutral,
+    /// None above 1 + tol, and a real multiplier within tol of +1 or -1 besides the trivial
+    /// one: the accuracy cannot tell attracting from repelling (near a fold, a flip, or a
+    /// Hopf point of the equilibrium).
+    Unresolved,
+}
+
+impl Verdict {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Verdict::Stable => "stable",
+            Verdict::Unstable => "unstable",
+            Verdict::Neutral => "neutral",
+            Verdict::Unresolved => "unresolved",
+        }
+    }
 }
 
 /// See [`Floquet::neutral`].
@@ -29,6 +62,12 @@ pub const NEUTRAL_FACTOR: f64 = 10.0;
 
 /// The Floquet multipliers of the monodromy `m`; the error says why the eigenvalues failed.
 pub fn floquet(m: &DMatrix<f64>) -> Result<Floquet, String> {
+    floquet_bounded(m, 0.0)
+}
+
+/// [`floquet`] with a known error bound `floor` of the monodromy's (scaled) entries, which
+/// the moduli's tolerance is at least 10 x of.
+pub fn floquet_bounded(m: &DMatrix<f64>, floor: f64) -> Result<Floquet, String> {
     let mut mu = eigenvalues_general(m).map_err(|e| e.to_string())?;
     mu.sort_by(|a, b| b.norm().total_cmp(&a.norm()).then(b.re.total_cmp(&a.re)));
     let one = Complex::new(1.0, 0.0);
@@ -40,8 +79,21 @@ pub fn floquet(m: &DMatrix<f64>) -> Result<Floquet, String> {
         .map(|i| mu[i].norm())
         .fold(0.0, f64::max);
     let trivial_error = (mu[trivial] - one).norm();
-    let neutral = (max_nontrivial - 1.0).abs() <= (NEUTRAL_FACTOR * trivial_error).max(1e-6);
+    let tolerance = (NEUTRAL_FACTOR * trivial_error.max(floor)).max(1e-6);
+    let neutral = (max_nontrivial - 1.0).abs() <= tolerance;
+    let others = || (0..mu.len()).filter(|&i| i != trivial).map(|i| mu[i]);
+    let verdict = if max_nontrivial > 1.0 + tolerance {
+        Verdict::Unstable
+    } else if others().any(|z| (z.norm() - 1.0).abs() <= tolerance && z.im.abs() <= tolerance) {
+        Verdict::Unresolved
+    } else if max_nontrivial >= 1.0 - tolerance {
+        Verdict::Neutral
+    } else {
+        Verdict::Stable
+    };
     Ok(Floquet {
+        verdict,
+        tolerance,
         neutral,
         trivial_error,
         trivial,

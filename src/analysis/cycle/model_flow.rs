@@ -31,6 +31,13 @@ pub struct ModelFlow {
     /// The full state the locked components are taken from.
     base: Vec<f64>,
     scale: Vec<f64>,
+    /// Monodromies from the hybrid flow's segments and saltation matrices
+    /// ([`super::hybrid`]) instead of central differences of whole runs.
+    saltation: bool,
+    /// Runs of the hybrid flow fail past this instant.
+    deadline: Option<std::time::Instant>,
+    /// Flows run so far (whole runs and segment runs of the monodromies).
+    pub flows: std::cell::Cell<u64>,
 }
 
 /// Keeps the last sample of a run.
@@ -94,7 +101,49 @@ impl ModelFlow {
             coords,
             base: base.to_vec(),
             scale,
+            saltation: false,
+            deadline: None,
+            flows: std::cell::Cell::new(0),
         }
+    }
+
+    /// The same flow with monodromies by saltation matrices ([`super::hybrid`]), its hybrid
+    /// runs failing past `deadline`.
+    pub fn with_saltation(mut self, deadline: Option<std::time::Instant>) -> ModelFlow {
+        self.saltation = self.model.bodies.len() <= super::hybrid::MAX_HYBRID_BODIES;
+        self.deadline = deadline;
+        self
+    }
+
+    /// The integration settings of the flow.
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+
+    /// The deadline of the hybrid runs, if any.
+    pub fn deadline(&self) -> Option<std::time::Instant> {
+        self.deadline
+    }
+
+    /// Reduced dimension (free coordinates and their velocities).
+    pub fn dim_red(&self) -> usize {
+        2 * self.coords.len()
+    }
+
+    /// The scale of each reduced component.
+    pub fn scale_red(&self) -> &[f64] {
+        &self.scale
+    }
+
+    /// The full state with `full`'s locked components and the reduced state `y`.
+    pub fn full_from(&self, full: &[f64], y: &[f64]) -> Vec<f64> {
+        let n = self.coords.len();
+        let mut f = full.to_vec();
+        for (i, &(b, k)) in self.coords.iter().enumerate() {
+            f[BODY_DOF * b + k] = y[i];
+            f[BODY_DOF * b + 3 + k] = y[n + i];
+        }
+        f
     }
 
     /// The reduced state of a full state.
@@ -157,7 +206,17 @@ impl Flow for ModelFlow {
     }
 
     fn field(&mut self, y: &[f64]) -> Result<Vec<f64>, String> {
-        let full = self.full(y);
+        let mut full = self.full(y);
+        if self.model.friction.stick_slip().is_some()
+            && self.model.bodies.len() <= super::hybrid::MAX_HYBRID_BODIES
+        {
+            // The field in the phase the driver would start in from this state.
+            let h = super::hybrid::Hybrid::new(self, None);
+            let mode = h.initial_mode(&mut full);
+            let mut dy = vec![0.0; full.len()];
+            h.rhs(&full, &mode, &mut dy);
+            return Ok(self.reduce(&dy));
+        }
         let sys = System::new(&self.model);
         let mut gaps = vec![None; self.model.contacts.len()];
         sys.contact_gaps(&full, &mut gaps);
@@ -168,10 +227,34 @@ impl Flow for ModelFlow {
     }
 
     fn flow(&mut self, y0: &[f64], t: f64) -> Result<Vec<f64>, String> {
+        self.flows.set(self.flows.get() + 1);
+        if self.deadline.is_some_and(|d| std::time::Instant::now() > d) {
+            return Err("the wall-time budget ran out".into());
+        }
         let mut last = Last(Vec::new());
         self.observe(y0, t, t, &mut last)
             .map_err(|e| e.to_string())?;
         Ok(self.reduce(&last.0))
+    }
+
+    fn flow_with_jacobian(
+        &mut self,
+        y0: &[f64],
+        t: f64,
+    ) -> Option<Result<(Vec<f64>, nalgebra::DMatrix<f64>), String>> {
+        if !self.saltation {
+            return None;
+        }
+        let h = super::hybrid::Hybrid::new(self, self.deadline);
+        let r = h.monodromy(y0, t).map(|(tr, m)| {
+            let segments = tr.events.len() as u64 + 1;
+            (self.reduce(&tr.end), m, segments)
+        });
+        Some(r.map(|(end, m, segments)| {
+            self.flows
+                .set(self.flows.get() + 1 + segments * 2 * self.dim_red() as u64);
+            (end, m)
+        }))
     }
 
     fn scale(&self) -> Vec<f64> {
