@@ -129,14 +129,15 @@ fn the_page_loads_without_script_errors_and_the_animation_advances() {
     assert!(frame >= 29, "the frame counter stands at {frame}");
 }
 
-/// A screenshot of `page` (with `fragment`), 1100 x 800, as RGB(A) pixels and channels.
+/// A screenshot of `page` (with `fragment`), 1100 x 1300, as RGB(A) pixels and channels.
 fn screenshot(page: &Path, fragment: &str) -> (Vec<u8>, usize) {
     let dir = tempdir("shot");
     let shot = dir.join("report.png");
     headless_url(
         &[
             "--virtual-time-budget=1000".into(),
-            "--window-size=1100,800".into(),
+            // The verdict comes first: 1300 px hold it and the animation below it.
+            "--window-size=1100,1300".into(),
             format!("--screenshot={}", shot.display()),
         ],
         page,

@@ -628,7 +628,7 @@ fn stability_plot_draws_every_mode_shape() {
     // One filled outline per mode and phase (one body), a line per spring and contact.
     assert_eq!(svg.matches("fill-opacity").count(), 3 * 8);
     assert_eq!(svg.matches("<polyline").count(), 3 * 8 * 4);
-    assert_eq!(svg.matches("Displacements exaggerated").count(), 3);
+    assert_eq!(svg.matches("the largest corner motion is drawn as").count(), 3);
     for (k, m) in an.modes.iter().enumerate() {
         let f = squeal::text::num(m.frequency_hz, 6);
         assert!(svg.contains(&format!("Mode {}: {f} Hz", k + 1)), "mode {k}");

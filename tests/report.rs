@@ -293,7 +293,7 @@ fn the_report_is_self_contained_bounded_and_deterministic() {
     // The verdict comes first, before any section.
     let v = page.find("id=\"verdict\"").expect("no verdict block");
     assert!(v < page.find("<h2>").unwrap(), "the verdict is not first");
-    assert!(page.contains("Stable: every mode decays"), "case 3 is stable");
+    assert!(page.contains("Stable: no mode grows"), "case 3 is (neutrally) stable");
     assert!(page.contains("id=\"window\"") && page.contains("id=\"validity\">Validity: no warning"));
     // Table 1 beside the paper's: case 3's leading edge, mean 0.54 and pp 0.34.
     assert!(page.contains("<th>paper mean</th>") && page.contains("<td>0.54</td><td>0.34</td>"));

@@ -291,7 +291,7 @@ fn dominant_index(an: &Analysis) -> Result<usize, CorrelateError> {
         .ok_or(CorrelateError::NoModes)
 }
 
-/// The dominant mode of `an` (see [`dominant_index`]).
+/// The dominant mode of `an`: the largest growth rate, the lowest frequency among equals.
 pub fn dominant(an: &Analysis) -> Result<Cea, CorrelateError> {
     let m = &an.modes[dominant_index(an)?];
     Ok(Cea {

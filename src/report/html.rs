@@ -103,6 +103,7 @@ pub fn page(c: &Content) -> String {
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>squeal report: {title}</title>\n<style>{STYLE}</style>\n<script>{ERROR_HOOK}</script>\n</head>\n<body>\n<h1>{title}</h1>\n<pre id=\"errors\"></pre>\n"
     );
     verdict(&mut o, c);
+    animation(&mut o, c);
     let _ = writeln!(
         o,
         "<p>Scene file <code>{}</code>, {} backend, squeal {}; {} s of simulated time, output every {} s ({} samples, {} steps).</p>",
@@ -151,7 +152,6 @@ pub fn page(c: &Content) -> String {
         svg_element(c.spectrum_log_svg)
     );
     eigenvalues(&mut o, &c.stability);
-    animation(&mut o, c);
     match c.mode_shapes_svg {
         Some(svg) => {
             let _ = writeln!(
@@ -207,6 +207,16 @@ fn verdict(o: &mut String, c: &Content) {
                     an.mechanism.map_or("mechanism not classified", mechanism)
                 ),
                 true,
+            ),
+            (false, Some((i, m))) if m.growth_rate.abs() <= an.growth_threshold => (
+                format!(
+                    "Stable: no mode grows. The largest real part, {} 1/s (mode {}, {} Hz), is within the threshold {} 1/s of zero: the modes neither grow nor decay (no damping).",
+                    num(m.growth_rate, 3),
+                    i + 1,
+                    fixed(m.frequency_hz, 1),
+                    num(an.growth_threshold, 2)
+                ),
+                false,
             ),
             (false, Some((i, m))) => (
                 format!(
@@ -414,13 +424,14 @@ fn animation(o: &mut String, c: &Content) {
     };
     let _ = writeln!(
         o,
-        "<h2>The pad on the disc</h2>\n<p>Displacements from the start state are {scale}; \
-springs in blue, contact springs green while in contact and red (dashed) once contact is lost (N/P0 at or below {}); the contact forces are listed top left. \
-{frames} frames, every {} output sample(s) of the run; <code>#frame=N</code> after the file name opens the page paused at frame N.{note}</p>\n\
+        "<h2>The pad on the disc</h2>\n\
 <canvas id=\"pad-canvas\" width=\"960\" height=\"420\"></canvas>\n\
 <div>show <select id=\"view\"><option value=\"run\">the run</option>{option}</select> <button id=\"play\">pause</button> <input id=\"time-slider\" type=\"range\" min=\"0\" max=\"0\" value=\"0\" style=\"width:50%\"> \
 speed <select id=\"speed\"><option value=\"1\">1 frame/tick</option><option value=\"4\">4</option><option value=\"16\">16</option><option value=\"64\">64</option></select> \
-frame <span id=\"frame\">0</span>, drawn <span id=\"frames-drawn\">0</span>, mode frames drawn <span id=\"mode-frames\">0</span></div>",
+frame <span id=\"frame\">0</span>, drawn <span id=\"frames-drawn\">0</span>, mode frames drawn <span id=\"mode-frames\">0</span></div>\n\
+<p>Displacements from the start state are {scale}; \
+springs in blue, contact springs green while in contact and red (dashed) once contact is lost (N/P0 at or below {}); the contact forces are listed top left. \
+{frames} frames, every {} output sample(s) of the run; <code>#frame=N</code> after the file name opens the page paused at frame N.{note}</p>",
         num(f["threshold"].as_f64().unwrap_or(0.0), 3),
         f["stride"],
     );

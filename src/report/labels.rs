@@ -121,7 +121,10 @@ mod tests {
     fn labels_carry_units_and_file_names_are_safe() {
         assert_eq!(label_of("friction.mu"), "mu (-)");
         assert_eq!(label_of("trailing.pp"), "trailing N/P0 peak to peak (-)");
-        assert_eq!(label_of("contact.k[0]"), "contact.k[0]");
+        // Keys carry their unit (issue 23: heat-map axes named `contact.c` had none).
+        assert_eq!(label_of("contact.k[0]"), "contact.k[0] (N/m)");
+        assert_eq!(label_of("contact.c"), "contact.c (N s/m)");
+        assert_eq!(label_of("some.unknown_key"), "some.unknown_key");
         assert_eq!(file_safe("contact.k[0]"), "contact.k_0_");
         assert_eq!(short_key("support.a1_deg"), "a1_deg");
         assert_eq!(panel_letter(1), "b");
