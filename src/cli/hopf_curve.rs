@@ -2,7 +2,7 @@
 //! point (or undamped coupling onset) in KEY2 followed as KEY steps over its grid; writes
 //! hopf_curve.csv, hopf_curve.json and hopf_curve.svg.
 
-use super::{default_out, read_scene, Failure, OutDir};
+use super::{start, Failure};
 use crate::analysis::bifurcation::hopf_curve::{self, Curve, CurveProblem};
 use crate::analysis::bifurcation::scene_value;
 use crate::analysis::sweep::parse_values;
@@ -62,6 +62,7 @@ pub(super) fn hopf_curve(
     param: &str,
     free: &str,
     out: Option<PathBuf>,
+    set: &[String],
 ) -> Result<(), Failure> {
     let arg = || format!("--param `{param}`");
     let (key, range) = param
@@ -82,13 +83,17 @@ pub(super) fn hopf_curve(
     if values.is_empty() {
         return Err(Failure::argument(key, format!("`{range}`: an empty range")));
     }
-    let src = read_scene(path)?;
-    let base = Scene::parse(&src, path)?;
+    // Read, --set and lock first (the one start of every command).
+    let super::Started {
+        scene: base,
+        src,
+        overrides,
+        dir,
+    } = start(path, set, out, "-hopf-curve")?;
     let free_start = scene_value(&src, free).unwrap_or(0.0);
     // An unknown key or a bad value fails here, naming the key (exit 2).
     Scene::parse_with(&src, path, &[(key.to_string(), values[0])])?;
     Scene::parse_with(&src, path, &[(free.to_string(), free_start)])?;
-    let dir = OutDir::create(&out.unwrap_or_else(|| default_out(path, "-hopf-curve")))?;
     let problem = CurveProblem {
         src,
         path: path.to_path_buf(),
@@ -118,6 +123,7 @@ pub(super) fn hopf_curve(
     };
     let mut json = serde_json::to_string_pretty(&report).expect("hopf curve serialises");
     json.push('\n');
+    let json = overrides.finish(json);
     write_atomic(&dir.file("hopf_curve.csv"), csv(key, free, &c).as_bytes())
         .map_err(Failure::write(&dir.dest("hopf_curve.csv")))?;
     write_atomic(&dir.file("hopf_curve.json"), json.as_bytes())

@@ -255,6 +255,9 @@ enum Command {
         /// Output directory [default: out/<scene file stem>-hopf-curve].
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Set a numeric scene key: KEY=VALUE (repeatable), as `run --set`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
     },
 }
 
@@ -384,7 +387,13 @@ fn dispatch(cmd: Command) -> Result<(), Failure> {
             jobs,
             set,
         } => bifurcation::bifurcation(&scene, &param, out, jobs.map(usize::from), &set),
-        Command::HopfCurve { scene, param, free, out } => hopf_curve::hopf_curve(&scene, &param, &free, out),
+        Command::HopfCurve {
+            scene,
+            param,
+            free,
+            out,
+            set,
+        } => hopf_curve::hopf_curve(&scene, &param, &free, out, &set),
     }
 }
 

@@ -1,10 +1,10 @@
-//! A Jacobian accurate enough to locate onsets while the mechanics offers only the f64
-//! right-hand side: central differences of [`System::derivative`] at steps h, 2h and 4h,
+//! The Jacobian onsets are located on: exact ([`refined`], the mechanics' dual-number
+//! Jacobian through the element laws), and the difference Jacobian it is checked against
+//! ([`richardson`]): central differences of [`System::derivative`] at steps h, 2h and 4h,
 //! Richardson-extrapolated to (4 J_h - J_2h) / 3 and (4 J_2h - J_4h) / 3, whose difference
-//! bounds the first's error. The steps are 1e-2 of the contact length scale P0/k (1 um in
-//! the paper's set; the stability analysis' own steps, 1 nm, leave a rounding error of about
-//! 1e-9 of the Jacobian, which moves a Hopf point by ~5e-6 in mu). An exact Jacobian (a
-//! linearisation whose two matrices agree) is kept as it is.
+//! bounds the first's error. Its steps are 1e-2 of the contact length scale P0/k (1 um in
+//! the paper's set); the stability analysis' former steps, 1 nm, left a rounding error of
+//! about 1e-9 of the Jacobian, which moved a Hopf point by ~5e-6 in mu.
 
 use crate::analysis::cycle::model_flow::length_scale;
 use crate::analysis::stability::Linearisation;
@@ -43,16 +43,48 @@ fn central(sys: &System, lin: &Linearisation, engaged: &[bool], steps: &[f64]) -
     a
 }
 
-/// `lin` with `matrix` and `matrix_2h` replaced by the two Richardson estimates (see the
-/// module doc), unless its Jacobian is already exact.
+/// `lin` with `matrix` the exact reduced Jacobian (`System::jacobian`, dual numbers through
+/// the element laws) and `matrix_2h` that plus its entrywise error estimate
+/// (`System::jacobian_error`: zero for the built-in laws, a Richardson estimate for a custom
+/// law without partials), so that `|matrix - matrix_2h|` bounds the Jacobian's error as the
+/// onset bounds expect. The Richardson differences above ([`richardson`]) stay as the check.
 pub fn refined(model: &Model, friction: Friction, mut lin: Linearisation) -> Linearisation {
-    if lin.matrix == lin.matrix_2h {
-        return lin;
-    }
     let sys = System::with_friction(model, friction);
+    let engaged = engaged_at(&sys, model, &lin.state);
+    let full = sys.jacobian(&lin.state, &engaged);
+    let err = sys.jacobian_error(&lin.state, &engaged);
+    let n = lin.coords.len();
+    let index = |j: usize| {
+        let (b, k) = lin.coords[j % n];
+        BODY_DOF * b + k + if j >= n { 3 } else { 0 }
+    };
+    let mut a = DMatrix::zeros(2 * n, 2 * n);
+    let mut e = DMatrix::zeros(2 * n, 2 * n);
+    for i in 0..n {
+        a[(i, n + i)] = 1.0;
+        let r = index(n + i);
+        for j in 0..2 * n {
+            a[(n + i, j)] = full[(r, index(j))];
+            e[(n + i, j)] = err[(r, index(j))];
+        }
+    }
+    lin.matrix_2h = &a + e;
+    lin.matrix = a;
+    lin
+}
+
+/// Hard switches frozen on the side the state is on (as the statics decide them).
+fn engaged_at(sys: &System, model: &Model, state: &[f64]) -> Vec<bool> {
     let mut gaps = vec![None; model.contacts.len()];
-    sys.contact_gaps(&lin.state, &mut gaps);
-    let engaged: Vec<bool> = gaps.iter().map(|g| g.is_none_or(|g| g < 0.0)).collect();
+    sys.contact_gaps(state, &mut gaps);
+    gaps.iter().map(|g| g.is_none_or(|g| g < 0.0)).collect()
+}
+
+/// `lin` with `matrix` and `matrix_2h` replaced by the two Richardson estimates (see the
+/// module doc): the difference Jacobian the exact one is checked against.
+pub fn richardson(model: &Model, friction: Friction, mut lin: Linearisation) -> Linearisation {
+    let sys = System::with_friction(model, friction);
+    let engaged = engaged_at(&sys, model, &lin.state);
     let l = 1e-2 * length_scale(model);
     let n = lin.coords.len();
     let base: Vec<f64> = (0..2 * n)
@@ -86,4 +118,31 @@ pub fn refined(model: &Model, friction: Friction, mut lin: Linearisation) -> Lin
     lin.matrix = keep(r1);
     lin.matrix_2h = keep(r2);
     lin
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The exact reduced Jacobian of case4-c30 (damped, at its Hopf region) lies within the
+    /// Richardson Jacobian's own error estimate of it, entry by entry (plus rounding).
+    #[test]
+    fn the_exact_jacobian_is_within_the_richardson_estimate() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cycle/case4-c30.toml");
+        let scene = crate::Scene::load(&path).expect("bundled scene");
+        let model = &scene.model;
+        let lin = crate::analysis::stability::linearise(model, model.friction).expect("equilibrium");
+        let exact = refined(model, model.friction, lin.clone());
+        let rich = richardson(model, model.friction, lin);
+        assert_eq!(exact.matrix, exact.matrix_2h, "built-in laws: no error estimate");
+        let err = (&rich.matrix - &rich.matrix_2h).abs();
+        let big = exact.matrix.amax();
+        let mut worst: f64 = 0.0;
+        for (i, (x, r)) in exact.matrix.iter().zip(rich.matrix.iter()).enumerate() {
+            let d = (x - r).abs();
+            assert!(d <= 4.0 * err[i] + 1e-9 * big, "entry {i}: exact {x}, Richardson {r} +- {}", err[i]);
+            worst = worst.max(d / big);
+        }
+        assert!(worst < 1e-7, "largest difference {worst:e} of the largest entry");
+    }
 }
