@@ -345,7 +345,11 @@ fn an_early_start_follows_the_transient_on_to_the_same_cycle() {
 }
 
 /// `squeal cycle` on `scene` with `args`: (exit code, cycle.json if written, stderr, stdout).
-fn run_cycle(scene: &std::path::Path, name: &str, args: &[&str]) -> (Option<i32>, Option<serde_json::Value>, String, String) {
+fn run_cycle(
+    scene: &std::path::Path,
+    name: &str,
+    args: &[&str],
+) -> (Option<i32>, Option<serde_json::Value>, String, String) {
     let dir = std::env::temp_dir().join(format!("squeal-cycle-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let o = std::process::Command::new(BIN)
@@ -375,7 +379,10 @@ fn the_damped_scene_decays_to_the_equilibrium() {
     let scene = common::scene_path("damping/case4-contact-damped.toml");
     let (code, json, err, out) = run_cycle(&scene, "decays", &[]);
     assert_eq!(code, Some(0), "{err}");
-    assert!(out.contains("the transient decays to the equilibrium"), "{out}");
+    assert!(
+        out.contains("the transient decays to the equilibrium"),
+        "{out}"
+    );
     let json = json.expect("cycle.json");
     assert_eq!(json["verdict"], "decays");
     assert!(json["swing"].as_f64().unwrap() < json["decay_swing"].as_f64().unwrap());
@@ -410,7 +417,10 @@ fn the_belt_stick_slip_cycle_matches_its_closed_form() {
     );
     assert!((t - period).abs() < 1e-6 * period, "period {t} vs {period}");
     assert_eq!(j["stick_from"], "events");
-    assert!((f - stick / period).abs() < 1e-6 * stick / period, "stick {f}");
+    assert!(
+        (f - stick / period).abs() < 1e-6 * stick / period,
+        "stick {f}"
+    );
     // Multipliers: the trivial 1, the stick phase's exact 0 (the velocity perturbation is
     // forgotten at slip -> stick), and the clamp's undamped vertical mode, a pair on the
     // unit circle: the cycle is neutral, not stable.
@@ -421,13 +431,25 @@ fn the_belt_stick_slip_cycle_matches_its_closed_form() {
         .map(|z| (z[0].as_f64().unwrap(), z[1].as_f64().unwrap()))
         .collect();
     assert_eq!(mu.len(), 4);
-    let smallest = mu.iter().map(|z| z.0.hypot(z.1)).fold(f64::INFINITY, f64::min);
-    eprintln!("belt multipliers {mu:?}, tolerance {}", j["floquet_tolerance"]);
-    assert!(smallest < 1e-9, "the nontrivial multiplier {smallest} is not 0");
+    let smallest = mu
+        .iter()
+        .map(|z| z.0.hypot(z.1))
+        .fold(f64::INFINITY, f64::min);
+    eprintln!(
+        "belt multipliers {mu:?}, tolerance {}",
+        j["floquet_tolerance"]
+    );
+    assert!(
+        smallest < 1e-9,
+        "the nontrivial multiplier {smallest} is not 0"
+    );
     let tol = j["floquet_tolerance"].as_f64().unwrap();
     let pair: Vec<&(f64, f64)> = mu.iter().filter(|z| z.1 != 0.0).collect();
     assert_eq!(pair.len(), 2, "{mu:?}");
-    assert!((pair[0].0.hypot(pair[0].1) - 1.0).abs() <= tol, "{mu:?} {tol}");
+    assert!(
+        (pair[0].0.hypot(pair[0].1) - 1.0).abs() <= tol,
+        "{mu:?} {tol}"
+    );
     assert!(tol < 1e-3, "{tol}");
     assert_eq!(j["stability"], "neutral");
 }
@@ -471,7 +493,11 @@ fn case4_c30_at_mu_025_settles_by_default() {
     eprintln!("mu 0.25: {out}");
     assert_eq!(j["verdict"], "cycle");
     assert_eq!(j["stability"], "stable");
-    assert!(j["shooting"]["from_s"].as_f64().unwrap() > 5.0, "{}", j["shooting"]);
+    assert!(
+        j["shooting"]["from_s"].as_f64().unwrap() > 5.0,
+        "{}",
+        j["shooting"]
+    );
 }
 
 /// Peak resident memory (VmHWM, kB) of a running child, polled until it exits.
@@ -523,7 +549,11 @@ fn a_long_period_is_streamed_with_bounded_memory() {
     let j: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("cycle.json")).unwrap()).unwrap();
     let period = j["period_s"].as_f64().unwrap();
-    let rows = std::fs::read_to_string(out.join("cycle.csv")).unwrap().lines().count() - 1;
+    let rows = std::fs::read_to_string(out.join("cycle.csv"))
+        .unwrap()
+        .lines()
+        .count()
+        - 1;
     let _ = std::fs::remove_dir_all(&dir);
     eprintln!("heavy belt: period {period} s, {rows} rows, peak memory {peak} kB");
     assert!((period - 11.63).abs() < 0.01, "{period}");

@@ -303,9 +303,10 @@ fn transient(
     let mut s = settings.clone();
     s.t_end = from + transient_s;
     let mut obs = settle::Settle::new(flow, from, dt, deadline);
-    let r = crate::Simulation::new(&flow.model)
-        .settings(s)
-        .run_from(crate::Backend::Ode, y0, &mut obs);
+    let r =
+        crate::Simulation::new(&flow.model)
+            .settings(s)
+            .run_from(crate::Backend::Ode, y0, &mut obs);
     match r {
         Ok(_) => Ok(obs.budget(format!(
             "the envelope did not settle within the transient budget of {} s (after t = {} s)",
@@ -350,7 +351,11 @@ impl Observer for Section<'_> {
         let norm = if stuck {
             -1.0
         } else {
-            f.iter().zip(s).map(|(a, b)| (a / b).powi(2)).sum::<f64>().sqrt()
+            f.iter()
+                .zip(s)
+                .map(|(a, b)| (a / b).powi(2))
+                .sum::<f64>()
+                .sqrt()
         };
         self.samples.push((t, self.flow.reduce(state), norm));
         Ok(())
@@ -382,7 +387,9 @@ fn section(flow: &ModelFlow, y: &[f64], t_guess: f64) -> Result<(Vec<f64>, f64),
         tried: format!("a lap of {} s", crate::text::num(t_guess, 6)),
     };
     if !(best > 0.0) {
-        return Err(no_section("the trajectory is stuck or at rest over a whole lap"));
+        return Err(no_section(
+            "the trajectory is stuck or at rest over a whole lap",
+        ));
     }
     let (t_ref, y_ref) = (samples[i].0, samples[i].1.clone());
     let s = flow.scale_red();
@@ -438,30 +445,36 @@ pub fn analyse(
         &y_init,
         1.0,
     );
-    let (t_settle, y_settle, laps, observable) =
-        match transient(&probe, settings, &y_init, from, budget.transient_s, deadline)? {
-            settle::Settled::Decayed { t, swing, .. } => {
-                return Ok(Outcome::Decays(Decay { t, swing }))
-            }
-            settle::Settled::Budget {
+    let (t_settle, y_settle, laps, observable) = match transient(
+        &probe,
+        settings,
+        &y_init,
+        from,
+        budget.transient_s,
+        deadline,
+    )? {
+        settle::Settled::Decayed { t, swing, .. } => {
+            return Ok(Outcome::Decays(Decay { t, swing }))
+        }
+        settle::Settled::Budget {
+            why,
+            observable,
+            laps,
+            ..
+        } => {
+            return Err(CycleError::Budget {
+                tried: describe_laps(&observable, &laps),
                 why,
-                observable,
-                laps,
-                ..
-            } => {
-                return Err(CycleError::Budget {
-                    tried: describe_laps(&observable, &laps),
-                    why,
-                })
-            }
-            settle::Settled::Cycle {
-                t,
-                state,
-                laps,
-                observable,
-                ..
-            } => (t, state, laps, observable),
-        };
+            })
+        }
+        settle::Settled::Cycle {
+            t,
+            state,
+            laps,
+            observable,
+            ..
+        } => (t, state, laps, observable),
+    };
     let lap = laps.iter().map(|l| l.duration).sum::<f64>() / laps.len() as f64;
 
     let mut flow = ModelFlow::new(
@@ -486,14 +499,14 @@ pub fn analyse(
     let mut extra = 0.0;
     let mut attempt = 0;
     let orbit = loop {
-        let over = |flow: &ModelFlow| {
-            flow.flows.get() > budget.flows || Instant::now() > deadline
-        };
+        let over = |flow: &ModelFlow| flow.flows.get() > budget.flows || Instant::now() > deadline;
         match shoot(&mut flow, &y_ref, t0, &ShootOptions::default()) {
             Ok(o) => break o,
-            Err(e @ (ShootError::NoConvergence { .. } | ShootError::Point { .. } | ShootError::Singular))
-                if attempt < RETRIES && !over(&flow) =>
-            {
+            Err(
+                e @ (ShootError::NoConvergence { .. }
+                | ShootError::Point { .. }
+                | ShootError::Singular),
+            ) if attempt < RETRIES && !over(&flow) => {
                 let _ = e;
                 let dt = (RETRY_PERIODS * t0 / lap).round().max(1.0) * lap;
                 y_ref = flow.flow(&y_ref, dt).map_err(|e| CycleError::Budget {
@@ -505,7 +518,10 @@ pub fn analyse(
             }
             Err(e) => {
                 let why = if over(&flow) {
-                    format!("the budget ({} flows, {} s of wall time) ran out; last: {e}", budget.flows, budget.wall_s)
+                    format!(
+                        "the budget ({} flows, {} s of wall time) ran out; last: {e}",
+                        budget.flows, budget.wall_s
+                    )
                 } else {
                     format!("the shooting failed: {e}")
                 };
@@ -520,10 +536,12 @@ pub fn analyse(
     let fl = floquet_bounded(&orbit.monodromy, floor).map_err(CycleError::Floquet)?;
     let stats = cycle_stats(&flow, &orbit)?;
     // The ODE driver's own run over the period (the shooting used the hybrid flow).
-    let back = flow.flow(&orbit.y0, orbit.period).map_err(|e| CycleError::Budget {
-        why: format!("the driver's run over the period failed: {e}"),
-        tried: tried(&flow, extra),
-    })?;
+    let back = flow
+        .flow(&orbit.y0, orbit.period)
+        .map_err(|e| CycleError::Budget {
+            why: format!("the driver's run over the period failed: {e}"),
+            tried: tried(&flow, extra),
+        })?;
     let driver_residual = back
         .iter()
         .zip(&orbit.y0)
@@ -590,7 +608,12 @@ fn fate(
     let mut v = vec![1.0; n];
     for _ in 0..50 {
         let w: Vec<f64> = (0..n)
-            .map(|i| (0..n).map(|j| orbit.monodromy[(i, j)] * s[j] * v[j]).sum::<f64>() / s[i])
+            .map(|i| {
+                (0..n)
+                    .map(|j| orbit.monodromy[(i, j)] * s[j] * v[j])
+                    .sum::<f64>()
+                    / s[i]
+            })
             .collect();
         let norm = w.iter().map(|x| x * x).sum::<f64>().sqrt();
         if !(norm > 0.0) {
@@ -599,10 +622,20 @@ fn fate(
         v = w.iter().map(|x| x / norm).collect();
     }
     let y: Vec<f64> = (0..n).map(|i| orbit.y0[i] + 1e-3 * s[i] * v[i]).collect();
-    match transient(flow, settings, &flow.full(&y), 0.0, budget.transient_s, deadline) {
+    match transient(
+        flow,
+        settings,
+        &flow.full(&y),
+        0.0,
+        budget.transient_s,
+        deadline,
+    ) {
         Ok(settle::Settled::Decayed { t, .. }) => Fate::Decays { t },
         Ok(settle::Settled::Cycle {
-            t, laps, observable, ..
+            t,
+            laps,
+            observable,
+            ..
         }) => Fate::Settles {
             t,
             period: laps.iter().map(|l| l.duration).sum::<f64>() / laps.len() as f64,

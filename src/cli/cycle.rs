@@ -149,7 +149,10 @@ pub(super) fn cycle(
         crate::text::num(c.floquet.tolerance, 2),
     );
     if let Some(f) = &c.fate {
-        println!("  a run from near it {}", crate::report::cycle::describe_fate(f));
+        println!(
+            "  a run from near it {}",
+            crate::report::cycle::describe_fate(f)
+        );
     }
     for (name, s) in &c.stats.contacts {
         println!(

@@ -187,7 +187,11 @@ impl CycleReport {
             contacts: c.stats.contacts.iter().cloned().collect(),
             contact_states: c.stats.states.clone(),
             stick_fraction: c.stats.stick_fraction,
-            stick_from: if c.stats.stick_exact { "events" } else { "samples" },
+            stick_from: if c.stats.stick_exact {
+                "events"
+            } else {
+                "samples"
+            },
             stick: c.stats.stick.iter().cloned().collect(),
             stick_tolerance_m_s: STICK_TOLERANCE * m.disc_speed.abs(),
             coordinate_pp: c.stats.coordinate_pp.iter().cloned().collect(),

@@ -81,7 +81,11 @@ impl<'a> Hybrid<'a> {
             sys: System::new(m),
             law: StickSlip::new(m),
             jumps: (0..m.contacts.len())
-                .filter(|&j| m.contacts[j].gap(m.contacts[j].spring.free_length).is_some())
+                .filter(|&j| {
+                    m.contacts[j]
+                        .gap(m.contacts[j].spring.free_length)
+                        .is_some()
+                })
                 .collect(),
             opts: Options {
                 rtol: s.rtol,
@@ -196,7 +200,11 @@ impl<'a> Hybrid<'a> {
     ) -> Result<Trajectory, String> {
         let nb = self.flow.model.bodies.len();
         let mut mode = mode0.clone();
-        let mut st = Dop853::new(0.0, SVector::<f64, N>::from_column_slice(y0), self.opts.clone());
+        let mut st = Dop853::new(
+            0.0,
+            SVector::<f64, N>::from_column_slice(y0),
+            self.opts.clone(),
+        );
         let mut log = Vec::new();
         let mut stuck = vec![0.0; nb];
         let mut any = 0.0;
@@ -211,8 +219,9 @@ impl<'a> Hybrid<'a> {
                     self.rhs(y.as_slice(), m, dy.as_mut_slice());
                     dy
                 };
-                st.step(&mut f, t_end)
-                    .map_err(|e| format!("the integration failed at t = {:.6e} s: {e:?}", st.t()))?;
+                st.step(&mut f, t_end).map_err(|e| {
+                    format!("the integration failed at t = {:.6e} s: {e:?}", st.t())
+                })?;
             }
             steps += 1;
             if steps % 1024 == 0 && self.deadline.is_some_and(|d| Instant::now() > d) {
@@ -240,7 +249,9 @@ impl<'a> Hybrid<'a> {
             }
             if let Some((te, k)) = event {
                 if log.len() >= 8 && log[log.len() - 8..].iter().all(|e: &Event| e.t == te) {
-                    return Err(format!("the mode chatters at t = {te:.6e} s (8 events at one time)"));
+                    return Err(format!(
+                        "the mode chatters at t = {te:.6e} s (8 events at one time)"
+                    ));
                 }
                 let before = st.dense(te);
                 let mut after = before;
@@ -325,8 +336,17 @@ impl<'a> Hybrid<'a> {
         let g = self.event_gradient(&e.before, &e.mode_before, e.trigger);
         let gf: f64 = g.iter().zip(&fm).map(|(a, b)| a * b).sum();
         let s = self.flow.scale_red();
-        let size = g.iter().zip(s).map(|(a, s)| (a * s).powi(2)).sum::<f64>().sqrt()
-            * fm.iter().zip(s).map(|(a, s)| (a / s).powi(2)).sum::<f64>().sqrt();
+        let size = g
+            .iter()
+            .zip(s)
+            .map(|(a, s)| (a * s).powi(2))
+            .sum::<f64>()
+            .sqrt()
+            * fm.iter()
+                .zip(s)
+                .map(|(a, s)| (a / s).powi(2))
+                .sum::<f64>()
+                .sqrt();
         if !(gf.abs() > 1e-9 * size) {
             return Err(format!(
                 "an event at t = {:.6e} s is tangential (grazing: grad h . f = {gf:.3e}): its \

@@ -151,7 +151,11 @@ impl<'a> Settle<'a> {
     /// Follow `flow`'s model sampled every `dt` s; decide only after `from`.
     pub fn new(flow: &'a ModelFlow, from: f64, dt: f64, deadline: Instant) -> Settle<'a> {
         let m = &flow.model;
-        let mut names: Vec<String> = m.contacts.iter().map(|c| format!("{} N/P0", c.name)).collect();
+        let mut names: Vec<String> = m
+            .contacts
+            .iter()
+            .map(|c| format!("{} N/P0", c.name))
+            .collect();
         for &(b, k) in &flow.coords {
             names.push(format!("{}.{}", m.bodies[b].name, ["x", "y", "theta"][k]));
         }
@@ -218,7 +222,10 @@ impl<'a> Settle<'a> {
                 (Box::new(|l: &Lap| l.duration), dur, dfloor),
             ];
             for (get, unit, noise) in series.iter() {
-                let d: Vec<f64> = w.windows(2).map(|p| (get(&p[1]) - get(&p[0])).abs() / unit).collect();
+                let d: Vec<f64> = w
+                    .windows(2)
+                    .map(|p| (get(&p[1]) - get(&p[0])).abs() / unit)
+                    .collect();
                 let (first, last) = (d[0], *d.last()?);
                 worst = worst.max(d.iter().copied().fold(0.0, f64::max));
                 if d.iter().all(|&x| x <= *noise) {
@@ -316,7 +323,8 @@ impl Observer for Settle<'_> {
         }
         self.count += 1;
         if self.count % 4096 == 0 && Instant::now() > self.deadline {
-            self.outcome = Some(self.budget("the wall-time budget ran out in the transient".into()));
+            self.outcome =
+                Some(self.budget("the wall-time budget ran out in the transient".into()));
             return Err(std::io::Error::other(STOP));
         }
         let ended = self.tracks.iter().any(|t| t.ended);
