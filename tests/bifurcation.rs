@@ -64,7 +64,10 @@ fn the_hopf_point_of_case4_is_the_eigenvalue_analysis_critical_mu() {
         "Hopf {} vs bisection of [0.1, 0.2] {wide}",
         h.param
     );
-    assert!((h.param - 0.116779).abs() < 1e-6, "Hopf {}", h.param);
+    // The exact Jacobian's onset; an independent exact computation (the root of the
+    // discriminant where the ~973 Hz pair collides, complex-step Jacobian, issue 21) puts it
+    // at 0.116777 + 7e-6 = 0.116784 (the finite-difference Jacobian gave 0.116779).
+    assert!((h.param - 0.116784).abs() < 1e-6, "Hopf {}", h.param);
     assert!(h.param_tolerance <= 1e-9);
     assert_eq!(h.unstable_for, "increasing");
     // The frequency is the unstable mode's just past the onset.

@@ -341,3 +341,238 @@ fn coulomb_gives_the_one_sided_derivative_and_stribeck_its_slope() {
     assert_eq!(mu0, 0.0);
     assert!((d0 - 4.0).abs() < 1e-14);
 }
+
+// ---------------------------------------------------------------------------------------
+// `stability` on the exact Jacobian: bounds, verdicts, refusals, mechanisms.
+
+use squeal::analysis::stability::{self, Mechanism, StabilityError, Verdict};
+
+fn scene_with(rel: &str, overrides: &[(&str, f64)]) -> Scene {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(rel);
+    let src = std::fs::read_to_string(&path).unwrap();
+    let ov: Vec<(String, f64)> = overrides.iter().map(|(k, v)| (k.to_string(), *v)).collect();
+    Scene::parse_with(&src, &path, &ov).unwrap()
+}
+
+/// The reduced Jacobian of `lin` by Richardson differences of the f64 right-hand side.
+fn richardson_reduced(model: &Model, lin: &stability::Linearisation) -> nalgebra::DMatrix<f64> {
+    let sys = System::with_friction(model, model.friction);
+    let e = engaged(&sys, &lin.state);
+    let n = lin.coords.len();
+    let idx = |j: usize| {
+        let (b, k) = lin.coords[j % n];
+        BODY_DOF * b + k + if j >= n { 3 } else { 0 }
+    };
+    let mut a = nalgebra::DMatrix::zeros(2 * n, 2 * n);
+    for c in 0..2 * n {
+        let col = richardson(
+            |x| {
+                let mut y = lin.state.clone();
+                y[idx(c)] = x;
+                let mut dy = vec![0.0; y.len()];
+                sys.derivative(&y, &e, &mut dy);
+                dy
+            },
+            lin.state[idx(c)],
+            step(idx(c)) * 10.0,
+        );
+        for r in 0..2 * n {
+            a[(r, c)] = col[idx(r)];
+        }
+    }
+    a
+}
+
+#[test]
+fn case4_growth_rate_is_the_exact_jacobians_and_within_its_bound() {
+    let scene = scene_with("paper/case4.toml", &[]);
+    let an = stability::analyse(&scene.model, scene.model.friction).unwrap();
+    assert_eq!(an.verdict, Verdict::Unstable);
+    assert_eq!(an.mechanism, Some(Mechanism::ModeCoupling));
+    let lin = stability::linearise(&scene.model, scene.model.friction).unwrap();
+    let fd = richardson_reduced(&scene.model, &lin);
+    let g_fd = stability::eigenvalues_general(&fd)
+        .unwrap()
+        .iter()
+        .map(|e| e.re)
+        .fold(f64::MIN, f64::max);
+    let (g, b) = (an.max_growth_rate, an.growth_threshold);
+    eprintln!("case 4: growth {g} +- {b:e}; Richardson Jacobian {g_fd}; old FD 8.694967");
+    assert!(b > 0.0 && b < 1e-6, "bound {b:e}");
+    assert!((g - g_fd).abs() < 1e-5, "{g} vs {g_fd}");
+    // The independent exact figure: 1.4e-4 1/s below the finite-difference 8.69497.
+    assert!((g - (8.694967 - 1.4e-4)).abs() < 2e-5, "{g}");
+}
+
+#[test]
+fn verdicts_just_either_side_of_the_onsets() {
+    // Undamped case 4 couples at mu = 0.116784: neutral below, unstable above.
+    let below = scene_with("paper/case4.toml", &[("friction.mu", 0.1165)]);
+    let an = stability::analyse(&below.model, below.model.friction).unwrap();
+    assert_eq!(an.verdict, Verdict::Neutral, "{:?}", an.verdict_reason);
+    assert!(!an.unstable && an.max_growth_rate == 0.0);
+    let above = scene_with("paper/case4.toml", &[("friction.mu", 0.1170)]);
+    let an = stability::analyse(&above.model, above.model.friction).unwrap();
+    assert_eq!(an.verdict, Verdict::Unstable);
+    assert!(an.max_growth_rate > an.growth_threshold);
+    // The damped case-4 (Hopf near mu = 0.20723): stable below, unstable above, each bound
+    // far below the growth rate.
+    for (mu, want) in [(0.2070, Verdict::Stable), (0.2075, Verdict::Unstable)] {
+        let s = scene_with("cycle/case4-c30.toml", &[("friction.mu", mu)]);
+        let an = stability::analyse(&s.model, s.model.friction).unwrap();
+        assert_eq!(an.verdict, want, "mu {mu}: {:?}", an.verdict_reason);
+        assert!(an.growth_threshold < 1e-3 * an.max_growth_rate.abs(), "mu {mu}");
+        assert!(an.modes.iter().all(|m| m.growth_bound.is_some()));
+    }
+    let s = scene_with("damping/case4-contact-damped.toml", &[]);
+    let an = stability::analyse(&s.model, s.model.friction).unwrap();
+    assert_eq!(an.verdict, Verdict::Stable);
+}
+
+#[test]
+fn zero_slip_is_refused_not_judged() {
+    for v in [0.0, 1e-9, -1e-7] {
+        let s = scene_with("paper/case3.toml", &[("disc.speed", v)]);
+        match stability::analyse(&s.model, s.model.friction) {
+            Err(StabilityError::ZeroSlip { slip, .. }) => assert_eq!(slip, v),
+            other => panic!("speed {v}: {other:?}"),
+        }
+    }
+    // Away from zero the analysis runs (a slow disc is still a verdict).
+    let s = scene_with("paper/case3.toml", &[("disc.speed", 1e-3)]);
+    assert!(stability::analyse(&s.model, s.model.friction).is_ok());
+    // The CLI exits 3 with the reason and writes nothing.
+    let dir = std::env::temp_dir().join(format!("squeal-zero-slip-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let src = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper/case3.toml"),
+    )
+    .unwrap()
+    .replace("speed = 5.0", "speed = 0.0");
+    let scene = dir.join("still.toml");
+    std::fs::write(&scene, src).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_squeal"))
+        .args(["stability", scene.to_str().unwrap(), "--out"])
+        .arg(dir.join("out"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert!(err.contains("slip speed") && err.contains("zero slip"), "{err}");
+    assert!(!dir.join("out/stability.json").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn stribeck_reports_its_slope_and_a_strengthening_law_is_never_negative_damping() {
+    let base = scene_with("paper/case4.toml", &[]).model;
+    let falling = Friction::Stribeck {
+        mu_static: 0.6,
+        mu_kinetic: 0.39,
+        v_stribeck: 4.0,
+    };
+    let mut m = base.clone();
+    m.friction = falling;
+    let an = stability::analyse(&m, falling).unwrap();
+    let (mu, dmu) = falling.slope(5.0).unwrap();
+    assert_eq!(an.friction.len(), 2);
+    assert!((an.friction[0].mu - mu).abs() < 1e-15 && (an.friction[0].dmu_dv - dmu).abs() < 1e-15);
+    assert!(dmu < 0.0);
+    // The header's mu is the operating one, not mu_kinetic.
+    assert!((an.mu - (0.39 + 0.21 * (-1.25_f64).exp())).abs() < 1e-14, "{}", an.mu);
+    assert_eq!(an.verdict, Verdict::Unstable);
+    // A rising curve (velocity strengthening): its slope damps; never "negative damping".
+    let rising = Friction::Stribeck {
+        mu_static: 0.2,
+        mu_kinetic: 0.39,
+        v_stribeck: 4.0,
+    };
+    let mut m = base.clone();
+    m.friction = rising;
+    let an = stability::analyse(&m, rising).unwrap();
+    assert!(an.friction.iter().all(|f| f.dmu_dv > 0.0));
+    assert_ne!(an.mechanism, Some(Mechanism::NegativeDamping), "{:?}", an.mechanism);
+    if an.unstable {
+        assert!(an.mechanism.is_some());
+    }
+}
+
+/// A custom law whose friction rises with slip speed (exact partials).
+#[derive(Debug)]
+struct Strengthening;
+
+impl ContactLaw for Strengthening {
+    fn forces(&self, k: &ContactKinematics) -> (f64, f64) {
+        let n = 1e7 * (5e-3 - k.l);
+        (n, (0.3 + 0.02 * k.v_slip) * n)
+    }
+    fn partials(&self, k: &ContactKinematics, _e: bool) -> Option<[[f64; 3]; 2]> {
+        let n = 1e7 * (5e-3 - k.l);
+        let mu = 0.3 + 0.02 * k.v_slip;
+        Some([[-1e7, 0.0, 0.0], [-1e7 * mu, 0.0, 0.02 * n]])
+    }
+}
+
+#[test]
+fn a_velocity_strengthening_custom_law_reports_its_positive_slope() {
+    let mut m = scene_with("paper/case4.toml", &[]).model;
+    let law = CustomLaw::new(Strengthening);
+    m.contacts.iter_mut().for_each(|c| c.law = Law::Custom(law.clone()));
+    let an = stability::analyse(&m, m.friction).unwrap();
+    assert_eq!(an.jacobian, Exactness::FirstOrder);
+    assert_eq!(an.friction.len(), 2);
+    for f in &an.friction {
+        assert!((f.mu - 0.4).abs() < 1e-12, "{}", f.mu);
+        assert!((f.dmu_dv - 0.02).abs() < 1e-12, "{}", f.dmu_dv);
+    }
+    assert_ne!(an.mechanism, Some(Mechanism::NegativeDamping));
+}
+
+#[test]
+fn scene_key_derivatives_chain_the_build_with_the_exact_parameter_derivatives() {
+    use squeal::analysis::scene_key::{key_derivative, key_map};
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/paper/case4.toml");
+    let src = std::fs::read_to_string(&path).unwrap();
+    let model = Scene::parse(&src, &path).unwrap().model;
+    let y = &states(&model)[1];
+    let sys = System::new(&model);
+    let e = engaged(&sys, y);
+    // A linear key: exact, coefficient 1 on the one number it sets.
+    let m = key_map(&src, &path, "friction.mu", 0.39).unwrap();
+    assert!(m.linear);
+    assert_eq!(m.entries.len(), 1);
+    assert!((m.entries[0].1 - 1.0).abs() < 1e-9);
+    // contact.k sets both k with coefficient 1, but also the disc face levels (the pretension
+    // compresses the contacts by P0 / k): not linear.
+    let m = key_map(&src, &path, "contact.k", 1e7).unwrap();
+    assert!(!m.linear);
+    let ks: Vec<f64> = m
+        .entries
+        .iter()
+        .filter(|e| matches!(e.0, Param::ContactK(_)))
+        .map(|e| e.1)
+        .collect();
+    assert_eq!(ks.len(), 2);
+    assert!(ks.iter().all(|d| (d - 1.0).abs() < 1e-9));
+    // A nonlinear key (an angle moves the anchors): against differences of the whole chain.
+    for (key, v) in [("support.a1_deg", 150.0), ("friction.mu", 0.39), ("contact.k", 1e7)] {
+        let (d, map) = key_derivative(&src, &path, key, v, y, &e).unwrap();
+        let fd = richardson(
+            |x| {
+                let m = Scene::parse_with(&src, &path, &[(key.to_string(), x)]).unwrap().model;
+                let mut dy = vec![0.0; y.len()];
+                System::new(&m).derivative(y, &e, &mut dy);
+                dy
+            },
+            v,
+            1e-4 * v.abs(),
+        );
+        let scale = fd.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+        assert!(scale > 0.0, "{key}");
+        for (a, b) in d.iter().zip(&fd) {
+            assert!((a - b).abs() <= 1e-6 * scale, "{key}: {a:e} vs {b:e}");
+        }
+        eprintln!("{key}: linear {}, {} numbers, largest map error {:e}", map.linear, map.entries.len(),
+            map.entries.iter().map(|e| e.2).fold(0.0, f64::max));
+    }
+}

@@ -12,44 +12,53 @@
 //!         [ K   C ]
 //! ```
 //!
-//! is found by central differences of [`System::derivative`] (the kinematic rows are exact);
-//! its error is estimated by Richardson's comparison of steps h and 2h (truncation O(h^2),
-//! so `|J_h - J_2h| / 3`), and the eigenvalues of both are compared as a second, direct
-//! estimate of what the finite differences cost in the eigenvalues. With Coulomb friction
-//! the C-block is exactly zero (mu does not depend on the sliding speed near V).
+//! is the exact Jacobian of the right-hand side (`System::jacobian`: dual numbers over the
+//! element laws, the same code the simulations run), hard switches frozen at their
+//! equilibrium state. With Coulomb friction the C-block is exactly zero (mu does not depend
+//! on the sliding speed away from zero slip); at zero slip Coulomb's derivative is undefined
+//! and the analysis refuses ([`StabilityError::ZeroSlip`]).
 //!
 //! Each eigenvalue s = sigma + i omega is a mode: frequency omega / 2 pi (Hz), growth rate
-//! sigma (1/s). The equilibrium is unstable when some sigma exceeds [`GROWTH_TOLERANCE`] x
-//! the spectral radius (the Schur rounding level). The mechanism is named from the
-//! spectrum's structure: **mode coupling** (flutter) when the unstable eigenvalue has a
-//! partner at the same frequency with the opposite growth rate (two modes merged, the
-//! signature of a non-symmetric friction stiffness with C = 0), **divergence** when the
-//! unstable eigenvalue is real, **negative damping** otherwise (a falling mu(v) curve).
+//! sigma (1/s), each with an error bound (see [`spectrum`]): the backward error of the Schur
+//! decomposition (the residual of the eigenpair plus a rounding allowance) times the
+//! eigenvalue's condition number from its left and right eigenvectors, plus the Jacobian's
+//! own error where it is not exact (a custom law without partials). The [`Verdict`] is
+//! `unstable` when some growth rate exceeds its bound, `stable` when every one is below minus
+//! its bound, `neutral` for an undamped spectrum that the structure s^2 = eig(K) puts on the
+//! imaginary axis exactly, and `unresolved` otherwise (with the reason). The mechanism is
+//! named from the spectrum's structure and the friction law's slope at the operating slip
+//! speed: **mode coupling** (flutter) when the unstable eigenvalue has a partner at the same
+//! frequency with the opposite growth rate (two modes merged), **divergence** when it is
+//! real, **negative damping** only where dmu/dv < 0 at the operating slip, and otherwise the
+//! mechanism of the same model with the friction slope removed (a velocity-strengthening law
+//! is never negative damping).
 
 use crate::laws::Friction;
 use crate::mechanics::statics;
-use crate::mechanics::System;
-use crate::model::{Model, BODY_DOF};
+use crate::mechanics::{Exactness, System};
+use crate::model::{Law, Model, BODY_DOF};
 use nalgebra::{Complex, DMatrix};
 use serde::Serialize;
 
 mod eigen;
 mod loci;
 mod shapes;
+mod verdict;
 
-pub use eigen::{balance, eigenvalues, eigenvalues_general};
+pub use eigen::{balance, balance_with_scaling, eigenvalues, eigenvalues_general, EigenBound};
 pub use loci::{loci, EquilibriumLost, Loci, LocusPoint, Onset};
+pub use verdict::{spectrum, Eigen, FrictionAtSlip, Spectrum, Verdict};
 
-/// An eigenvalue's real part counts as growth when above this fraction of the spectral
-/// radius (the rounding level of the Schur decomposition on the balanced matrix is ~1e-15).
+/// [`classify`]'s threshold, kept for callers of that function: an eigenvalue's real part
+/// counts as growth there when above this fraction of the spectral radius. [`analyse`]
+/// decides with per-eigenvalue error bounds instead ([`spectrum`]).
 pub const GROWTH_TOLERANCE: f64 = 1e-8;
+/// Slip speeds (m/s) at or below this are zero slip for a friction law with a jump or kink
+/// there (Coulomb, Stribeck, stick-slip): its derivative is undefined, and the linearisation
+/// would hold only for velocity perturbations below the slip speed itself.
+pub const MIN_SLIP_SPEED: f64 = 1e-6;
 /// Bound on the Francis QR iterations of the Schur decomposition.
 pub const MAX_SCHUR_ITERATIONS: usize = 10_000;
-/// Finite-difference steps: positions (m), angles (rad), velocities (m/s, rad/s). The
-/// smooth contact switch varies over 1/sigma = 1 um, far above these.
-pub const FD_STEP_POSITION: f64 = 1e-9;
-pub const FD_STEP_ANGLE: f64 = 1e-8;
-pub const FD_STEP_VELOCITY: f64 = 1e-6;
 
 /// Why a stability analysis failed.
 #[derive(Debug, Clone, thiserror::Error)]
@@ -60,6 +69,16 @@ pub enum StabilityError {
     NoConvergence,
     #[error("non-finite Jacobian entry (row {row}, column {column})")]
     NonFinite { row: usize, column: usize },
+    #[error(
+        "the slip speed at contact '{contact}' is {slip:e} m/s at the equilibrium, within \
+         {MIN_SLIP_SPEED:e} m/s of zero: the friction law ({law}) has no derivative at zero \
+         slip, so the linearisation gives no verdict (move the disc)"
+    )]
+    ZeroSlip {
+        contact: String,
+        slip: f64,
+        law: String,
+    },
 }
 
 /// The linearisation of a model about its static equilibrium with friction.
@@ -75,12 +94,16 @@ pub struct Linearisation {
     pub residual: f64,
     /// Contact forces N/P0 at the equilibrium, in model order.
     pub contact_forces: Vec<f64>,
-    /// Reduced first-order Jacobian (2n x 2n, positions then velocities), step h.
+    /// Reduced first-order Jacobian (2n x 2n, positions then velocities), exact to rounding
+    /// (see `exactness`).
     pub matrix: DMatrix<f64>,
-    /// The same with steps 2h (for error estimates).
-    pub matrix_2h: DMatrix<f64>,
-    /// Richardson estimate of the relative Jacobian error: per row max |J_h - J_2h| / 3
-    /// over max |J_h|, the largest over rows.
+    /// Entrywise error estimate of `matrix`: zero when exact (rounding aside), else from the
+    /// custom laws' Richardson partials.
+    pub matrix_error: DMatrix<f64>,
+    /// How exact `matrix` is.
+    pub exactness: Exactness,
+    /// Relative Jacobian error: per row max of `matrix_error` over max |matrix|, the
+    /// largest over rows (0 for an exact Jacobian).
     pub jacobian_rel_error: f64,
     /// Whether the velocity (damping) block is exactly zero.
     pub undamped: bool,
@@ -90,45 +113,35 @@ pub struct Linearisation {
 
 pub use crate::mechanics::statics::free_coords;
 
-fn fd_jacobian(
-    sys: &System,
-    coords: &[(usize, usize)],
-    y0: &[f64],
-    engaged: &[bool],
-    scale: f64,
-) -> DMatrix<f64> {
+/// The reduced matrix (free coordinates, positions then velocities) of a full state matrix.
+fn reduce(full: &DMatrix<f64>, coords: &[(usize, usize)]) -> DMatrix<f64> {
     let n = coords.len();
-    let mut a = DMatrix::zeros(2 * n, 2 * n);
-    for i in 0..n {
-        a[(i, n + i)] = 1.0;
-    }
-    let mut dyp = vec![0.0; y0.len()];
-    let mut dym = vec![0.0; y0.len()];
-    for j in 0..2 * n {
+    let idx = |j: usize| {
         let (b, k) = coords[j % n];
-        let vel = j >= n;
-        let idx = BODY_DOF * b + k + if vel { 3 } else { 0 };
-        let h = scale
-            * if vel {
-                FD_STEP_VELOCITY
-            } else if k == 2 {
-                FD_STEP_ANGLE
-            } else {
-                FD_STEP_POSITION
-            };
-        let mut yp = y0.to_vec();
-        let mut ym = y0.to_vec();
-        yp[idx] += h;
-        ym[idx] -= h;
-        let h2 = yp[idx] - ym[idx];
-        sys.derivative(&yp, engaged, &mut dyp);
-        sys.derivative(&ym, engaged, &mut dym);
-        for (i, &(bi, ki)) in coords.iter().enumerate() {
-            let r = BODY_DOF * bi + 3 + ki;
-            a[(n + i, j)] = (dyp[r] - dym[r]) / h2;
+        BODY_DOF * b + k + if j >= n { 3 } else { 0 }
+    };
+    DMatrix::from_fn(2 * n, 2 * n, |i, j| full[(idx(i), idx(j))])
+}
+
+/// Refuse a zero slip speed where the friction law has no derivative there.
+fn check_slip(sys: &System, model: &Model, friction: Friction, y: &[f64]) -> Result<(), StabilityError> {
+    if friction.is_off() || !friction.kinked_at_zero() {
+        return Ok(());
+    }
+    for (j, ct) in model.contacts.iter().enumerate() {
+        if ct.law != Law::Paper {
+            continue;
+        }
+        let v = sys.slip_speed(j, y);
+        if v.abs() <= MIN_SLIP_SPEED {
+            return Err(StabilityError::ZeroSlip {
+                contact: ct.name.clone(),
+                slip: v,
+                law: friction.to_string(),
+            });
         }
     }
-    a
+    Ok(())
 }
 
 /// Bisections locating the end of the continued equilibrium branch when it fails.
@@ -204,8 +217,10 @@ pub fn linearise(model: &Model, friction: Friction) -> Result<Linearisation, Sta
     let mut f = vec![0.0; model.contacts.len()];
     sys.contact_forces(&eq.state, &engaged, &mut f);
     f.iter_mut().for_each(|v| *v /= model.pretension);
-    let a = fd_jacobian(&sys, &coords, &eq.state, &engaged, 1.0);
-    let a2 = fd_jacobian(&sys, &coords, &eq.state, &engaged, 2.0);
+    check_slip(&sys, model, friction, &eq.state)?;
+    let exactness = sys.exactness();
+    let a = reduce(&sys.jacobian(&eq.state, &engaged), &coords);
+    let a_err = reduce(&sys.jacobian_error(&eq.state, &engaged), &coords);
     let n = coords.len();
     for i in 0..2 * n {
         for j in 0..2 * n {
@@ -217,9 +232,7 @@ pub fn linearise(model: &Model, friction: Friction) -> Result<Linearisation, Sta
     let mut rel: f64 = 0.0;
     for i in n..2 * n {
         let big = (0..2 * n).map(|j| a[(i, j)].abs()).fold(0.0, f64::max);
-        let d = (0..2 * n)
-            .map(|j| (a[(i, j)] - a2[(i, j)]).abs() / 3.0)
-            .fold(0.0, f64::max);
+        let d = (0..2 * n).map(|j| a_err[(i, j)]).fold(0.0, f64::max);
         if big > 0.0 {
             rel = rel.max(d / big);
         }
@@ -236,7 +249,8 @@ pub fn linearise(model: &Model, friction: Friction) -> Result<Linearisation, Sta
         residual: eq.residual,
         contact_forces: f,
         matrix: a,
-        matrix_2h: a2,
+        matrix_error: a_err,
+        exactness,
         jacobian_rel_error: rel,
         undamped,
         continued,
@@ -256,6 +270,10 @@ pub struct Mode {
     /// the entry of largest modulus is exactly `[1, 0]` (empty where not computed, e.g. loci).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub shape: Vec<[f64; 2]>,
+    /// Error bound of `growth_rate`, 1/s (see [`spectrum`]; absent where not computed, and
+    /// where the first-order bound does not hold: then the verdict says why).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub growth_bound: Option<f64>,
 }
 
 /// [`modes`] with each mode's shape from the system matrix `a` (see [`Mode::shape`]).
@@ -287,6 +305,7 @@ pub fn modes(eigs: &[Complex<f64>]) -> Vec<Mode> {
                 0.0
             },
             shape: Vec::new(),
+            growth_bound: None,
         })
         .collect();
     out.sort_by(|a, b| {
@@ -326,6 +345,8 @@ impl std::fmt::Display for Mechanism {
 /// The stability of one equilibrium.
 #[derive(Clone, Debug, Serialize)]
 pub struct Analysis {
+    /// The friction coefficient at the operating slip speed (Coulomb: its mu; Stribeck and
+    /// regularised: mu(V), not mu_kinetic).
     pub mu: f64,
     /// Free coordinates of the reduced system.
     pub coordinates: Vec<String>,
@@ -337,20 +358,35 @@ pub struct Analysis {
     pub modes: Vec<Mode>,
     /// Largest real part over all eigenvalues, 1/s.
     pub max_growth_rate: f64,
-    /// The growth threshold used: GROWTH_TOLERANCE x spectral radius, 1/s.
+    /// Error bound of `max_growth_rate`, 1/s (the name is kept for callers; it was a
+    /// threshold); omitted from JSON when infinite (the first-order bound does not hold).
+    #[serde(skip_serializing_if = "not_finite")]
     pub growth_threshold: f64,
+    /// What the spectrum says within its error bounds.
+    pub verdict: Verdict,
+    /// Why the verdict is unresolved.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub verdict_reason: Option<String>,
+    /// `verdict == Unstable` (kept for callers).
     pub unstable: bool,
     pub mechanism: Option<Mechanism>,
     /// Frequency of the fastest-growing mode, Hz (when unstable).
     pub unstable_frequency_hz: Option<f64>,
-    /// Richardson estimate of the Jacobian's relative error.
+    /// Friction coefficient and slope at each contact's operating slip speed.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub friction: Vec<FrictionAtSlip>,
+    /// How exact the Jacobian is (`exact`: dual numbers over every law).
+    pub jacobian: Exactness,
+    /// Relative Jacobian error (0 when exact, rounding aside).
     pub jacobian_rel_error: f64,
-    /// Largest eigenvalue difference (1/s, as |ds|) between the Jacobians of steps h and 2h.
-    pub eigenvalue_fd_change: f64,
     /// Whether the damping (velocity) block of the Jacobian is exactly zero.
     pub undamped: bool,
     /// Whether the equilibrium was reached by continuation in mu (direct Newton failed).
     pub equilibrium_by_continuation: bool,
+}
+
+fn not_finite(x: &f64) -> bool {
+    !x.is_finite()
 }
 
 /// Classify the spectrum `eigs` (all 2n eigenvalues).
@@ -385,28 +421,35 @@ pub fn classify(eigs: &[Complex<f64>]) -> (f64, f64, bool, Option<Mechanism>, Op
     (top.re, thr, unstable, mechanism, f)
 }
 
-/// Largest distance from each eigenvalue of `a` to the nearest of `b`.
-fn spectrum_distance(a: &[Complex<f64>], b: &[Complex<f64>]) -> f64 {
-    a.iter()
-        .map(|x| {
-            b.iter()
-                .map(|y| (x - y).norm())
-                .fold(f64::INFINITY, f64::min)
-        })
-        .fold(0.0, f64::max)
-}
-
 /// Complex eigenvalue analysis of `model` about its equilibrium with `friction`.
 pub fn analyse(model: &Model, friction: Friction) -> Result<Analysis, StabilityError> {
     let lin = linearise(model, friction)?;
-    let eigs = eigenvalues(&lin.matrix)?;
-    let eigs2 = eigenvalues(&lin.matrix_2h)?;
-    let (max_growth, thr, unstable, mut mechanism, f) = classify(&eigs);
-    if unstable && has_dashpots(model) {
-        mechanism = damped_mechanism(model, friction)?;
+    let spec = spectrum(&lin)?;
+    let eigs = spec.values();
+    let unstable = spec.verdict == Verdict::Unstable;
+    let friction_at = verdict::friction_at_slip(model, friction, &lin.state);
+    let mechanism = if unstable {
+        verdict::mechanism(model, friction, &spec, &friction_at)?
+    } else {
+        None
+    };
+    let top = spec.top();
+    let mut modes = modes_with_shapes(&lin.matrix, &eigs);
+    for m in &mut modes {
+        let s = Complex::new(m.growth_rate, m.frequency_hz * 2.0 * std::f64::consts::PI);
+        m.growth_bound = spec
+            .eigs
+            .iter()
+            .filter(|e| e.value.im >= 0.0 || e.value.im.abs() <= 1e-12 * e.value.norm())
+            .min_by(|a, b| (a.value - s).norm().total_cmp(&(b.value - s).norm()))
+            .map(|e| e.growth_bound)
+            .filter(|b| b.is_finite());
     }
     Ok(Analysis {
-        mu: friction.nominal_mu(),
+        mu: friction_at
+            .first()
+            .map(|f| f.mu.abs())
+            .unwrap_or(friction.nominal_mu()),
         coordinates: lin.names.clone(),
         equilibrium: lin
             .coords
@@ -415,15 +458,17 @@ pub fn analyse(model: &Model, friction: Friction) -> Result<Analysis, StabilityE
             .collect(),
         equilibrium_residual: lin.residual,
         contact_forces: lin.contact_forces.clone(),
-        modes: modes_with_shapes(&lin.matrix, &eigs),
-        max_growth_rate: max_growth,
-        growth_threshold: thr,
+        modes,
+        max_growth_rate: spec.max_growth,
+        growth_threshold: spec.max_growth_bound,
+        verdict: spec.verdict,
+        verdict_reason: spec.reason.clone(),
         unstable,
         mechanism,
-        unstable_frequency_hz: f,
+        unstable_frequency_hz: unstable.then(|| top.value.im.abs() / (2.0 * std::f64::consts::PI)),
+        friction: friction_at,
+        jacobian: lin.exactness,
         jacobian_rel_error: lin.jacobian_rel_error,
-        eigenvalue_fd_change: spectrum_distance(&eigs, &eigs2)
-            .max(spectrum_distance(&eigs2, &eigs)),
         undamped: lin.undamped,
         equilibrium_by_continuation: lin.continued,
     })
@@ -438,29 +483,8 @@ pub fn has_dashpots(model: &Model) -> bool {
             .is_some_and(|r| r.alpha > 0.0 || r.beta > 0.0)
 }
 
-/// The mechanism of an unstable damped model: [`Mechanism::DampingInduced`] if the model
-/// without its dashpots is stable at `friction`, else the undamped model's mechanism (the
-/// dashpots break the spectrum's mirror symmetry, so mode coupling is judged without them).
-fn damped_mechanism(
-    model: &Model,
-    friction: Friction,
-) -> Result<Option<Mechanism>, StabilityError> {
-    let mut bare = model.clone();
-    bare.springs.iter_mut().for_each(|s| s.c = 0.0);
-    bare.contacts.iter_mut().for_each(|c| c.spring.c = 0.0);
-    bare.rayleigh = None;
-    let lin = linearise(&bare, friction)?;
-    let (_, _, unstable, mechanism, _) = classify(&eigenvalues(&lin.matrix)?);
-    Ok(if unstable {
-        mechanism
-    } else {
-        Some(Mechanism::DampingInduced)
-    })
-}
-
 /// Largest linear growth rate (1/s) of `model` at its own friction (for sweeps).
 pub fn max_growth_rate(model: &Model) -> Result<f64, StabilityError> {
     let lin = linearise(model, model.friction)?;
-    let eigs = eigenvalues(&lin.matrix)?;
-    Ok(classify(&eigs).0)
+    Ok(spectrum(&lin)?.max_growth)
 }

@@ -2,7 +2,8 @@
 //! findings, and the backend comparison table. Numbers go through [`crate::report::number`].
 
 use crate::analysis::compare::Comparison;
-use crate::analysis::stability::{Analysis, Loci};
+use crate::analysis::stability::{Analysis, Loci, Verdict};
+use crate::mechanics::Exactness;
 use crate::output::Summary;
 use crate::report::labels::mechanism;
 use crate::text::{fixed, list, num};
@@ -78,33 +79,69 @@ pub fn stability(scene: &str, an: &Analysis) -> String {
             num(m.damping_ratio, 4)
         );
     }
-    match an.mechanism {
-        Some(mech) => {
+    // The verdict, each claim beside its error bound (analysis::stability::spectrum).
+    let bound = if an.growth_threshold.is_finite() {
+        num(an.growth_threshold, 2)
+    } else {
+        "(none: first-order bound fails)".to_string()
+    };
+    match an.verdict {
+        Verdict::Unstable => {
             let at = an
                 .unstable_frequency_hz
                 .map(|f| format!(" at {} Hz", fixed(f, 3)))
                 .unwrap_or_default();
+            let mech = an
+                .mechanism
+                .map(|m| format!(" ({})", mechanism(m)))
+                .unwrap_or_default();
             let _ = writeln!(
                 o,
-                "UNSTABLE: growth rate {} 1/s{at} ({})",
-                num(an.max_growth_rate, 5),
-                mechanism(mech)
+                "UNSTABLE: growth rate {} 1/s (+- {bound}){at}{mech}",
+                num(an.max_growth_rate, 7)
             );
         }
-        None => {
+        Verdict::Stable => {
             let _ = writeln!(
                 o,
-                "stable: largest real part {} 1/s (threshold {})",
-                num(an.max_growth_rate, 4),
-                num(an.growth_threshold, 2)
+                "stable: largest real part {} 1/s (+- {bound})",
+                num(an.max_growth_rate, 7)
+            );
+        }
+        Verdict::Neutral => {
+            let _ = writeln!(
+                o,
+                "neutral: undamped, every mode on the imaginary axis (growth 0 exactly by the structure s^2 = eig(K)); no mode grows"
+            );
+        }
+        Verdict::Unresolved => {
+            let _ = writeln!(
+                o,
+                "UNRESOLVED: largest real part {} 1/s (+- {bound}): {}",
+                num(an.max_growth_rate, 7),
+                an.verdict_reason.as_deref().unwrap_or("")
             );
         }
     }
+    for f in &an.friction {
+        let _ = writeln!(
+            o,
+            "friction at {}: slip {} m/s, mu {}, dmu/dv {} s/m",
+            f.contact,
+            num(f.slip_speed, 6),
+            num(f.mu, 6),
+            num(f.dmu_dv, 4)
+        );
+    }
     let _ = writeln!(
         o,
-        "Jacobian relative error (Richardson) {}; eigenvalue change h vs 2h {} 1/s",
-        num(an.jacobian_rel_error, 2),
-        num(an.eigenvalue_fd_change, 2)
+        "Jacobian: {} (relative error {})",
+        match an.jacobian {
+            Exactness::Exact => "exact (dual numbers)",
+            Exactness::FirstOrder => "exact (custom law partials)",
+            Exactness::Estimated => "custom law by Richardson differences",
+        },
+        num(an.jacobian_rel_error, 2)
     );
     o
 }
