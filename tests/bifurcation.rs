@@ -58,6 +58,9 @@ fn the_hopf_point_of_case4_is_the_eigenvalue_analysis_critical_mu() {
         h.param
     );
     assert!(h.param_tolerance < 1e-6, "{}", h.param_tolerance);
+    // An independent exact computation (the root of the discriminant where the ~973 Hz pair
+    // collides, complex-step Jacobian, issue 21) puts the onset at 0.116777 + 7e-6.
+    assert!((h.param - 0.116784).abs() < 1e-6, "Hopf {}", h.param);
     assert_eq!(h.unstable_for, "increasing");
     // The frequency is the unstable mode's just past the onset.
     let an = stability::analyse(&scene.model, Friction::Coulomb { mu: h.param + 1e-5 }).unwrap();
