@@ -32,7 +32,7 @@ enum Step {
 fn parse_key(key: &str) -> Result<Vec<Step>, String> {
     let bad = |why: String| Err(format!("`{key}` is not a scene key: {why}"));
     if key.is_empty() {
-        return bad("it is empty".into());
+        return bad("an empty key".into());
     }
     let mut steps = Vec::new();
     let b = key.as_bytes();
@@ -44,7 +44,7 @@ fn parse_key(key: &str) -> Result<Vec<Step>, String> {
         }
         if i == start {
             return bad(match key[i..].chars().next() {
-                None if steps.is_empty() => "it is empty".into(),
+                None if steps.is_empty() => "an empty key".into(),
                 None => "it ends with `.`".into(),
                 Some('.') => "an empty name between dots".into(),
                 Some(c) => format!("unexpected `{c}` (a name is letters, digits, `_` and `-`)"),
@@ -452,7 +452,7 @@ mod tests {
             ("contact.k[1", "an unclosed `[`"),
             ("a..b", "an empty name between dots"),
             ("a.", "it ends with `.`"),
-            ("", "it is empty"),
+            ("", "an empty key"),
             ("a b", "unexpected ` ` after `a`"),
             ("springs[0]x", "unexpected `x` after `springs[0]`"),
         ] {
