@@ -659,7 +659,7 @@ fn stability_plot_draws_every_mode_shape() {
         .find("id=\"mode-shapes\"")
         .expect("mode-shapes section");
     let figure = &page[i..];
-    assert!(figure.contains("<svg") && figure.contains("Displacements exaggerated"));
+    assert!(figure.contains("<svg") && figure.contains("the largest corner motion is drawn as"));
     assert!(!page.contains("Not shown yet"));
     std::fs::remove_dir_all(&base).ok();
 }
