@@ -403,11 +403,19 @@ impl Tracker {
     }
 
     /// Error bound of g at the root: the first-order effect of a Jacobian error bounded
-    /// componentwise by |J_h - J_2h| (Richardson: at least the truncation error of J_h, and
-    /// about its rounding noise), plus the eigenvalue's rounding in the Schur decomposition.
+    /// componentwise by `matrix_error` (zero for the exact Jacobian, a Richardson estimate
+    /// for a custom law without partials) plus the exact Jacobian's own rounding (8 eps of
+    /// each row's largest entry: the terms its sums add), plus the eigenvalue's rounding in
+    /// the Schur decomposition.
     fn error(&self, lin: &Linearisation, e: &Eval) -> Result<f64, String> {
         let eps = f64::EPSILON;
-        let ea = (&lin.matrix - &lin.matrix_2h).abs();
+        let mut ea = lin.matrix_error.clone();
+        for i in 0..lin.matrix.nrows() {
+            let big = lin.matrix.row(i).amax();
+            for j in 0..lin.matrix.ncols() {
+                ea[(i, j)] += 8.0 * eps * big;
+            }
+        }
         if self.coupling {
             let k = stiffness(&lin.matrix).ok_or("not undamped")?;
             let n = k.nrows();

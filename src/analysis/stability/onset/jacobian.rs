@@ -43,33 +43,11 @@ fn central(sys: &System, lin: &Linearisation, engaged: &[bool], steps: &[f64]) -
     a
 }
 
-/// `lin` with `matrix` the exact reduced Jacobian (`System::jacobian`, dual numbers through
-/// the element laws) and `matrix_2h` that plus its entrywise error estimate
-/// (`System::jacobian_error`: zero for the built-in laws, a Richardson estimate for a custom
-/// law without partials), so that `|matrix - matrix_2h|` bounds the Jacobian's error as the
-/// onset bounds expect. The Richardson differences above ([`richardson`]) stay as the check.
-pub fn refined(model: &Model, friction: Friction, mut lin: Linearisation) -> Linearisation {
-    let sys = System::with_friction(model, friction);
-    let engaged = engaged_at(&sys, model, &lin.state);
-    let full = sys.jacobian(&lin.state, &engaged);
-    let err = sys.jacobian_error(&lin.state, &engaged);
-    let n = lin.coords.len();
-    let index = |j: usize| {
-        let (b, k) = lin.coords[j % n];
-        BODY_DOF * b + k + if j >= n { 3 } else { 0 }
-    };
-    let mut a = DMatrix::zeros(2 * n, 2 * n);
-    let mut e = DMatrix::zeros(2 * n, 2 * n);
-    for i in 0..n {
-        a[(i, n + i)] = 1.0;
-        let r = index(n + i);
-        for j in 0..2 * n {
-            a[(n + i, j)] = full[(r, index(j))];
-            e[(n + i, j)] = err[(r, index(j))];
-        }
-    }
-    lin.matrix_2h = &a + e;
-    lin.matrix = a;
+/// The Jacobian onsets are located on: `linearise`'s own, which is exact (`System::jacobian`,
+/// dual numbers through the element laws) with `matrix_error` zero, or, for a custom law
+/// without partials, a Richardson estimate in `matrix_error`. Kept as the one place the
+/// onset code takes its Jacobian from; [`richardson`] is the check beside it.
+pub fn refined(_model: &Model, _friction: Friction, lin: Linearisation) -> Linearisation {
     lin
 }
 
@@ -80,8 +58,9 @@ fn engaged_at(sys: &System, model: &Model, state: &[f64]) -> Vec<bool> {
     gaps.iter().map(|g| g.is_none_or(|g| g < 0.0)).collect()
 }
 
-/// `lin` with `matrix` and `matrix_2h` replaced by the two Richardson estimates (see the
-/// module doc): the difference Jacobian the exact one is checked against.
+/// `lin` with `matrix` the Richardson estimate (4 J_h - J_2h) / 3 and `matrix_error` its
+/// difference from (4 J_2h - J_4h) / 3 (see the module doc): the difference Jacobian the
+/// exact one is checked against.
 pub fn richardson(model: &Model, friction: Friction, mut lin: Linearisation) -> Linearisation {
     let sys = System::with_friction(model, friction);
     let engaged = engaged_at(&sys, model, &lin.state);
@@ -115,8 +94,10 @@ pub fn richardson(model: &Model, friction: Friction, mut lin: Linearisation) -> 
         }
         r
     };
-    lin.matrix = keep(r1);
-    lin.matrix_2h = keep(r2);
+    let (r1, r2) = (keep(r1), keep(r2));
+    lin.matrix_error = (&r1 - &r2).abs();
+    lin.matrix = r1;
+    lin.exactness = crate::mechanics::Exactness::Estimated;
     lin
 }
 
@@ -134,8 +115,8 @@ mod tests {
         let lin = crate::analysis::stability::linearise(model, model.friction).expect("equilibrium");
         let exact = refined(model, model.friction, lin.clone());
         let rich = richardson(model, model.friction, lin);
-        assert_eq!(exact.matrix, exact.matrix_2h, "built-in laws: no error estimate");
-        let err = (&rich.matrix - &rich.matrix_2h).abs();
+        assert_eq!(exact.matrix_error.amax(), 0.0, "built-in laws: no error estimate");
+        let err = &rich.matrix_error;
         let big = exact.matrix.amax();
         let mut worst: f64 = 0.0;
         for (i, (x, r)) in exact.matrix.iter().zip(rich.matrix.iter()).enumerate() {
