@@ -313,7 +313,13 @@ fn the_undamped_case4_branch_is_unresolved_on_every_grid_and_exits_3() {
         let json: serde_json::Value = serde_json::from_str(&text).unwrap();
         assert!(json["branches"][1]["unresolved"].as_str().unwrap().len() > 10);
         assert_eq!(json["folds"].as_array().unwrap().len(), 0, "{grid}");
-        assert_eq!(json["hopf_points"][0]["criticality"], "unresolved");
+        // No criticality claimed: "unresolved" (the branch) or "not defined (undamped
+        // coupling)" (no first Lyapunov coefficient at a coupling), never sub- or supercritical.
+        let crit = json["hopf_points"][0]["criticality"].as_str().unwrap();
+        assert!(
+            crit == "unresolved" || crit.starts_with("not defined"),
+            "{grid}: {crit}"
+        );
         assert!(!text.contains("null"), "{text}");
         std::fs::remove_dir_all(&dir).ok();
     }

@@ -81,11 +81,17 @@ fn second_run_into_a_busy_out_dir_fails_and_the_first_is_intact() {
         .spawn()
         .unwrap();
     assert!(wait_for(&d.join(".squeal.lock"), Duration::from_secs(30)));
-    let before = listing(&d);
+    // The first run locks before it stages (its staging directory may appear at any time
+    // after the lock): what the busy run must not touch is everything but the first run's own.
+    let own = format!(".squeal-staging-{}-", first.id());
+    let others = |d: &Path| -> Vec<String> {
+        listing(d).into_iter().filter(|n| !n.starts_with(&own)).collect()
+    };
+    let before = others(&d);
     let t0 = Instant::now();
     let second = run(&["run", b.to_str().unwrap(), "--out", d.to_str().unwrap()]);
     let took = t0.elapsed();
-    let after = listing(&d);
+    let after = others(&d);
     let first = first.wait_with_output().unwrap();
     assert!(first.status.success(), "first run: {}", stderr(&first));
     assert_eq!(second.status.code(), Some(1), "{}", stderr(&second));

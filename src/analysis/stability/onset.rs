@@ -404,18 +404,11 @@ impl Tracker {
 
     /// Error bound of g at the root: the first-order effect of a Jacobian error bounded
     /// componentwise by `matrix_error` (zero for the exact Jacobian, a Richardson estimate
-    /// for a custom law without partials) plus the exact Jacobian's own rounding (8 eps of
-    /// each row's largest entry: the terms its sums add), plus the eigenvalue's rounding in
-    /// the Schur decomposition.
+    /// for a custom law without partials) plus the exact Jacobian's own rounding (4 eps of
+    /// each entry, componentwise), plus the eigenvalue's rounding in the Schur decomposition.
     fn error(&self, lin: &Linearisation, e: &Eval) -> Result<f64, String> {
         let eps = f64::EPSILON;
-        let mut ea = lin.matrix_error.clone();
-        for i in 0..lin.matrix.nrows() {
-            let big = lin.matrix.row(i).amax();
-            for j in 0..lin.matrix.ncols() {
-                ea[(i, j)] += 8.0 * eps * big;
-            }
-        }
+        let ea = &lin.matrix_error + lin.matrix.abs() * (4.0 * eps);
         if self.coupling {
             let k = stiffness(&lin.matrix).ok_or("not undamped")?;
             let n = k.nrows();

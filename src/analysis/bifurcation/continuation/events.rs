@@ -372,7 +372,11 @@ pub(super) fn stick_at_end(
     ))
 }
 
-/// A branch is unresolved when it has no point, when, before its first fold, resolved
+/// Fewer converged cycles than this, where the continuation failed, leave a branch unresolved.
+const MIN_POINTS: usize = 3;
+
+/// A branch is unresolved when it has no point (or fewer than [`MIN_POINTS`] before the
+/// continuation failed), when, before its first fold, resolved
 /// points lie on both sides of the Hopf point (its uncertainty taken as its tolerance plus
 /// its distance from the normal form's extrapolation), or when its parameter reverses
 /// (beyond the error bounds of consecutive points) where no fold was located: each located
@@ -380,6 +384,22 @@ pub(super) fn stick_at_end(
 pub(super) fn check_consistency(br: &mut CycleBranch, h: &Hopf) {
     if br.points.is_empty() {
         let why = format!("no cycle near the Hopf point converged: {}", br.end);
+        unresolve(br, why);
+        return;
+    }
+    // A branch whose continuation failed after one or two cycles (not at a located event,
+    // not by leaving the grid) shows no direction to read a criticality from.
+    if br.points.len() < MIN_POINTS
+        && br.stick_onset.is_empty()
+        && br.grazing.is_empty()
+        && !br.end.starts_with("left the parameter range")
+    {
+        let why = format!(
+            "only {} cycle(s) converged before the continuation stopped ({}): too few to \
+             read the branch's direction or criticality",
+            br.points.len(),
+            br.end
+        );
         unresolve(br, why);
         return;
     }
