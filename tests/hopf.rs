@@ -240,11 +240,6 @@ fn the_lyapunov_criticality_agrees_with_the_branch_direction() {
 /// coupling onset; for c > 0 a damped crossing far below it (near mu = 0.03 at c = 0.01: the
 /// destabilisation paradox), rising with c; at c = 30 the case4-c30 Hopf point.
 #[test]
-#[ignore = "known failure: at contact.c = 0.1 the stability flag (growth above 1e-8 of the \
-            spectral radius, 8e-5 1/s, on the 1 nm difference Jacobian) changes at mu = 0.0299 \
-            where the refined growth rate is still +7e-5 1/s, so the bracket holds no root of \
-            Re(s) and the curve stops; the fix (widen the bracket on its stable side until the \
-            tracked growth changes sign) is not yet written"]
 fn the_hopf_curve_over_the_contact_damping_shows_the_destabilisation_paradox() {
     let path = common::scene_path("paper/case4.toml");
     let p = CurveProblem {
