@@ -4,7 +4,6 @@
 
 use super::{start, Failure};
 use crate::analysis::bifurcation::{self, Problem};
-use crate::analysis::sweep::parse_values;
 use crate::output::write_atomic;
 use crate::report::bifurcation::{csv, figure, BifurcationReport};
 use crate::scene::Scene;
@@ -18,15 +17,7 @@ pub(super) fn bifurcation(
     set: &[String],
 ) -> Result<(), Failure> {
     let arg = || format!("--param `{param}`");
-    let (key, range) = param
-        .split_once('=')
-        .ok_or_else(|| Failure::argument(arg(), "expected KEY=FROM:TO:STEP"))?;
-    let key = key.trim();
-    crate::scene::check_key(key).map_err(|m| Failure::argument(arg(), m))?;
-    let values = parse_values(range).map_err(|e| Failure::argument(key, e))?;
-    if values.is_empty() {
-        return Err(Failure::argument(key, format!("`{range}`: an empty range")));
-    }
+    let (key, values) = super::param_grid(param)?;
     // Read, --set and lock first: a busy or read-only --out fails before the diagram.
     let super::Started {
         scene: base,

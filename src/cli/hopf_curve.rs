@@ -5,7 +5,6 @@
 use super::{start, Failure};
 use crate::analysis::bifurcation::hopf_curve::{self, Curve, CurveProblem};
 use crate::analysis::bifurcation::scene_value;
-use crate::analysis::sweep::parse_values;
 use crate::output::write_atomic;
 use crate::scene::Scene;
 use serde::Serialize;
@@ -64,24 +63,13 @@ pub(super) fn hopf_curve(
     out: Option<PathBuf>,
     set: &[String],
 ) -> Result<(), Failure> {
-    let arg = || format!("--param `{param}`");
-    let (key, range) = param
-        .split_once('=')
-        .ok_or_else(|| Failure::argument(arg(), "expected KEY=FROM:TO:STEP"))?;
-    let key = key.trim();
+    let (key, values) = super::param_grid(param)?;
     let free = free.trim();
-    if key.is_empty() {
-        return Err(Failure::argument(arg(), "empty key"));
-    }
     if free.is_empty() || free.contains('=') {
         return Err(Failure::argument("--free", "expected one scene key, e.g. friction.mu"));
     }
     if free == key {
         return Err(Failure::argument("--free", format!("`{free}` is also the stepped key")));
-    }
-    let values = parse_values(range).map_err(|e| Failure::argument(key, e))?;
-    if values.is_empty() {
-        return Err(Failure::argument(key, format!("`{range}`: an empty range")));
     }
     // Read, --set and lock first (the one start of every command).
     let super::Started {

@@ -413,6 +413,23 @@ fn check_engine_sampling(scene: &crate::Scene, _path: &Path) -> Result<(), Failu
     Ok(())
 }
 
+/// `--param KEY=FROM:TO:STEP` (`bifurcation`, `hopf-curve`): the key, checked as a scene key
+/// path, and its grid (the sweep's syntax), non-empty; bad input names the argument.
+fn param_grid(param: &str) -> Result<(&str, Vec<f64>), Failure> {
+    let arg = || format!("--param `{param}`");
+    let (key, range) = param
+        .split_once('=')
+        .ok_or_else(|| Failure::argument(arg(), "expected KEY=FROM:TO:STEP"))?;
+    let key = key.trim();
+    crate::scene::check_key(key).map_err(|m| Failure::argument(arg(), m))?;
+    let values =
+        crate::analysis::sweep::parse_values(range).map_err(|e| Failure::argument(key, e))?;
+    if values.is_empty() {
+        return Err(Failure::argument(key, format!("`{range}`: an empty range")));
+    }
+    Ok((key, values))
+}
+
 /// `--transient` must be a time within the run: finite, at least 0 and before t_end (`run`,
 /// `report` and `sweep` share this check).
 fn check_transient(transient: f64, t_end: f64) -> Result<(), Failure> {
