@@ -11,7 +11,7 @@ use nalgebra::{Complex, DMatrix};
 use squeal::analysis::bifurcation::hopf::first_lyapunov_with;
 use squeal::analysis::bifurcation::hopf_curve::{curve, CurveProblem};
 use squeal::analysis::bifurcation::{self, diagram, equilibrium_at, Problem};
-use squeal::analysis::stability::{self, onset, OnsetKind};
+use squeal::analysis::stability::{self, OnsetKind};
 use squeal::laws::Friction;
 use std::process::Command;
 
@@ -76,10 +76,9 @@ fn the_lyapunov_coefficient_agrees_with_the_guckenheimer_holmes_formula() {
     assert!(a.abs() > 0.05, "the test field is not degenerate: a = {a}");
 }
 
-/// The refined linearisation at mu (Coulomb) of `m`.
+/// The linearisation (exact Jacobian) at mu (Coulomb) of `m`.
 fn lin(m: &squeal::Model, mu: f64) -> stability::Linearisation {
-    let f = Friction::Coulomb { mu };
-    onset::refined(m, f, stability::linearise(m, f).unwrap())
+    stability::linearise(m, Friction::Coulomb { mu }).unwrap()
 }
 
 /// The sign of the discriminant of det(kappa I - K) for a 3x3 K: > 0 three distinct real

@@ -146,7 +146,6 @@ pub struct Hopf {
 fn linearisation_at(problem: &Problem, p: f64) -> Result<stability::Linearisation, String> {
     let m = problem.model(p)?;
     stability::linearise(&m, m.friction)
-        .map(|l| onset::refined(&m, m.friction, l))
         .map_err(|e| e.to_string())
 }
 

@@ -147,7 +147,6 @@ fn point(p: &CurveProblem, k: f64, lo: f64, hi: f64) -> Result<CurvePoint, Strin
     let lin_at = |m: f64| {
         let model = p.model(k, m)?;
         stability::linearise(&model, model.friction)
-            .map(|l| onset::refined(&model, model.friction, l))
             .map_err(|e| e.to_string())
     };
     let (root, lin) = onset::locate(lin_at, lo, hi)?;

@@ -266,7 +266,6 @@ pub fn loci(model: &Model, mus: &[f64]) -> Loci {
         let located = super::onset::locate(
             |mu| {
                 linearise(model, coulomb(mu))
-                    .map(|l| super::onset::refined(model, coulomb(mu), l))
                     .map_err(|e| e.to_string())
             },
             lo,

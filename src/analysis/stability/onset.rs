@@ -20,7 +20,7 @@
 
 mod jacobian;
 
-pub use jacobian::{refined, richardson};
+pub use jacobian::richardson;
 
 use super::{balance, eigenvalues_general, Linearisation, StabilityError};
 use nalgebra::{Complex, DMatrix, DVector};

@@ -1,6 +1,6 @@
-//! The Jacobian onsets are located on: exact ([`refined`], the mechanics' dual-number
-//! Jacobian through the element laws), and the difference Jacobian it is checked against
-//! ([`richardson`]): central differences of [`System::derivative`] at steps h, 2h and 4h,
+//! Onsets are located on `linearise`'s Jacobian, which is exact (the mechanics' dual-number
+//! Jacobian through the element laws, `matrix_error` zero for the built-in laws). This file
+//! keeps the difference Jacobian it is checked against ([`richardson`]): central differences of [`System::derivative`] at steps h, 2h and 4h,
 //! Richardson-extrapolated to (4 J_h - J_2h) / 3 and (4 J_2h - J_4h) / 3, whose difference
 //! bounds the first's error. Its steps are 1e-2 of the contact length scale P0/k (1 um in
 //! the paper's set); the stability analysis' former steps, 1 nm, left a rounding error of
@@ -41,14 +41,6 @@ fn central(sys: &System, lin: &Linearisation, engaged: &[bool], steps: &[f64]) -
         }
     }
     a
-}
-
-/// The Jacobian onsets are located on: `linearise`'s own, which is exact (`System::jacobian`,
-/// dual numbers through the element laws) with `matrix_error` zero, or, for a custom law
-/// without partials, a Richardson estimate in `matrix_error`. Kept as the one place the
-/// onset code takes its Jacobian from; [`richardson`] is the check beside it.
-pub fn refined(_model: &Model, _friction: Friction, lin: Linearisation) -> Linearisation {
-    lin
 }
 
 /// Hard switches frozen on the side the state is on (as the statics decide them).
@@ -113,7 +105,7 @@ mod tests {
         let scene = crate::Scene::load(&path).expect("bundled scene");
         let model = &scene.model;
         let lin = crate::analysis::stability::linearise(model, model.friction).expect("equilibrium");
-        let exact = refined(model, model.friction, lin.clone());
+        let exact = lin.clone();
         let rich = richardson(model, model.friction, lin);
         assert_eq!(exact.matrix_error.amax(), 0.0, "built-in laws: no error estimate");
         let err = &rich.matrix_error;
