@@ -170,8 +170,9 @@ fn locate<const N: usize, S: Stepper<N>>(
 }
 
 /// Earliest time in `[t0, t1]` where `g` turns positive, if it does (the end of the final
-/// bracket on the positive side): `EVENT_CHECKS` evenly spaced points, then Illinois.
-fn first_positive(t0: f64, t1: f64, mut g: impl FnMut(f64) -> f64) -> Option<f64> {
+/// bracket on the positive side): `EVENT_CHECKS` evenly spaced points, then Illinois. The
+/// driver's event location, also used by the cycle analysis' hybrid flow.
+pub(crate) fn first_positive(t0: f64, t1: f64, mut g: impl FnMut(f64) -> f64) -> Option<f64> {
     let (mut a, mut ga) = (t0, g(t0));
     if ga > 0.0 {
         return Some(a);

@@ -13,7 +13,7 @@ use super::model_flow::ModelFlow;
 use crate::mechanics::stick::{Phase, StickSlip};
 use crate::mechanics::System;
 use crate::model::BODY_DOF;
-use crate::ode::{Dop853, Options, Stepper};
+use crate::ode::{first_positive, Dop853, Options, Stepper};
 use nalgebra::{DMatrix, SVector};
 use std::time::Instant;
 
@@ -411,54 +411,4 @@ impl<'a> Hybrid<'a> {
         m = self.segment(&y, &md, t - t0)? * m;
         Ok((tr, m))
     }
-}
-
-/// Earliest time in `[t0, t1]` where `g` turns positive (the end of the final bracket on the
-/// positive side): 4 evenly spaced checks, then Illinois regula falsi (as the ODE driver).
-fn first_positive(t0: f64, t1: f64, mut g: impl FnMut(f64) -> f64) -> Option<f64> {
-    const CHECKS: usize = 4;
-    let (mut a, mut ga) = (t0, g(t0));
-    if ga > 0.0 {
-        return Some(a);
-    }
-    let mut bracket = None;
-    for i in 1..=CHECKS {
-        let b = if i == CHECKS {
-            t1
-        } else {
-            t0 + (t1 - t0) * i as f64 / CHECKS as f64
-        };
-        let gb = g(b);
-        if gb > 0.0 {
-            bracket = Some((b, gb));
-            break;
-        }
-        (a, ga) = (b, gb);
-    }
-    let (mut b, mut gb) = bracket?;
-    let mut side = 0;
-    for _ in 0..200 {
-        if b - a <= 4.0 * f64::EPSILON * b.abs().max(1e-300) {
-            break;
-        }
-        let mut t = (a * gb - b * ga) / (gb - ga);
-        if !(t > a && t < b) {
-            t = 0.5 * (a + b);
-        }
-        let gt = g(t);
-        if gt > 0.0 {
-            (b, gb) = (t, gt);
-            if side == 1 {
-                ga *= 0.5;
-            }
-            side = 1;
-        } else {
-            (a, ga) = (t, gt);
-            if side == -1 {
-                gb *= 0.5;
-            }
-            side = -1;
-        }
-    }
-    Some(b)
 }
