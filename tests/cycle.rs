@@ -561,3 +561,48 @@ fn a_long_period_is_streamed_with_bounded_memory() {
     assert!(rows as f64 <= 1e6 + 1.0 && rows as f64 > 0.99e6, "{rows}");
     assert!(peak > 0 && peak < 200_000, "peak memory {peak} kB");
 }
+
+/// A segment's sensitivity by the variational equations against central differences of the
+/// frozen-mode flow, from a state on the cycle, over a tenth and a whole period: the exact
+/// Jacobian (case4-c30) and the stick-slip field's differenced one (the belt, slipping).
+#[test]
+fn variational_segments_agree_with_central_differences_of_the_flow() {
+    use squeal::analysis::cycle::hybrid::Hybrid;
+    for (file, expect) in [
+        ("cycle/case4-c30.toml", 1e-6),
+        ("benchmarks/belt-stick-slip.toml", 1e-6),
+    ] {
+        let scene = squeal::Scene::load(&common::scene_path(file)).unwrap();
+        let s = squeal::simulation::scene_settings(&scene);
+        let c = cycle::find_cycle(&scene.model, &s, cycle::DEFAULT_FROM).unwrap();
+        let flow = cycle::ModelFlow::new(
+            scene.model.clone(),
+            cycle::model_flow::shooting_settings(&scene.model, &s),
+            &c.start,
+            std::f64::consts::TAU / c.orbit.period,
+        );
+        let h = Hybrid::new(&flow, None);
+        let mut y = c.start.clone();
+        let mode = h.initial_mode(&mut y);
+        for frac in [0.1, 1.0] {
+            // Within one mode only: stop short of the segment's first event.
+            let tr = h.propagate(&y, &mode, frac * c.orbit.period, true).unwrap();
+            let t = tr.events.first().map_or(frac * c.orbit.period, |e| 0.9 * e.t);
+            let v = h.segment_variational(&y, &mode, t).unwrap();
+            let d = h.segment_fd(&y, &mode, t).unwrap();
+            // Entries compared in the components' scales.
+            let sc = flow.scale_red();
+            let mut worst: f64 = 0.0;
+            let mut size: f64 = 0.0;
+            for i in 0..v.nrows() {
+                for j in 0..v.ncols() {
+                    let k = sc[j] / sc[i];
+                    worst = worst.max(((v[(i, j)] - d[(i, j)]) * k).abs());
+                    size = size.max((v[(i, j)] * k).abs());
+                }
+            }
+            eprintln!("{file}: t = {t:.4e} s, |var - fd| = {worst:.2e} of {size:.2e}");
+            assert!(worst < expect * size.max(1.0), "{file} at {t}: {worst} of {size}");
+        }
+    }
+}

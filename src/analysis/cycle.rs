@@ -532,7 +532,7 @@ pub fn analyse(
             }
         }
     };
-    let floor = hybrid::Hybrid::new(&flow, None).fd_error(&flow.full(&orbit.y0));
+    let floor = hybrid::Hybrid::new(&flow, None).variational_error();
     let fl = floquet_bounded(&orbit.monodromy, floor).map_err(CycleError::Floquet)?;
     let stats = cycle_stats(&flow, &orbit)?;
     // The ODE driver's own run over the period (the shooting used the hybrid flow).

@@ -215,8 +215,9 @@ impl CycleReport {
                 method: "dop853",
                 rtol: crate::analysis::cycle::model_flow::SHOOT_RTOL,
                 trivial_multiplier_error: c.floquet.trivial_error,
-                monodromy: "segment sensitivities (central differences of the frozen-mode \
-                            flow) times the saltation matrix of each event",
+                monodromy: "segment sensitivities (variational equations of the frozen-mode \
+                            flow, exact Jacobian; a stick-slip law's by central differences of \
+                            its field) times the saltation matrix of each event",
                 flows: c.flows,
                 driver_residual: c.driver_residual,
             },

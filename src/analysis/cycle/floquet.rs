@@ -16,7 +16,9 @@ pub struct Floquet {
     pub trivial_error: f64,
     /// Largest modulus among the others (0 for a 1-dimensional flow).
     pub max_nontrivial: f64,
-    /// Every non-trivial multiplier strictly inside the unit circle.
+    /// The verdict is [`Verdict::Stable`]: every non-trivial multiplier inside the unit
+    /// circle by more than `tolerance` (a multiplier of 1 + 5e-9 at a tolerance of 1e-6 is
+    /// not "stable").
     pub stable: bool,
     /// The largest non-trivial modulus is 1 to within the accuracy of the monodromy
     /// (NEUTRAL_FACTOR x the trivial multiplier's error, at least 1e-6): an orbit of a
@@ -98,7 +100,7 @@ pub fn floquet_bounded(m: &DMatrix<f64>, floor: f64) -> Result<Floquet, String> 
         trivial_error,
         trivial,
         max_nontrivial,
-        stable: max_nontrivial < 1.0,
+        stable: verdict == Verdict::Stable,
         multipliers: mu,
     })
 }

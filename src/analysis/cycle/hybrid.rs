@@ -6,8 +6,9 @@
 //! each event in order (Leine & Nijmeijer 2004): at an event h(y) = 0 where the field jumps
 //! from f- to f+, S = I + (f+ - f-) grad(h)^T / (grad(h)^T f-). A stick phase holds the slip
 //! speed, so S at slip -> stick forgets the velocity perturbation: the belt's stick-slip
-//! cycle has the nontrivial multiplier 0. The segments' sensitivities are central
-//! differences of the frozen-mode flow (smooth, no events inside).
+//! cycle has the nontrivial multiplier 0. The segments' sensitivities come from the
+//! frozen-mode flow's variational equations ([`variational`]); central differences of that
+//! smooth flow ([`Hybrid::segment_fd`]) are kept as their check.
 
 use super::model_flow::ModelFlow;
 use crate::mechanics::stick::{Phase, StickSlip};
@@ -16,6 +17,8 @@ use crate::model::BODY_DOF;
 use crate::ode::{first_positive, Dop853, Options, Stepper};
 use nalgebra::{DMatrix, SVector};
 use std::time::Instant;
+
+mod variational;
 
 /// The discrete state of the hybrid flow.
 #[derive(Clone, Debug, PartialEq)]
@@ -317,17 +320,6 @@ impl<'a> Hybrid<'a> {
         g
     }
 
-    /// Error bound of a segment sensitivity's entries (scaled): the integration's absolute
-    /// error, rtol |y| + atol, over the difference step, largest over the components.
-    pub fn fd_error(&self, y: &[f64]) -> f64 {
-        let s = self.flow.scale_red();
-        let yr = self.flow.reduce(y);
-        yr.iter()
-            .zip(s)
-            .map(|(v, s)| (self.opts.rtol * v.abs() + self.opts.atol) / (FD_STEP * s))
-            .fold(0.0, f64::max)
-    }
-
     /// The saltation matrix of `e` (reduced coordinates).
     pub fn saltation(&self, e: &Event) -> Result<DMatrix<f64>, String> {
         let n = self.flow.dim_red();
@@ -364,13 +356,13 @@ impl<'a> Hybrid<'a> {
     }
 
     /// Sensitivity of the frozen-`mode` flow over `t` from the full state `y` (reduced
-    /// coordinates), by central differences of that smooth flow.
+    /// coordinates), by its variational equations ([`Hybrid::segment_variational`]).
     pub fn segment(&self, y: &[f64], mode: &Mode, t: f64) -> Result<DMatrix<f64>, String> {
-        self.segment_fd(y, mode, t)
+        self.segment_variational(y, mode, t)
     }
 
-    /// [`Hybrid::segment`]: central differences of the frozen-mode flow (steps FD_STEP x
-    /// scale).
+    /// The check of [`Hybrid::segment`]: central differences of the frozen-mode flow (steps
+    /// FD_STEP x scale).
     pub fn segment_fd(&self, y: &[f64], mode: &Mode, t: f64) -> Result<DMatrix<f64>, String> {
         let n = self.flow.dim_red();
         if t <= 0.0 {

@@ -250,9 +250,9 @@ impl Flow for ModelFlow {
             let segments = tr.events.len() as u64 + 1;
             (self.reduce(&tr.end), m, segments)
         });
+        // One run for the trajectory, one variational run per segment.
         Some(r.map(|(end, m, segments)| {
-            self.flows
-                .set(self.flows.get() + 1 + segments * 2 * self.dim_red() as u64);
+            self.flows.set(self.flows.get() + 1 + segments);
             (end, m)
         }))
     }
