@@ -240,7 +240,7 @@ fn the_fold_of_the_damped_branch_is_located_as_its_turning_point_on_any_grid() {
 }
 
 #[test]
-fn rows_near_the_hopf_point_follow_the_normal_form_and_small_cycles_are_unresolved() {
+fn rows_near_the_hopf_point_follow_the_normal_form_and_small_cycles_are_unstable() {
     let (_, d) = damped("0.1:0.69:0.01");
     let b = &d.cycles[0];
     let fold = b.folds[0].index;
@@ -273,12 +273,45 @@ fn rows_near_the_hopf_point_follow_the_normal_form_and_small_cycles_are_unresolv
         (p0 - HOPF_MU).abs() < 3.0 * bound + 2e-9,
         "normal form {p0} vs {HOPF_MU} (row bound {bound:.1e})"
     );
-    // A multiplier within its error of 1 is unresolved, never stable or unstable.
+    // A multiplier within its error of 1 is unresolved, never stable or unstable; the
+    // variational monodromy's bound is below half the differences' floor of 1e-6.
+    let worst = b.points.iter().map(|q| q.multiplier_tolerance).fold(0.0, f64::max);
+    eprintln!("largest multiplier tolerance {worst:.1e}");
     use squeal::analysis::bifurcation::continuation::Verdict;
-    assert_eq!(b.points[0].verdict(), Verdict::Unresolved);
     for q in &b.points {
-        let within = (q.max_multiplier - 1.0).abs() <= (10.0 * q.trivial_error).max(1e-6);
+        let within = (q.max_multiplier - 1.0).abs() <= q.multiplier_tolerance;
         assert_eq!(q.verdict() == Verdict::Unresolved, within, "{}", q.param);
+        assert!(q.multiplier_tolerance >= 10.0 * q.trivial_error, "{}", q.param);
+        assert!(
+            q.multiplier_tolerance < 0.5 * squeal::analysis::cycle::floquet::DIFFERENCES_FLOOR,
+            "{}: {:.1e}",
+            q.param,
+            q.multiplier_tolerance
+        );
+    }
+    // Subcritical: the small cycles between the Hopf point and the fold are unstable, each
+    // multiplier above 1 by O(amplitude^2) ~ (mu_H - mu); where resolved they say so.
+    let resolved: Vec<_> = b.points[..fold]
+        .iter()
+        .filter(|q| q.verdict() != Verdict::Unresolved)
+        .collect();
+    assert!(resolved.len() >= fold / 2, "{} of {fold} resolved", resolved.len());
+    for q in &resolved {
+        assert_eq!(q.verdict(), Verdict::Unstable, "{}", q.param);
+    }
+    let mu_h = d.hopf[0].param;
+    assert!((mu_h - HOPF_MU).abs() < 2e-9 + 5e-8, "{mu_h}");
+    let slope: Vec<f64> = b.points[..4]
+        .iter()
+        .map(|q| (q.max_multiplier - 1.0) / (mu_h - q.param))
+        .collect();
+    eprintln!("(multiplier - 1) / (mu_H - mu) of the first four: {slope:?}");
+    for (q, k) in b.points[..4].iter().zip(&slope) {
+        let dmu = mu_h - q.param;
+        let err = (q.multiplier_tolerance
+            + (q.max_multiplier - 1.0).abs() * (q.param_error + 1e-9) / dmu)
+            / dmu;
+        assert!((k - slope[3]).abs() < 0.2 * slope[3] + err, "{k} vs {} +- {err:.1e}", slope[3]);
     }
     // Past the fold the cycles are stable.
     let q = b.points.iter().find(|q| q.param > 0.3).unwrap();
@@ -389,8 +422,17 @@ fn stick_onset_at_a_low_disc_speed_ends_the_coulomb_branch() {
     assert!(s.param > a.0.min(c.0) && s.param < a.0.max(c.0), "{} vs [{}, {}]", s.param, a.0, c.0);
     let _ = lin; // (the curve bends near the fold: the interpolation is no bound)
     // Before the onset the two branches are the same cycles: same parameters, minimum slip
-    // 3.8 m/s apart.
-    for (q, r) in b.points.iter().zip(&fast.cycles[0].points).take(10) {
+    // 3.8 m/s apart, up to the first V = 5 point past the onset (where the V = 1.2 step
+    // fails and is halved), through the fold.
+    let before = fast.cycles[0]
+        .points
+        .iter()
+        .take_while(|r| r.param < s.param)
+        .count();
+    let fold = fast.cycles[0].folds[0].index;
+    eprintln!("{before} points before the onset, fold at point {fold}");
+    assert!(before > fold, "{before} points before the onset, fold at {fold}");
+    for (q, r) in b.points.iter().zip(&fast.cycles[0].points).take(before) {
         assert!((q.param - r.param).abs() < 1e-9, "{} vs {}", q.param, r.param);
         let (u, v) = (
             q.minima.as_ref().unwrap().slip[0].value,

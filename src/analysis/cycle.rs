@@ -532,7 +532,13 @@ pub fn analyse(
             }
         }
     };
-    let floor = hybrid::Hybrid::new(&flow, None).variational_error();
+    let floor = match flow.moduli_error(&orbit.y0, orbit.period, &orbit.monodromy) {
+        Some(e) => e.map_err(|e| CycleError::Budget {
+            why: format!("the check run of the monodromy failed: {e}"),
+            tried: tried(&flow, extra),
+        })?,
+        None => floquet::DIFFERENCES_FLOOR,
+    };
     let fl = floquet_bounded(&orbit.monodromy, floor).map_err(CycleError::Floquet)?;
     let stats = cycle_stats(&flow, &orbit)?;
     // The ODE driver's own run over the period (the shooting used the hybrid flow).

@@ -5,7 +5,8 @@
 //! Hopf model's flow scale, T by the Hopf period, the parameter by the grid's width), so a
 //! step ds moves a comparable distance in each. The corrector is a chord Newton on the
 //! Jacobian of the last converged point, iterated until its update stops shrinking; every
-//! converged point gets a fresh Jacobian by central differences, which gives its monodromy
+//! converged point gets a fresh Jacobian (the monodromy by variational equations, the
+//! parameter column by central differences), which gives its monodromy
 //! (Floquet stability), the next tangent and a bound on its parameter error. Folds, grazing
 //! and stick onset are located between the points that bracket them ([`super::events`]).
 
@@ -17,7 +18,7 @@ pub use events::{Crossing, Fold};
 use events::Pending;
 use minima::{period_minima, Minima};
 use super::{equilibrium_state, Hopf, Problem};
-use crate::analysis::cycle::{floquet, model_flow, Flow, ModelFlow, PeriodObserver, PeriodStats};
+use crate::analysis::cycle::{floquet, floquet_bounded, model_flow, Flow, ModelFlow, PeriodObserver, PeriodStats};
 use crate::analysis::stability::Analysis;
 use nalgebra::{DMatrix, DVector};
 
@@ -77,6 +78,9 @@ pub struct CyclePoint {
     pub neutral: bool,
     /// Largest non-trivial multiplier modulus, and |trivial - 1|.
     pub max_multiplier: f64,
+    /// The moduli's error bound ([`crate::analysis::cycle::Floquet::tolerance`]): the
+    /// variational monodromy's change at looser tolerances, or 1e-6 for differences.
+    pub multiplier_tolerance: f64,
     pub trivial_error: f64,
     /// Bound on the error of `param`: the integration error (against a run at 10 times the
     /// tolerances) and the last Newton update, carried through the bordered Jacobian.
@@ -256,11 +260,13 @@ impl Cont<'_> {
         Ok(g)
     }
 
-    /// dR/dx (n x n+2) by central differences, and the monodromy (unscaled).
+    /// dR/dx (n x n+2): the monodromy (unscaled) by the hybrid flow's variational
+    /// equations and saltation matrices (central differences of whole runs for models the
+    /// hybrid flow does not take), the parameter column by central differences.
     fn jacobian(&self, x: &[f64]) -> Result<(DMatrix<f64>, DMatrix<f64>), String> {
         let n = self.n;
         let (y, t, p) = self.unscale(x);
-        let mut fl = self.flow_at(p)?;
+        let mut fl = self.flow_at(p)?.with_saltation(None);
         let mut j = DMatrix::zeros(n, n + 2);
         let (end, m) = crate::analysis::cycle::shooting::monodromy(&mut fl, &y, t, FD_STEP)?;
         for r in 0..n {
@@ -313,8 +319,12 @@ impl Cont<'_> {
     /// The point's record (stability from `m`, statistics and minima from more runs).
     fn record(&self, x: &[f64], m: &DMatrix<f64>, param_error: f64) -> Result<CyclePoint, String> {
         let (y, t, p) = self.unscale(x);
-        let fq = floquet(m)?;
         let fl = self.flow_at(p)?;
+        let exact = fl.clone().with_saltation(None);
+        let fq = match exact.moduli_error(&y, t, m) {
+            Some(e) => floquet_bounded(m, e?)?,
+            None => floquet(m)?,
+        };
         let dt = t / SAMPLES as f64;
         let mut obs = PeriodObserver::new(&fl, t - 0.5 * dt);
         let stats = fl.observe(&y, t, dt, &mut obs).ok().map(|_| obs.finish());
@@ -324,6 +334,7 @@ impl Cont<'_> {
             stable: fq.stable,
             neutral: fq.neutral,
             max_multiplier: fq.max_nontrivial,
+            multiplier_tolerance: fq.tolerance,
             trivial_error: fq.trivial_error,
             param_error,
             stats,

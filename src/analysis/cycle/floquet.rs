@@ -20,14 +20,13 @@ pub struct Floquet {
     /// circle by more than `tolerance` (a multiplier of 1 + 5e-9 at a tolerance of 1e-6 is
     /// not "stable").
     pub stable: bool,
-    /// The largest non-trivial modulus is 1 to within the accuracy of the monodromy
-    /// (NEUTRAL_FACTOR x the trivial multiplier's error, at least 1e-6): an orbit of a
+    /// The largest non-trivial modulus is 1 to within `tolerance`: an orbit of a
     /// conservative-like system, neither attracting nor repelling at this accuracy.
     pub neutral: bool,
     /// The one verdict of the orbit at the accuracy `tolerance` ([`Verdict`]).
     pub verdict: Verdict,
     /// The error bound of the moduli: NEUTRAL_FACTOR x the trivial multiplier's error, at
-    /// least 1e-6 (the central differences' own accuracy).
+    /// least the monodromy's own error bound (1e-6 for central differences of whole runs).
     pub tolerance: f64,
 }
 
@@ -62,13 +61,19 @@ impl Verdict {
 /// See [`Floquet::neutral`].
 pub const NEUTRAL_FACTOR: f64 = 10.0;
 
-/// The Floquet multipliers of the monodromy `m`; the error says why the eigenvalues failed.
+/// The accuracy of a monodromy by central differences of whole runs (step 1e-5 of the
+/// scale): the least tolerance [`floquet`] gives its moduli.
+pub const DIFFERENCES_FLOOR: f64 = 1e-6;
+
+/// The Floquet multipliers of a monodromy `m` by central differences of whole runs
+/// ([`DIFFERENCES_FLOOR`]); the error says why the eigenvalues failed.
 pub fn floquet(m: &DMatrix<f64>) -> Result<Floquet, String> {
-    floquet_bounded(m, 0.0)
+    floquet_bounded(m, DIFFERENCES_FLOOR)
 }
 
-/// [`floquet`] with a known error bound `floor` of the monodromy's (scaled) entries, which
-/// the moduli's tolerance is at least 10 x of.
+/// [`floquet`] with a known error bound `floor` of the moduli (for a variational
+/// monodromy: [`super::ModelFlow::moduli_error`]); the tolerance is the larger of it and
+/// NEUTRAL_FACTOR x |trivial - 1|.
 pub fn floquet_bounded(m: &DMatrix<f64>, floor: f64) -> Result<Floquet, String> {
     let mut mu = eigenvalues_general(m).map_err(|e| e.to_string())?;
     mu.sort_by(|a, b| b.norm().total_cmp(&a.norm()).then(b.re.total_cmp(&a.re)));
@@ -81,7 +86,7 @@ pub fn floquet_bounded(m: &DMatrix<f64>, floor: f64) -> Result<Floquet, String> 
         .map(|i| mu[i].norm())
         .fold(0.0, f64::max);
     let trivial_error = (mu[trivial] - one).norm();
-    let tolerance = (NEUTRAL_FACTOR * trivial_error.max(floor)).max(1e-6);
+    let tolerance = (NEUTRAL_FACTOR * trivial_error).max(floor);
     let neutral = (max_nontrivial - 1.0).abs() <= tolerance;
     let others = || (0..mu.len()).filter(|&i| i != trivial).map(|i| mu[i]);
     let verdict = if max_nontrivial > 1.0 + tolerance {

@@ -10,6 +10,7 @@ use crate::model::{Model, Slip, BODY_DOF};
 use crate::run::{Backend, Observer};
 use crate::settings::{Method, Settings};
 use crate::Simulation;
+use nalgebra::DMatrix;
 
 /// Relative tolerance of the shooting's integrations (DOP853).
 pub const SHOOT_RTOL: f64 = 1e-12;
@@ -20,6 +21,8 @@ pub const SHOOT_ATOL_FRACTION: f64 = 1e-10;
 /// stick phase of a stick-slip law has exactly zero slip; the ODE driver's own stall check
 /// uses the same 1e-6).
 pub const STICK_TOLERANCE: f64 = 1e-6;
+/// How much looser the tolerances of the check run of [`ModelFlow::moduli_error`] are.
+pub const LOOSE: f64 = 10.0;
 
 /// The flow of `model` in reduced coordinates: free positions then their velocities.
 #[derive(Clone, Debug)]
@@ -113,6 +116,37 @@ impl ModelFlow {
         self.saltation = self.model.bodies.len() <= super::hybrid::MAX_HYBRID_BODIES;
         self.deadline = deadline;
         self
+    }
+
+    /// Error bound of the moduli of the multipliers of `m`, the variational monodromy of
+    /// (`y0`, `t`): their largest change when it is recomputed at tolerances LOOSE times
+    /// looser (the error at the tight ones is smaller), at least NEUTRAL_FACTOR x the
+    /// variational equations' own bound. None for a monodromy by differences.
+    pub fn moduli_error(&self, y0: &[f64], t: f64, m: &DMatrix<f64>) -> Option<Result<f64, String>> {
+        if !self.saltation {
+            return None;
+        }
+        let mut loose = self.clone();
+        loose.settings.solver.rtol *= LOOSE;
+        loose.settings.solver.atol *= LOOSE;
+        let own = super::floquet::NEUTRAL_FACTOR
+            * super::hybrid::Hybrid::new(self, None).variational_error();
+        let moduli = |m: &DMatrix<f64>| -> Result<Vec<f64>, String> {
+            let mut v: Vec<f64> = crate::analysis::stability::eigenvalues_general(m)
+                .map_err(|e| e.to_string())?
+                .iter()
+                .map(|z| z.norm())
+                .collect();
+            v.sort_by(|a, b| b.total_cmp(a));
+            Ok(v)
+        };
+        Some((|| {
+            let (_, ml) = loose
+                .flow_with_jacobian(y0, t)
+                .unwrap_or_else(|| Err("no variational flow".into()))?;
+            let (a, b) = (moduli(m)?, moduli(&ml)?);
+            Ok(a.iter().zip(&b).map(|(x, y)| (x - y).abs()).fold(own, f64::max))
+        })())
     }
 
     /// The integration settings of the flow.
