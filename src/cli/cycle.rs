@@ -4,7 +4,7 @@
 use super::{start, Failure};
 use crate::analysis::cycle::{self, model_flow, ModelFlow};
 use crate::output::{write_atomic, CsvWriter};
-use crate::report::cycle::{figure, CycleReport, DecayReport, PeriodSamples};
+use crate::report::cycle::{figure, CycleReport, DecayReport, PeriodSamples, MAX_CSV_ROWS};
 use crate::run::Observer;
 use std::path::{Path, PathBuf};
 
@@ -21,9 +21,6 @@ impl Observer for Before<'_> {
     }
 }
 
-/// Most rows of cycle.csv: a longer period is written at a coarser step (period / this),
-/// said in cycle.json (`csv_dt_s`), so the file stays below about 150 MB.
-pub const MAX_CSV_ROWS: f64 = 1e6;
 /// Most points per curve of cycle.svg (the samples are thinned evenly beyond it).
 pub const MAX_PLOT_POINTS: usize = 20_000;
 

@@ -2,9 +2,7 @@
 
 use super::progress::Progress;
 use super::{check_transient, start, Failure};
-use crate::analysis::spectrum::{ForceBuffer, DEFAULT_CAP};
-use crate::analysis::Statistics;
-use crate::output::{write_atomic, CsvWriter, Summary};
+use crate::output::{write_atomic, CsvWriter, SummaryObserver};
 use crate::report::history::History;
 use crate::report::plot::ENVELOPE_BUCKETS;
 use crate::report::{figures, text};
@@ -28,18 +26,13 @@ pub(super) fn run(
     } = start(path, set, out, "")?;
     check_transient(transient, scene.t_end)?;
     crate::simulation::check_scene(&scene, &[backend])?;
-    let mut stats = Statistics::new(&scene.model, 0.0);
-    let mut buf = ForceBuffer::new(&scene.model, scene.solver.output_dt, transient, DEFAULT_CAP);
+    let mut watch = SummaryObserver::new(&scene, transient);
     let samples = Sampler::new(scene.t_end, scene.solver.output_dt).count();
-    let mut valid = crate::analysis::validity::Validity::new(&scene.model);
     let mut hist = plot.then(|| History::new(&scene.model, samples, ENVELOPE_BUCKETS));
     let csv_path = dir.file("timeseries.csv");
     let run = {
         let mut progress = Progress::new(scene.t_end);
-        let mut obs = (
-            &mut stats,
-            (&mut buf, (OptObs(hist.as_mut()), (&mut valid, &mut progress))),
-        );
+        let mut obs = (&mut watch, (OptObs(hist.as_mut()), &mut progress));
         let r = if no_csv {
             crate::simulate(&scene, backend, &mut obs)
         } else {
@@ -56,9 +49,7 @@ pub(super) fn run(
         r
     };
     let run = run.map_err(Failure::run(path))?;
-    let mut summary = Summary::new(&scene, &stats, &run);
-    summary.spectrum = buf.dominant().into_iter().collect();
-    summary.warnings = valid.warnings();
+    let summary = watch.summary(&scene, &run);
     let sum_path = dir.file("summary.json");
     write_atomic(&sum_path, overrides.finish(summary.to_json()).as_bytes())
         .map_err(Failure::write(&dir.dest("summary.json")))?;
@@ -66,7 +57,7 @@ pub(super) fn run(
     if let Some(h) = hist {
         let title = format!("{} [{}]", scene.name, run.backend);
         figures::forces(&dir.file("forces.svg"), &title, &scene, h)?;
-        figures::spectrum(&dir.file("spectrum.svg"), &title, &buf)?;
+        figures::spectrum(&dir.file("spectrum.svg"), &title, watch.spectra())?;
     }
     // All files in place before anything is printed (a closed stdout ends the process).
     let (fp, sp) = (dir.dest("forces.svg"), dir.dest("spectrum.svg"));

@@ -5,7 +5,9 @@
 
 pub mod png;
 mod run_dir;
+mod run_summary;
 pub use run_dir::{unstage, OutputError, RunDir, LOCK_FILE, STAGING_PREFIX};
+pub use run_summary::SummaryObserver;
 
 use crate::analysis::{ContactStats, StateFractions, Statistics, IN_CONTACT_THRESHOLD};
 use crate::model::Model;

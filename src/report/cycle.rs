@@ -109,6 +109,10 @@ impl DecayReport {
     }
 }
 
+/// Most rows of cycle.csv: a longer period is written at a coarser step (period / this),
+/// said in cycle.json (`csv_dt_s`), so the file stays below about 150 MB.
+pub const MAX_CSV_ROWS: f64 = 1e6;
+
 /// cycle.json.
 #[derive(Clone, Debug, Serialize)]
 pub struct CycleReport {
