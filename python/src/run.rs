@@ -1,0 +1,154 @@
+//! `Scene.run`: one run through the library (the observers of `squeal run`), its samples
+//! collected column by column and handed to numpy without a copy per sample.
+
+use crate::{convert, errors};
+use numpy::PyArray1;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use squeal::output::{Overrides, SummaryObserver};
+use squeal::run::{Backend, Observer, Sampler, Samples, Stopped};
+use std::time::{Duration, Instant};
+
+/// How often a run looks for Ctrl-C (Python's pending signals), at most.
+const SIGNAL_POLL: Duration = Duration::from_millis(20);
+/// Samples between looks at the clock when samples come one at a time.
+const POLL_EVERY: u32 = 1024;
+
+/// One run's samples, a column each (as timeseries.csv), and a pending Python error.
+struct Collector {
+    cols: Vec<Vec<f64>>,
+    last_poll: Instant,
+    count: u32,
+    interrupted: Option<PyErr>,
+}
+
+impl Collector {
+    fn new(width: usize, samples: u64) -> Collector {
+        // The whole grid at once: the columns never move while the run grows them.
+        let n = usize::try_from(samples).unwrap_or(0).min(1 << 28);
+        Collector {
+            cols: (0..width).map(|_| Vec::with_capacity(n)).collect(),
+            last_poll: Instant::now(),
+            count: 0,
+            interrupted: None,
+        }
+    }
+
+    fn push(&mut self, t: f64, state: &[f64], forces: &[f64]) {
+        let vals = std::iter::once(t).chain(state.iter().copied()).chain(forces.iter().copied());
+        for (c, v) in self.cols.iter_mut().zip(vals) {
+            c.push(v);
+        }
+    }
+
+    /// Every [`SIGNAL_POLL`]: take the GIL for a moment and run Python's signal handlers;
+    /// their error (KeyboardInterrupt) stops the run.
+    fn poll(&mut self) -> std::io::Result<()> {
+        if self.last_poll.elapsed() < SIGNAL_POLL {
+            return Ok(());
+        }
+        self.last_poll = Instant::now();
+        match Python::attach(|py| py.check_signals()) {
+            Ok(()) => Ok(()),
+            Err(e) => {
+                self.interrupted = Some(e);
+                Err(std::io::Error::other("interrupted"))
+            }
+        }
+    }
+}
+
+impl Observer for Collector {
+    fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> std::io::Result<()> {
+        self.push(t, state, forces);
+        self.count += 1;
+        if self.count % POLL_EVERY == 0 {
+            self.poll()?;
+        }
+        Ok(())
+    }
+
+    fn samples(&mut self, s: &Samples<'_>) -> Result<(), Stopped> {
+        self.poll().map_err(|error| Stopped { at: 0, error })?;
+        for i in 0..s.len() {
+            self.push(s.t[i], s.state(i), s.forces(i));
+        }
+        Ok(())
+    }
+}
+
+/// A finished run: every sample as numpy arrays and the fields of summary.json.
+#[pyclass(module = "squeal", frozen, get_all)]
+pub struct RunResult {
+    /// Sample times, s.
+    pub t: Py<PyArray1<f64>>,
+    /// Each body's state columns by timeseries.csv's name (`pad.x`, `pad.vx`, ...).
+    pub states: Py<PyDict>,
+    /// Each contact's N/P0 by contact name.
+    pub forces: Py<PyDict>,
+    /// The fields of summary.json (as `squeal run --set ...` writes it).
+    pub summary: Py<PyAny>,
+    /// The backend that ran ("ode" or "engine").
+    pub backend: String,
+}
+
+#[pymethods]
+impl RunResult {
+    fn __repr__(&self, py: Python<'_>) -> String {
+        format!("RunResult(backend={:?}, samples={})", self.backend, self.t.bind(py).len().unwrap_or(0))
+    }
+}
+
+/// `transient` (the spectra's cut) must be a time within the run, as `--transient`.
+pub fn check_transient(transient: f64, t_end: f64) -> PyResult<()> {
+    if transient.is_finite() && transient >= 0.0 && transient < t_end {
+        return Ok(());
+    }
+    Err(errors::argument(
+        "transient",
+        format!("must be a time from 0 to before t_end = {t_end} s (got {transient})"),
+    ))
+}
+
+/// Run `scene` on `backend` with the GIL released; `overrides` are the keys set (recorded in
+/// the summary as summary.json records `--set`).
+pub fn run(
+    py: Python<'_>,
+    scene: &squeal::Scene,
+    backend: Backend,
+    transient: f64,
+    overrides: &[(String, f64)],
+) -> PyResult<RunResult> {
+    check_transient(transient, scene.t_end)?;
+    squeal::simulation::check_scene(scene, &[backend]).map_err(errors::scene)?;
+    let columns = scene.model.columns();
+    let samples = Sampler::new(scene.t_end, scene.solver.output_dt).count();
+    let (mut collector, watch, result) = py.detach(|| {
+        let mut collector = Collector::new(columns.len(), samples);
+        let mut watch = SummaryObserver::new(scene, transient);
+        let r = squeal::simulate(scene, backend, &mut (&mut watch, &mut collector));
+        (collector, watch, r)
+    });
+    if let Some(e) = collector.interrupted.take() {
+        return Err(e);
+    }
+    let stats = result.map_err(|e| errors::run(&scene.path, e))?;
+    let summary = watch.summary(scene, &stats);
+    let text = Overrides::new(overrides.to_vec()).finish(summary.to_json());
+    let mut cols = collector.cols.into_iter();
+    let t = PyArray1::from_vec(py, cols.next().unwrap_or_default());
+    let states = PyDict::new(py);
+    let forces = PyDict::new(py);
+    let nstate = scene.model.state_len();
+    for (i, (name, col)) in columns.iter().skip(1).zip(cols).enumerate() {
+        let target = if i < nstate { &states } else { &forces };
+        target.set_item(name, PyArray1::from_vec(py, col))?;
+    }
+    Ok(RunResult {
+        t: t.unbind(),
+        states: states.unbind(),
+        forces: forces.unbind(),
+        summary: convert::json(py, &text)?.unbind(),
+        backend: stats.backend.to_string(),
+    })
+}
