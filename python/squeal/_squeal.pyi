@@ -65,7 +65,8 @@ class Scene:
         """Complex eigenvalues about the static equilibrium with friction (`squeal
         stability`); with `mu`, also the eigenvalue loci over those coefficients."""
     def cycle(self, t_from: float | None = None) -> Analysis:
-        """The limit cycle the scene settles into after `t_from` s (`squeal cycle`)."""
+        """The limit cycle the scene settles into after `t_from` s (`squeal cycle`): cycle.json
+        as `report`, one period as cycle.csv holds it as `table` (None when it decays)."""
     def bifurcation(self, key: str, values: Values, jobs: int | None = None) -> Analysis:
         """Equilibria, Hopf points, folds and cycle branches over `key` (`squeal bifurcation`)."""
     def sweep(

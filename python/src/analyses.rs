@@ -9,6 +9,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyList, PyString};
 use squeal::analysis::{bifurcation, cycle, stability, sweep, table};
 use squeal::output::Overrides;
+use squeal::report::cycle::csv_step;
 use squeal::run::Backend;
 
 /// Grid values: a sequence of numbers, one number, or text as the CLI reads it
@@ -171,7 +172,8 @@ pub struct Analysis {
     pub kind: String,
     /// The fields of the command's JSON file (cycle.json, bifurcation.json, sweep.json).
     pub report: Py<PyAny>,
-    /// The command's CSV as a dict from column to its values (None for cycle).
+    /// The command's CSV as a dict from column to its values (cycle: one period, as cycle.csv;
+    /// None when the transient decays).
     pub table: Py<PyAny>,
 }
 
@@ -202,23 +204,44 @@ pub fn cycle(
     }
     squeal::simulation::check_scene(scene, &[Backend::Ode]).map_err(errors::scene)?;
     let settings = squeal::simulation::scene_settings(scene);
-    let outcome = py
-        .detach(|| cycle::analyse(&scene.model, &settings, from, &cycle::Budget::default()))
-        .map_err(|e| errors::analysis(&scene.path, e))?;
+    let model = &scene.model;
+    let names = model.columns();
+    // The search, then one period at cycle.csv's step (its rows), the GIL released.
+    let found = py.detach(|| {
+        let outcome = cycle::analyse(model, &settings, from, &cycle::Budget::default())?;
+        let cycle::Outcome::Cycle(c) = &outcome else {
+            return Ok((outcome, None));
+        };
+        let csv_dt = csv_step(dt, c.orbit.period);
+        let n = (c.orbit.period / csv_dt) as u64 + 1;
+        let mut rows = crate::run::Collector::new(names.len(), n);
+        let r = cycle::ModelFlow::period(model, &settings, c, csv_dt, &mut rows).map(|_| ());
+        Ok::<_, cycle::CycleError>((outcome, Some((csv_dt, rows, r))))
+    });
+    let (outcome, period) = found.map_err(|e| errors::analysis(&scene.path, e))?;
     let o = Overrides::new(overrides.to_vec());
-    let (kind, text) = match outcome {
-        cycle::Outcome::Decays(d) => {
-            ("decays", squeal::report::cycle::DecayReport::new(scene, &d).to_json())
+    let (kind, text, table) = match (outcome, period) {
+        (cycle::Outcome::Cycle(c), Some((csv_dt, mut rows, r))) => {
+            if let Some(e) = rows.interrupted.take() {
+                return Err(e);
+            }
+            r.map_err(|e| errors::run(&scene.path, e))?;
+            let table = crate::run::columns(py, &names, rows.cols)?.into_any().unbind();
+            let text = squeal::report::cycle::CycleReport::new(scene, &c, csv_dt).to_json();
+            ("cycle", text, table)
         }
-        cycle::Outcome::Cycle(c) => {
-            let csv_dt = dt.max(c.orbit.period / squeal::report::cycle::MAX_CSV_ROWS);
-            ("cycle", squeal::report::cycle::CycleReport::new(scene, &c, csv_dt).to_json())
+        (outcome, _) => {
+            let cycle::Outcome::Decays(d) = outcome else {
+                return Err(errors::analysis(&scene.path, "the cycle's period was not sampled"));
+            };
+            let text = squeal::report::cycle::DecayReport::new(scene, &d).to_json();
+            ("decays", text, py.None())
         }
     };
     Ok(Analysis {
         kind: kind.into(),
         report: convert::json(py, &o.finish(text))?.unbind(),
-        table: py.None(),
+        table,
     })
 }
 

@@ -15,15 +15,16 @@ const SIGNAL_POLL: Duration = Duration::from_millis(20);
 const POLL_EVERY: u32 = 1024;
 
 /// One run's samples, a column each (as timeseries.csv), and a pending Python error.
-struct Collector {
-    cols: Vec<Vec<f64>>,
+pub struct Collector {
+    pub cols: Vec<Vec<f64>>,
     last_poll: Instant,
     count: u32,
-    interrupted: Option<PyErr>,
+    pub interrupted: Option<PyErr>,
 }
 
 impl Collector {
-    fn new(width: usize, samples: u64) -> Collector {
+    /// Room for `samples` samples of `width` columns (t, states, forces).
+    pub fn new(width: usize, samples: u64) -> Collector {
         // The whole grid at once: the columns never move while the run grows them.
         let n = usize::try_from(samples).unwrap_or(0).min(1 << 28);
         Collector {
@@ -97,6 +98,19 @@ impl RunResult {
     fn __repr__(&self, py: Python<'_>) -> String {
         format!("RunResult(backend={:?}, samples={})", self.backend, self.t.bind(py).len().unwrap_or(0))
     }
+}
+
+/// Columns `names` (t, states, forces, as timeseries.csv) as a dict of numpy arrays.
+pub fn columns<'py>(
+    py: Python<'py>,
+    names: &[String],
+    cols: Vec<Vec<f64>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (name, col) in names.iter().zip(cols) {
+        d.set_item(name, PyArray1::from_vec(py, col))?;
+    }
+    Ok(d)
 }
 
 /// `transient` (the spectra's cut) must be a time within the run, as `--transient`.

@@ -192,7 +192,7 @@ impl Scene {
     }
 
     /// The limit cycle the scene settles into after `t_from` s (as `squeal cycle --from`):
-    /// cycle.json's fields, and one period's time series.
+    /// cycle.json's fields, and one period's time series (cycle.csv's rows).
     #[pyo3(signature = (t_from = None))]
     fn cycle(&self, py: Python<'_>, t_from: Option<f64>) -> PyResult<analyses::Analysis> {
         analyses::cycle(py, &self.scene, &self.overrides, t_from)

@@ -111,6 +111,9 @@ def test_cycle_equals_cycle_json(cli, tmp_path):
     assert res.kind == "cycle"
     assert drop_wall(res.report) == drop_wall(json.load(open(tmp_path / "cycle.json")))
     assert res.report["stability"] == "stable"
+    # One period, as cycle.csv holds it (t, the state, the contact forces).
+    assert_columns_equal(res.table, tmp_path / "cycle.csv")
+    assert res.table["t"][-1] < res.report["period_s"] <= res.table["t"][-1] + res.report["csv_dt_s"] * 1.000001
 
 
 def test_bifurcation_equals_the_cli_files(cli, tmp_path):

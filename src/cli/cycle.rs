@@ -2,24 +2,11 @@
 //! into, by shooting after a transient of T s; writes cycle.json and cycle.csv (one period).
 
 use super::{start, Failure};
-use crate::analysis::cycle::{self, model_flow, ModelFlow};
+use crate::analysis::cycle::{self, ModelFlow};
 use crate::output::{write_atomic, CsvWriter};
-use crate::report::cycle::{figure, CycleReport, DecayReport, PeriodSamples, MAX_CSV_ROWS};
+use crate::report::cycle::{csv_step, figure, CycleReport, DecayReport, PeriodSamples, MAX_CSV_ROWS};
 use crate::run::Observer;
 use std::path::{Path, PathBuf};
-
-/// Forwards the samples before `t_stop` (one period, its end left out: it is the start).
-struct Before<'a>(f64, &'a mut dyn Observer);
-
-impl Observer for Before<'_> {
-    fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> std::io::Result<()> {
-        if t < self.0 {
-            self.1.sample(t, state, forces)
-        } else {
-            Ok(())
-        }
-    }
-}
 
 /// Most points per curve of cycle.svg (the samples are thinned evenly beyond it).
 pub const MAX_PLOT_POINTS: usize = 20_000;
@@ -100,19 +87,13 @@ pub(super) fn cycle(
         cycle::Outcome::Cycle(c) => c,
     };
     let model = &scene.model;
-    let flow = ModelFlow::new(
-        model.clone(),
-        model_flow::shooting_settings(model, &settings),
-        &c.start,
-        2.0 * std::f64::consts::PI / c.orbit.period,
-    );
     let period = c.orbit.period;
-    let csv_dt = dt.max(period / MAX_CSV_ROWS);
+    let csv_dt = csv_step(dt, period);
     let shown = dir.dest("cycle.csv");
     let mut csv =
         CsvWriter::create(&dir.file("cycle.csv"), &shown, model).map_err(Failure::write(&shown))?;
     let mut samples = PeriodSamples::default();
-    {
+    let flow = {
         let every = if plot {
             ((period / csv_dt) as u64 / MAX_PLOT_POINTS as u64).max(1)
         } else {
@@ -120,10 +101,8 @@ pub(super) fn cycle(
         };
         let mut thin = Thin(every, 0, &mut samples);
         let mut both = (&mut csv, &mut thin);
-        let mut obs = Before(period, &mut both);
-        flow.observe(&flow.reduce(&c.start), period, csv_dt, &mut obs)
-            .map_err(Failure::run(path))?;
-    }
+        ModelFlow::period(model, &settings, &c, csv_dt, &mut both).map_err(Failure::run(path))?
+    };
     csv.commit().map_err(Failure::write(&shown))?;
     let report = CycleReport::new(&scene, &c, csv_dt);
     write_atomic(&dir.file("cycle.json"), overrides.finish(report.to_json()).as_bytes())

@@ -113,6 +113,11 @@ impl DecayReport {
 /// said in cycle.json (`csv_dt_s`), so the file stays below about 150 MB.
 pub const MAX_CSV_ROWS: f64 = 1e6;
 
+/// The output step of cycle.csv for a cycle of `period` s in a scene sampled every `dt`.
+pub fn csv_step(dt: f64, period: f64) -> f64 {
+    dt.max(period / MAX_CSV_ROWS)
+}
+
 /// cycle.json.
 #[derive(Clone, Debug, Serialize)]
 pub struct CycleReport {

@@ -185,6 +185,27 @@ impl ModelFlow {
             .map(|_| ())
     }
 
+    /// One period of the cycle `c` (found by [`super::analyse`]) sampled every `dt` from its
+    /// start, its end left out (it is the start again): what cycle.csv holds. The flow is
+    /// returned for its coordinates.
+    pub fn period(
+        model: &Model,
+        settings: &Settings,
+        c: &super::Cycle,
+        dt: f64,
+        obs: &mut dyn Observer,
+    ) -> Result<ModelFlow, crate::RunError> {
+        let period = c.orbit.period;
+        let flow = ModelFlow::new(
+            model.clone(),
+            shooting_settings(model, settings),
+            &c.start,
+            2.0 * std::f64::consts::PI / period,
+        );
+        flow.observe(&flow.reduce(&c.start), period, dt, &mut Before(period, obs))?;
+        Ok(flow)
+    }
+
     /// Slip speed of contact `j` at the full state `y` (the model's [`Slip`] choice).
     pub fn slip(&self, j: usize, y: &[f64]) -> f64 {
         let c = &self.model.contacts[j];
@@ -259,5 +280,18 @@ impl Flow for ModelFlow {
 
     fn scale(&self) -> Vec<f64> {
         self.scale.clone()
+    }
+}
+
+/// Forwards the samples before `t_stop` (one period, its end left out: it is the start).
+struct Before<'a>(f64, &'a mut dyn Observer);
+
+impl Observer for Before<'_> {
+    fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> std::io::Result<()> {
+        if t < self.0 {
+            self.1.sample(t, state, forces)
+        } else {
+            Ok(())
+        }
     }
 }
