@@ -11,6 +11,8 @@ use std::time::{Duration, Instant};
 
 /// How often a run looks for Ctrl-C (Python's pending signals), at most.
 const SIGNAL_POLL: Duration = Duration::from_millis(20);
+/// Largest arrays a run may return, bytes (all columns): past it, a coarser output_dt.
+pub const MAX_ARRAY_BYTES: f64 = 16.0 * (1u64 << 30) as f64;
 /// Samples between looks at the clock when samples come one at a time.
 const POLL_EVERY: u32 = 1024;
 
@@ -25,8 +27,9 @@ pub struct Collector {
 impl Collector {
     /// Room for `samples` samples of `width` columns (t, states, forces).
     pub fn new(width: usize, samples: u64) -> Collector {
-        // The whole grid at once: the columns never move while the run grows them.
-        let n = usize::try_from(samples).unwrap_or(0).min(1 << 28);
+        // The whole grid at once (callers keep it within MAX_ARRAY_BYTES): the columns never
+        // move while the run grows them.
+        let n = usize::try_from(samples).unwrap_or(0);
         Collector {
             cols: (0..width).map(|_| Vec::with_capacity(n)).collect(),
             last_poll: Instant::now(),
@@ -137,6 +140,19 @@ pub fn run(
     squeal::simulation::check_scene(scene, &[backend]).map_err(errors::scene)?;
     let columns = scene.model.columns();
     let samples = Sampler::new(scene.t_end, scene.solver.output_dt).count();
+    let bytes = samples as f64 * columns.len() as f64 * 8.0;
+    if bytes > MAX_ARRAY_BYTES {
+        return Err(errors::argument(
+            "output_dt",
+            format!(
+                "{samples} samples of {} columns are {:.1} GB of arrays (at most {:.1} GB): \
+                 give a coarser output_dt or a shorter t_end",
+                columns.len(),
+                bytes / 1e9,
+                MAX_ARRAY_BYTES / 1e9
+            ),
+        ));
+    }
     let (mut collector, watch, result) = py.detach(|| {
         let mut collector = Collector::new(columns.len(), samples);
         let mut watch = SummaryObserver::new(scene, transient);

@@ -115,3 +115,10 @@ def test_ctrl_c_stops_a_long_run_with_keyboard_interrupt():
     assert out.startswith("interrupted after"), out
     # The run stops within a poll period (20 ms) plus start-up, not at its end.
     assert took < 5.0, took
+
+
+def test_a_run_too_large_for_memory_is_refused_before_it_starts():
+    s = squeal.Scene.load(CASE4)
+    # 5e8 samples of 9 columns: 36 GB of arrays.
+    with pytest.raises(squeal.SceneError, match="output_dt: .* GB of arrays"):
+        s.run(t_end=500.0, output_dt=1e-6)
