@@ -1,6 +1,8 @@
 """Case 3 from Python vs the CLI: the median over N calls of the whole `Scene.run()` call
 (load excluded; arrays, summary and hand-over included) against the median `wall_s` of
-`squeal run --no-csv` (its integration loop). Usage: python python/bench_case3.py [N]"""
+`squeal run --no-csv` (its integration loop), the two alternated so that a change of the
+machine's load falls on both. Run from the repository root after `cargo build --release`.
+Usage: python python/bench_case3.py [N]"""
 
 import json
 import statistics
@@ -14,14 +16,12 @@ import squeal
 N = int(sys.argv[1]) if len(sys.argv) > 1 else 7
 SCENE = "scenes/paper/case3.toml"
 scene = squeal.Scene.load(SCENE)
-py, py_wall = [], []
+py, py_wall, cli = [], [], []
 for _ in range(N):
     t0 = time.perf_counter()
     r = scene.run()
     py.append(time.perf_counter() - t0)
     py_wall.append(r.summary["wall_s"])
-cli = []
-for _ in range(N):
     with tempfile.TemporaryDirectory() as d:
         subprocess.run(["target/release/squeal", "run", SCENE, "--no-csv", "--out", d + "/o"],
                        check=True, capture_output=True)

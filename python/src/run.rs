@@ -74,8 +74,16 @@ impl Observer for Collector {
 
     fn samples(&mut self, s: &Samples<'_>) -> Result<(), Stopped> {
         self.poll().map_err(|error| Stopped { at: 0, error })?;
-        for i in 0..s.len() {
-            self.push(s.t[i], s.state(i), s.forces(i));
+        // Column by column: one tight strided copy per column, no per-sample dispatch.
+        let (dim, nc) = (s.dim, s.nc);
+        let (t, rest) = self.cols.split_at_mut(1);
+        t[0].extend_from_slice(s.t);
+        let (states, forces) = rest.split_at_mut(dim);
+        for (j, c) in states.iter_mut().enumerate() {
+            c.extend(s.states.iter().skip(j).step_by(dim.max(1)).take(s.len()));
+        }
+        for (j, c) in forces.iter_mut().enumerate() {
+            c.extend(s.forces.iter().skip(j).step_by(nc.max(1)).take(s.len()));
         }
         Ok(())
     }
