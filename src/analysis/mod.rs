@@ -6,6 +6,7 @@ pub mod compare;
 pub mod correlate;
 pub mod cycle;
 pub mod impacts;
+pub mod propensity;
 pub mod scene_key;
 pub mod spectrum;
 pub mod stability;

@@ -13,6 +13,7 @@ mod failure;
 pub use failure::Failure;
 mod merge;
 mod progress;
+mod propensity;
 mod report;
 mod run;
 mod stability;
@@ -136,7 +137,41 @@ enum Command {
         #[arg(long, default_value_t = crate::analysis::sweep::DEFAULT_MAX_STEPS)]
         max_steps: u64,
     },
-    /// Join sweep shards (directories written by `sweep --shard K/N`) into one sweep.
+    /// Squeal propensity by Monte Carlo: keys drawn from distributions, the eigenvalue
+    /// analysis at each draw; writes DIR/propensity.json (p_unstable with its 95% Wilson
+    /// interval), DIR/propensity.csv (one row per draw) and figures DIR/propensity-*.svg.
+    Propensity {
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// A key and its distribution (repeatable): KEY=uniform:A:B, KEY=normal:MEAN:SD,
+        /// KEY=lognormal:MEAN:SD (MEAN and SD of the variable itself, not of its log) or
+        /// KEY=triangular:A:MODE:B, e.g. friction.mu=uniform:0.1:0.2.
+        #[arg(long = "dist", value_name = "KEY=DIST", required = true)]
+        dist: Vec<String>,
+        /// Number of draws.
+        #[arg(long)]
+        samples: usize,
+        /// Seed: draw i comes from ChaCha8(seed, stream i), the same whatever --jobs or --shard.
+        #[arg(long)]
+        seed: u64,
+        /// Worker threads [default: all cores].
+        #[arg(long, value_parser = clap::value_parser!(u16).range(1..))]
+        jobs: Option<u16>,
+        /// Run only draws i with i % N == K - 1 (1-based K of N), for job arrays; join with `merge`.
+        #[arg(long)]
+        shard: Option<String>,
+        /// Output directory [default: out/<scene file stem>-propensity].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Set a numeric scene key for every draw: KEY=VALUE (repeatable), as `run --set`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Write only propensity.csv and propensity.json (no figures).
+        #[arg(long)]
+        no_figures: bool,
+    },
+    /// Join sweep shards (directories written by `sweep --shard K/N`) into one sweep, or
+    /// propensity shards into one propensity study.
     Merge {
         /// Shard output directories.
         #[arg(required = true)]
@@ -343,6 +378,27 @@ fn dispatch(cmd: Command) -> Result<(), Failure> {
                 max_steps: (max_steps > 0).then_some(max_steps),
             })
         }
+        Command::Propensity {
+            scene,
+            dist,
+            samples,
+            seed,
+            jobs,
+            shard,
+            out,
+            set,
+            no_figures,
+        } => propensity::propensity(propensity::Args {
+            path: &scene,
+            dists: &dist,
+            samples,
+            seed,
+            jobs: jobs.map(usize::from),
+            shard: shard.as_deref(),
+            out,
+            set: &set,
+            figures: !no_figures,
+        }),
         Command::Merge { shards, out, maps } => merge::merge(&shards, &out, &maps),
         Command::Table { backend, out } => table::table(backend, &out),
         Command::Compare {
