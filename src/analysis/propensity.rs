@@ -151,8 +151,46 @@ pub fn mode_count(scene: &Scene) -> usize {
     stability::free_coords(&scene.model).len()
 }
 
-/// Run draw `i` of `spec` for a model of `n_modes` modes.
-pub fn run_draw(spec: &Spec, i: usize, n_modes: usize) -> Draw {
+/// The scene text with each drawn key written as a sentinel number, so that a draw costs
+/// one substitution and one parse instead of [`Scene::parse_with`]'s three (the parses
+/// were two thirds of a draw's instructions).
+#[derive(Clone, Debug)]
+pub struct Template {
+    text: String,
+    /// Each key's sentinel as written in `text`, in the order of the parameters.
+    sentinels: Vec<String>,
+}
+
+impl Template {
+    /// The template of `spec`, if every key's sentinel can be written and found (else
+    /// draws go through [`Scene::parse_with`]).
+    pub fn new(spec: &Spec) -> Option<Template> {
+        let set: Vec<(String, f64)> = spec
+            .params
+            .iter()
+            .enumerate()
+            .map(|(j, p)| (p.key.clone(), -(1.0 + j as f64 / 64.0) * 1.234_567_890_123_456_7e-291))
+            .collect();
+        let text = crate::scene::apply_overrides(&spec.scene_src, &spec.scene_path, &set).ok()?;
+        let sentinels: Vec<String> = set.iter().map(|(_, v)| crate::text::exact(*v)).collect();
+        sentinels
+            .iter()
+            .all(|s| text.contains(s.as_str()) && !spec.scene_src.contains(s.as_str()))
+            .then_some(Template { text, sentinels })
+    }
+
+    /// The scene at `values` (`{:e}`: a TOML float that reads back to the same number).
+    pub fn scene(&self, path: &std::path::Path, values: &[f64]) -> Result<Scene, SceneError> {
+        let mut text = self.text.clone();
+        for (s, v) in self.sentinels.iter().zip(values) {
+            text = text.replace(s.as_str(), &format!("{v:e}"));
+        }
+        Scene::parse(&text, path)
+    }
+}
+
+/// Run draw `i` of `spec` for a model of `n_modes` modes (through `template` when given).
+pub fn run_draw(spec: &Spec, template: Option<&Template>, i: usize, n_modes: usize) -> Draw {
     let values = spec.values(i);
     let mut d = Draw {
         index: i,
@@ -166,7 +204,11 @@ pub fn run_draw(spec: &Spec, i: usize, n_modes: usize) -> Draw {
         error: String::new(),
     };
     let set: Vec<(String, f64)> = spec.keys().into_iter().zip(d.values.iter().copied()).collect();
-    let scene = match Scene::parse_with(&spec.scene_src, &spec.scene_path, &set) {
+    let scene = match template {
+        Some(t) => t.scene(&spec.scene_path, &d.values),
+        None => Scene::parse_with(&spec.scene_src, &spec.scene_path, &set),
+    };
+    let scene = match scene {
         Ok(s) => s,
         Err(e) => {
             d.error = one_line(&format!("scene: {}", e.message));
@@ -322,6 +364,7 @@ pub fn run(
 ) -> Result<Output, (Option<String>, SceneError)> {
     let (scene_name, n_modes) = prepare(spec)?;
     let idx = shard.indices(spec.samples);
+    let template = Template::new(spec);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(jobs.max(1))
         .build()
@@ -329,7 +372,7 @@ pub fn run(
     let draws: Vec<Draw> = pool.install(|| {
         idx.par_iter()
             .map(|&i| {
-                let d = run_draw(spec, i, n_modes);
+                let d = run_draw(spec, template.as_ref(), i, n_modes);
                 progress();
                 d
             })
@@ -349,4 +392,30 @@ pub fn run(
         columns: header(&spec.keys(), n_modes),
     };
     Ok(Output::new(manifest, draws))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A draw through the template builds the model `Scene::parse_with` builds, for keys
+    /// that set one number, both contacts, and an angle.
+    #[test]
+    fn the_template_builds_the_scene_parse_with_builds() {
+        let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/paper/case4.toml"));
+        let src = std::fs::read_to_string(path).unwrap();
+        let params = ["friction.mu", "contact.k", "support.a1_deg", "pad.mass"]
+            .map(|k| Param { key: k.into(), dist: Dist::Uniform { a: 0.0, b: 1.0 } })
+            .to_vec();
+        let spec = Spec { scene_src: src.clone(), scene_path: path.into(), params, samples: 1, seed: 1, overrides: Vec::new() };
+        let t = Template::new(&spec).expect("a template");
+        for values in [[0.39, 1e7, 150.0, 0.8], [0.1234567890123, 1.7e7, 97.5, 1e-3]] {
+            let set: Vec<(String, f64)> = spec.keys().into_iter().zip(values).collect();
+            let a = t.scene(path, &values).unwrap();
+            let b = Scene::parse_with(&src, path, &set).unwrap();
+            assert_eq!(a.model, b.model, "{values:?}");
+        }
+        // A value the scene rejects is rejected through the template too.
+        assert!(t.scene(path, &[0.39, 1e7, 150.0, -1.0]).is_err());
+    }
 }
