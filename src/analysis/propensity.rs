@@ -12,7 +12,6 @@ use super::sweep::{fingerprint, Shard, VERSION};
 use crate::scene::{Scene, SceneError};
 use rand::rngs::ChaCha8Rng;
 use rand::SeedableRng;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
@@ -365,18 +364,10 @@ pub fn run(
     let (scene_name, n_modes) = prepare(spec)?;
     let idx = shard.indices(spec.samples);
     let template = Template::new(spec);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs.max(1))
-        .build()
-        .expect("thread pool");
-    let draws: Vec<Draw> = pool.install(|| {
-        idx.par_iter()
-            .map(|&i| {
-                let d = run_draw(spec, template.as_ref(), i, n_modes);
-                progress();
-                d
-            })
-            .collect()
+    let draws = super::sweep::par_map(jobs, &idx, |i| {
+        let d = run_draw(spec, template.as_ref(), i, n_modes);
+        progress();
+        d
     });
     let manifest = Manifest {
         squeal_version: VERSION.to_string(),

@@ -18,6 +18,7 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 mod grid;
+pub(crate) mod join;
 mod shard;
 pub use grid::{parse_values, Axis, Grid, MAX_GRID_POINTS};
 pub use shard::{replace_dir, Shard, SLURM_VARS};
@@ -233,18 +234,10 @@ pub fn run(
     let (scene_name, columns) = prepare(spec)?;
     let width = columns.len() - 1;
     let idx = shard.indices(spec.grid.len());
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs.max(1))
-        .build()
-        .expect("thread pool");
-    let rows: Vec<Row> = pool.install(|| {
-        idx.par_iter()
-            .map(|&i| {
-                let r = run_point(spec, i, width);
-                progress();
-                r
-            })
-            .collect()
+    let rows = par_map(jobs, &idx, |i| {
+        let r = run_point(spec, i, width);
+        progress();
+        r
     });
     Ok(Output {
         manifest: Manifest {
@@ -262,6 +255,16 @@ pub fn run(
         },
         rows,
     })
+}
+
+/// `f` of every index in `idx` on a local pool of `jobs` threads, results in `idx`'s order
+/// (whatever the thread count): how sweeps and propensity studies run their items.
+pub(crate) fn par_map<T: Send>(jobs: usize, idx: &[usize], f: impl Fn(usize) -> T + Sync) -> Vec<T> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs.max(1))
+        .build()
+        .expect("thread pool");
+    pool.install(|| idx.par_iter().map(|&i| f(i)).collect())
 }
 
 /// sweep.csv text: header, then rows (RFC 4180 quoting where needed).
@@ -371,108 +374,48 @@ fn differences(a: &Manifest, b: &Manifest) -> Vec<&'static str> {
     d
 }
 
+/// The words of a sweep's merge messages.
+const SWEEP: join::Kind = join::Kind {
+    study: "sweep",
+    manifest: "sweep.json",
+    table: "sweep.csv",
+    item: "grid point",
+};
+
 /// Join shard outputs, each with the directory it was read from (named in messages), into
 /// the complete sweep: same squeal version, scene, grid and columns, every shard 1..N
-/// exactly once, each with exactly its grid points. A missing shard is named with the
-/// directory its array task writes (`shard-K-of-N`).
+/// exactly once, each with exactly its grid points ([`join::check`]). A missing shard is
+/// named with the directory its array task writes (`shard-K-of-N`).
 pub fn merge(parts: Vec<(PathBuf, Output)>) -> Result<Output, String> {
     let (first_dir, first) = parts.first().ok_or("no shard directories given")?;
     let f = &first.manifest;
-    let n = f.shard.n;
-    let name = |d: &Path, m: &Manifest| format!("{} (shard {}/{})", d.display(), m.shard.k, m.shard.n);
-    if n == 0 || f.grid.checked_len() != Some(f.points) {
+    if f.shard.n == 0 || f.grid.checked_len() != Some(f.points) {
         return Err(format!(
-            "{}: its sweep.json is inconsistent (shard count or grid size)",
-            name(first_dir, f)
+            "{} (shard {}/{}): its sweep.json is inconsistent (shard count or grid size)",
+            first_dir.display(),
+            f.shard.k,
+            f.shard.n
         ));
     }
-    let mut seen: Vec<Option<&Path>> = vec![None; n];
-    for (dir, p) in &parts {
-        let m = &p.manifest;
-        if m.squeal_version != f.squeal_version {
-            return Err(format!(
-                "{} was written by squeal {}, {} by squeal {}",
-                name(dir, m),
-                m.squeal_version,
-                name(first_dir, f),
-                f.squeal_version
-            ));
-        }
-        let diff = differences(m, f);
-        if !diff.is_empty() {
-            return Err(format!(
-                "{} is not from the same sweep as {}: their sweep.json differ in {}",
-                name(dir, m),
-                name(first_dir, f),
-                diff.join(", ")
-            ));
-        }
-        if m.shard.n != n {
-            return Err(format!(
-                "{} and {}: shard counts differ ({} and {n})",
-                name(dir, m),
-                name(first_dir, f),
-                m.shard.n
-            ));
-        }
-        if m.shard.k == 0 || m.shard.k > n {
-            return Err(format!("{}: shard {}/{n} does not exist", dir.display(), m.shard.k));
-        }
-        if let Some(other) = seen[m.shard.k - 1].replace(dir) {
-            return Err(format!(
-                "shard {}/{n} given twice: {} and {}",
-                m.shard.k,
-                other.display(),
-                dir.display()
-            ));
-        }
-        // Exactly this shard's grid points, each once (a truncated or padded sweep.csv).
-        let want = m.shard.indices(m.points);
-        let have: Vec<usize> = p.rows.iter().map(|r| r.index).collect();
-        if have != want {
-            let missing = want.iter().find(|i| !have.contains(i));
-            return Err(format!(
-                "{}: its sweep.csv has {} of its {} grid points{}",
-                name(dir, m),
-                have.len(),
-                want.len(),
-                match missing {
-                    Some(i) => format!(" (grid point {i} is missing: truncated?)"),
-                    None => " (in the wrong order, repeated or from another shard)".into(),
-                }
-            ));
-        }
-    }
-    let missing: Vec<Shard> = (1..=n)
-        .filter(|&k| seen[k - 1].is_none())
-        .map(|k| Shard { k, n })
+    let infos: Vec<join::Part> = parts
+        .iter()
+        .map(|(dir, p)| join::Part {
+            dir,
+            version: &p.manifest.squeal_version,
+            shard: p.manifest.shard,
+            total: p.manifest.points,
+            differences: differences(&p.manifest, f),
+            indices: p.rows.iter().map(|r| r.index).collect(),
+        })
         .collect();
-    if !missing.is_empty() {
-        let names: Vec<String> = missing
-            .iter()
-            .map(|s| format!("{}/{n} ({})", s.k, s.dir_name()))
-            .collect();
-        return Err(format!(
-            "{} of {n} shards missing: {} (did an array task fail?)",
-            missing.len(),
-            names.join(", ")
-        ));
-    }
-    let total = first.manifest.points;
-    let mut manifest = first.manifest.clone();
+    join::check(&SWEEP, &infos)?;
+    let mut manifest = f.clone();
     manifest.shard = Shard::ALL;
-    let mut slots: Vec<Option<Row>> = vec![None; total];
-    for (_, p) in parts {
-        for r in p.rows {
-            let i = r.index;
-            slots[i] = Some(r);
-        }
-    }
-    let rows = slots
-        .into_iter()
-        .enumerate()
-        .map(|(i, r)| r.ok_or_else(|| format!("grid point {i} is missing")))
-        .collect::<Result<Vec<_>, _>>()?;
+    let rows = join::assemble(
+        manifest.points,
+        &SWEEP,
+        parts.into_iter().flat_map(|(_, p)| p.rows).map(|r| (r.index, r)),
+    )?;
     Ok(Output { manifest, rows })
 }
 

@@ -3,7 +3,7 @@
 //! and missing shards, rows that are not the shard's draws, non-finite cells.
 
 use super::{header, Draw, Manifest, ModeCells, Outcome, Output, Spec};
-use crate::analysis::sweep::{replace_dir, Shard};
+use crate::analysis::sweep::{join, replace_dir, Shard};
 use std::path::{Path, PathBuf};
 
 fn fmt(v: f64) -> String {
@@ -171,97 +171,38 @@ fn differences(a: &Manifest, b: &Manifest) -> Vec<&'static str> {
     .collect()
 }
 
+/// The words of a propensity merge's messages.
+const PROPENSITY: join::Kind = join::Kind {
+    study: "propensity study",
+    manifest: "propensity.json",
+    table: "propensity.csv",
+    item: "draw",
+};
+
 /// Join shard outputs, each with the directory it was read from, into the complete study:
 /// same squeal version, scene, seed and distributions, every shard 1..N exactly once, each
-/// with exactly its draws. A missing shard is named with its `shard-K-of-N` directory.
+/// with exactly its draws ([`join::check`], as for a sweep).
 pub fn merge(parts: Vec<(PathBuf, Output)>) -> Result<Output, String> {
-    let (first_dir, first) = parts.first().ok_or("no shard directories given")?;
+    let (_, first) = parts.first().ok_or("no shard directories given")?;
     let f = &first.manifest;
-    let n = f.shard.n;
-    let name = |d: &Path, m: &Manifest| format!("{} (shard {}/{})", d.display(), m.shard.k, m.shard.n);
-    if n == 0 {
-        return Err(format!("{}: its propensity.json has no shards", name(first_dir, f)));
-    }
-    let mut seen: Vec<Option<&Path>> = vec![None; n];
-    for (dir, p) in &parts {
-        let m = &p.manifest;
-        if m.squeal_version != f.squeal_version {
-            return Err(format!(
-                "{} was written by squeal {}, {} by squeal {}",
-                name(dir, m),
-                m.squeal_version,
-                name(first_dir, f),
-                f.squeal_version
-            ));
-        }
-        let diff = differences(m, f);
-        if !diff.is_empty() {
-            return Err(format!(
-                "{} is not from the same propensity study as {}: their propensity.json differ in {}",
-                name(dir, m),
-                name(first_dir, f),
-                diff.join(", ")
-            ));
-        }
-        if m.shard.n != n {
-            return Err(format!(
-                "{} and {}: shard counts differ ({} and {n})",
-                name(dir, m),
-                name(first_dir, f),
-                m.shard.n
-            ));
-        }
-        if m.shard.k == 0 || m.shard.k > n {
-            return Err(format!("{}: shard {}/{n} does not exist", dir.display(), m.shard.k));
-        }
-        if let Some(other) = seen[m.shard.k - 1].replace(dir) {
-            return Err(format!(
-                "shard {}/{n} given twice: {} and {}",
-                m.shard.k,
-                other.display(),
-                dir.display()
-            ));
-        }
-        let want = m.shard.indices(m.samples);
-        let have: Vec<usize> = p.draws.iter().map(|d| d.index).collect();
-        if have != want {
-            let missing = want.iter().find(|i| !have.contains(i));
-            return Err(format!(
-                "{}: its propensity.csv has {} of its {} draws{}",
-                name(dir, m),
-                have.len(),
-                want.len(),
-                match missing {
-                    Some(i) => format!(" (draw {i} is missing: truncated?)"),
-                    None => " (in the wrong order, repeated or from another shard)".into(),
-                }
-            ));
-        }
-    }
-    let missing: Vec<String> = (1..=n)
-        .filter(|&k| seen[k - 1].is_none())
-        .map(|k| format!("{k}/{n} ({})", Shard { k, n }.dir_name()))
+    let infos: Vec<join::Part> = parts
+        .iter()
+        .map(|(dir, p)| join::Part {
+            dir,
+            version: &p.manifest.squeal_version,
+            shard: p.manifest.shard,
+            total: p.manifest.samples,
+            differences: differences(&p.manifest, f),
+            indices: p.draws.iter().map(|d| d.index).collect(),
+        })
         .collect();
-    if !missing.is_empty() {
-        return Err(format!(
-            "{} of {n} shards missing: {} (did an array task fail?)",
-            missing.len(),
-            missing.join(", ")
-        ));
-    }
+    join::check(&PROPENSITY, &infos)?;
     let mut manifest = f.clone();
     manifest.shard = Shard::ALL;
-    let mut slots: Vec<Option<Draw>> = vec![None; manifest.samples];
-    for (_, p) in parts {
-        for d in p.draws {
-            let i = d.index;
-            slots[i] = Some(d);
-        }
-    }
-    let draws = slots
-        .into_iter()
-        .enumerate()
-        .map(|(i, d)| d.ok_or_else(|| format!("draw {i} is missing")))
-        .collect::<Result<Vec<_>, _>>()?;
+    let draws = join::assemble(
+        manifest.samples,
+        &PROPENSITY,
+        parts.into_iter().flat_map(|(_, p)| p.draws).map(|d| (d.index, d)),
+    )?;
     Ok(Output::new(manifest, draws))
 }
