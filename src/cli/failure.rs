@@ -75,6 +75,9 @@ pub enum Failure {
     /// `cycle`: no bounded cycle was found, and why (exit 3).
     #[error("{}: {reason}", .path.display())]
     NoCycle { path: PathBuf, reason: String },
+    /// An analysis (sensitivity, fit) could not give its result, and why (exit 3).
+    #[error("{}: {reason}", .path.display())]
+    Analysis { path: PathBuf, reason: String },
     /// `compare`: the backends disagree beyond the tolerance (exit 4).
     #[error(
         "{}: the backends disagree beyond the tolerance {} (N/P0) after t = {} s: max |engine - ode| = {}",
@@ -122,6 +125,7 @@ impl Failure {
             Failure::Run { .. }
             | Failure::Stability { .. }
             | Failure::NoCycle { .. }
+            | Failure::Analysis { .. }
             | Failure::Table(_) => 3,
         }
     }

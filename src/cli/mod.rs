@@ -10,11 +10,13 @@ mod compare;
 mod correlate;
 mod cycle;
 mod failure;
+mod fit;
 pub use failure::Failure;
 mod merge;
 mod progress;
 mod report;
 mod run;
+mod sensitivity;
 mod stability;
 mod sweep;
 mod table;
@@ -93,6 +95,41 @@ enum Command {
         /// Draw every mode shape (eight phases of a cycle) to DIR/modes.svg.
         #[arg(long)]
         plot: bool,
+        /// Set a numeric scene key: KEY=VALUE (repeatable), as `run --set`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+    },
+    /// Eigenvalue sensitivities: each mode's growth rate, frequency and damping ratio
+    /// differentiated with respect to numeric scene keys (exact derivatives); writes
+    /// DIR/sensitivity.json and DIR/sensitivity.svg.
+    Sensitivity {
+        scene: PathBuf,
+        /// Keys to differentiate by, comma-separated (e.g. friction.mu,contact.k)
+        /// [default: every numeric key of the scene that enters the model].
+        #[arg(long, value_name = "KEY,...")]
+        keys: Option<String>,
+        /// Output directory [default: out/<scene file stem>-sensitivity].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Set a numeric scene key: KEY=VALUE (repeatable), as `run --set`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+    },
+    /// Identify parameters: free scene keys adjusted within bounds to match targets
+    /// (bounded least squares); writes DIR/fit.json and DIR/fitted.toml.
+    Fit {
+        scene: PathBuf,
+        /// A free key and its bounds, KEY=LO:HI (repeatable); the scene's value is the start.
+        #[arg(long = "free", value_name = "KEY=LO:HI", required = true)]
+        free: Vec<String>,
+        /// A target, NAME=VALUE[+-SD] (repeatable): growth_rate, frequency_hz,
+        /// mode[K].growth_rate, mode[K].frequency_hz, CONTACT.mean, CONTACT.pp,
+        /// dominant_hz.CONTACT, critical_mu.
+        #[arg(long = "target", value_name = "NAME=VALUE[+-SD]", required = true)]
+        target: Vec<String>,
+        /// Output directory [default: out/<scene file stem>-fit].
+        #[arg(long)]
+        out: Option<PathBuf>,
         /// Set a numeric scene key: KEY=VALUE (repeatable), as `run --set`.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
@@ -301,6 +338,19 @@ fn dispatch(cmd: Command) -> Result<(), Failure> {
             plot,
             set,
         } => stability::stability(&scene, out, mu.as_deref(), plot, &set),
+        Command::Sensitivity {
+            scene,
+            keys,
+            out,
+            set,
+        } => sensitivity::sensitivity(&scene, keys.as_deref(), out, &set),
+        Command::Fit {
+            scene,
+            free,
+            target,
+            out,
+            set,
+        } => fit::fit(&scene, &free, &target, out, &set),
         Command::Sweep {
             scene,
             a1,

@@ -27,6 +27,7 @@ pub mod loci_plot;
 pub mod maps;
 pub mod modes;
 pub mod plot;
+pub mod sensitivity;
 pub mod spectrogram;
 pub mod stability;
 pub mod text;
