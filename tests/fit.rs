@@ -69,7 +69,7 @@ fn fit_recovers_mu_from_case4_growth_rate_from_both_bounds() {
         eprintln!("start {start}: mu = {mu} (rel error {rel:.2e}), {} iterations", j["iterations"]);
         assert!(rel < 1e-6, "start {start}: mu = {mu}");
         // The start on a bound is moved inside by 1e-3 of the range, and said so.
-        let s = j["start"][0].as_f64().unwrap();
+        let s = j["start"]["friction.mu"].as_f64().unwrap();
         assert!((s - start).abs() <= 2.1e-4 && s > 0.3 && s < 0.5, "start {s}");
         // One target without an SD: no covariance, and why.
         assert!(j["covariance"].is_null());

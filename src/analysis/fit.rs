@@ -2,9 +2,11 @@
 //! matches measured targets, by bounded nonlinear least squares.
 //!
 //! The optimiser is MINPACK's Levenberg-Marquardt (the `levenberg-marquardt` crate), on
-//! unbounded variables u with each key x = lo + (hi - lo) / (1 + e^-u) (a smooth,
-//! monotone map onto the open bounds). A start on a bound is moved inside by
-//! [`START_INSET`] of the range. Residuals are (model - target) / scale, the scale the
+//! unbounded variables u with each key x = lo + (hi - lo) (1 + sin u) / 2 (MINUIT's
+//! transform: smooth, onto the closed bounds, and a long step wraps round instead of
+//! saturating). A start on a bound (where dx/du = 0) is moved inside by [`START_INSET`] of
+//! the range. A fitted value at a bound counts as converged only where the data push
+//! outward (the projected gradient vanishes: the bound's Karush-Kuhn-Tucker condition). Residuals are (model - target) / scale, the scale the
 //! target's SD when given, else |target| (a relative residual). Eigenvalue targets take
 //! their derivatives from the exact sensitivities ([`crate::analysis::sensitivity`]); the
 //! time-run statistics and `critical_mu` by central differences of runs or loci at a step
@@ -63,15 +65,13 @@ impl Free {
         })
     }
     fn x(&self, u: f64) -> f64 {
-        self.lo + (self.hi - self.lo) / (1.0 + (-u).exp())
+        (self.lo + 0.5 * (self.hi - self.lo) * (1.0 + u.sin())).clamp(self.lo, self.hi)
     }
     fn dx_du(&self, u: f64) -> f64 {
-        let s = 1.0 / (1.0 + (-u).exp());
-        (self.hi - self.lo) * s * (1.0 - s)
+        0.5 * (self.hi - self.lo) * u.cos()
     }
     fn u(&self, x: f64) -> f64 {
-        let t = (x - self.lo) / (self.hi - self.lo);
-        (t / (1.0 - t)).ln()
+        (2.0 * (x - self.lo) / (self.hi - self.lo) - 1.0).asin()
     }
 }
 
@@ -91,10 +91,15 @@ pub struct Residual {
 /// What a fit found, and whether it converged.
 #[derive(Clone, Debug, Serialize)]
 pub struct FitResult {
-    /// Free keys in the order given, with start, fitted value and bounds.
+    /// Free keys in the order given (the covariance's order), with start, fitted value and
+    /// bounds (fit.json writes these by key).
+    #[serde(skip)]
     pub keys: Vec<String>,
+    #[serde(skip)]
     pub start: Vec<f64>,
+    #[serde(skip)]
     pub values: Vec<f64>,
+    #[serde(skip)]
     pub bounds: Vec<[f64; 2]>,
     pub residuals: Vec<Residual>,
     /// 0.5 sum of squared residuals at `values`.
@@ -273,7 +278,9 @@ pub fn fit(src: &str, path: &Path, free: &[Free], targets: &[Target]) -> Result<
     }
     let lin = crate::analysis::stability::linearise(&scene.model, scene.model.friction)
         .map_err(|e| FitError::Failed(format!("at the start: {e}")))?;
-    targets::check(targets, &scene, lin.coords.len() * 2).map_err(|m| input("--target", m))?;
+    let spec = crate::analysis::stability::spectrum(&lin).map_err(|e| FitError::Failed(format!("at the start: {e}")))?;
+    let modes = crate::analysis::stability::modes(&spec.values()).len();
+    targets::check(targets, &scene, modes).map_err(|m| input("--target", m))?;
     let u0 = DVector::from_iterator(free.len(), free.iter().zip(&start).map(|(f, &x)| f.u(x)));
     let first = evaluate(src, path, free, targets, &start).map_err(|e| FitError::Failed(format!("at the start: {e}")))?;
     let problem = Problem {
@@ -287,12 +294,13 @@ pub fn fit(src: &str, path: &Path, free: &[Free], targets: &[Target]) -> Result<
         failure: RefCell::new(None),
     };
     let lm = levenberg_marquardt::LevenbergMarquardt::new()
+        .with_stepbound(1.0)
         .with_ftol(1e-14)
         .with_xtol(1e-13)
         .with_gtol(1e-14)
         .with_patience(200);
     let (mut p, report) = lm.minimize(problem);
-    let converged = report.termination.was_successful();
+    let mut converged = report.termination.was_successful();
     let mut termination = format!("{:?}", report.termination);
     if let Some(f) = p.failure.borrow().as_ref().filter(|_| !converged) {
         termination.push_str(&format!(" (last failed evaluation: {f})"));
@@ -326,6 +334,29 @@ pub fn fit(src: &str, path: &Path, free: &[Free], targets: &[Target]) -> Result<
         .filter(|(f, &v)| (v - f.lo).min(f.hi - v) <= BOUND_TOUCH * (f.hi - f.lo))
         .map(|(f, _)| f.key.clone())
         .collect();
+    // At a bound the optimiser's gradient in u vanishes whatever the data say: converged
+    // only if the x-gradient of the cost points out of the box there.
+    for (k, f) in free.iter().enumerate() {
+        if !at_bound.contains(&f.key) {
+            continue;
+        }
+        let g: f64 = residuals
+            .iter()
+            .zip(&e.deriv)
+            .zip(targets)
+            .map(|((r, d), t)| r.residual * d[k] / t.scale())
+            .sum();
+        let lower = x[k] - f.lo <= f.hi - x[k];
+        let outward = if lower { g >= 0.0 } else { g <= 0.0 };
+        if !outward && converged {
+            converged = false;
+            termination.push_str(&format!(
+                "; but `{}` stopped at its {} bound with the data pulling it inside (gradient {g:e}): not a minimum",
+                f.key,
+                if lower { "lower" } else { "upper" }
+            ));
+        }
+    }
     let (covariance, covariance_reason) = covariance(targets, &e, &at_bound);
     let iterations = *p.jacobians.borrow();
     Ok(FitResult {

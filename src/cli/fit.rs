@@ -17,13 +17,20 @@ struct Report<'a> {
     /// Fitted value by key as typed.
     #[serde(serialize_with = "by_key")]
     values: (&'a [String], &'a [f64]),
+    /// Start by key (a start on a bound moved inside).
+    #[serde(serialize_with = "by_key")]
+    start: (&'a [String], &'a [f64]),
+    #[serde(serialize_with = "by_key")]
+    bounds: (&'a [String], &'a [[f64; 2]]),
+    /// The free keys in the covariance's order.
+    keys: &'a [String],
     #[serde(flatten)]
     fit: &'a FitResult,
 }
 
-const METHOD: &str = "Levenberg-Marquardt (MINPACK, levenberg-marquardt crate) on u with key = lo + (hi - lo) / (1 + exp(-u)); a start on a bound moved inside by 1e-3 of the range; residual = (model - target) / (SD, else |target|); eigenvalue targets with exact derivatives (eigenvalue sensitivities), time-run statistics and critical_mu by central differences (step 1e-4 of each key's range); covariance (J^T J)^-1 in the keys' units when every target has an SD and J has full rank.";
+const METHOD: &str = "Levenberg-Marquardt (MINPACK, levenberg-marquardt crate) on u with key = lo + (hi - lo) (1 + sin u) / 2; a start on a bound moved inside by 1e-3 of the range; a value at a bound is converged only where the cost gradient points outward; residual = (model - target) / (SD, else |target|); eigenvalue targets with exact derivatives (eigenvalue sensitivities), time-run statistics and critical_mu by central differences (step 1e-4 of each key's range); covariance (J^T J)^-1 in the keys' units when every target has an SD and J has full rank.";
 
-fn by_key<S: serde::Serializer>(v: &(&[String], &[f64]), s: S) -> Result<S::Ok, S::Error> {
+fn by_key<S: serde::Serializer, T: serde::Serialize>(v: &(&[String], &[T]), s: S) -> Result<S::Ok, S::Error> {
     use serde::ser::SerializeMap;
     let mut m = s.serialize_map(Some(v.0.len()))?;
     for (k, x) in v.0.iter().zip(v.1) {
@@ -71,6 +78,9 @@ pub(super) fn fit(
         scene_file: scene.path.display().to_string(),
         method: METHOD,
         values: (&r.keys, &r.values),
+        start: (&r.keys, &r.start),
+        bounds: (&r.keys, &r.bounds),
+        keys: &r.keys,
         fit: &r,
     };
     let mut json = serde_json::to_string_pretty(&report).expect("report serialises");
