@@ -28,6 +28,7 @@ pub mod maps;
 pub mod modes;
 pub mod plot;
 pub mod propensity;
+pub mod sensitivity;
 pub mod spectrogram;
 pub mod stability;
 pub mod text;
