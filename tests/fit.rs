@@ -1,5 +1,6 @@
 //! `squeal fit`: recovers case 4's mu = 0.39 from its growth rate and k3 = k4 = 1e7 from
-//! the unstable mode's frequency (targets as the eigenvalue analysis computes them at the
+//! the highest mode's frequency, and inside the flutter window from the unstable mode's
+//! (targets as the eigenvalue analysis computes them at the
 //! reference values) from starts at both ends of the bounds; fit.json and fitted.toml say
 //! what was fitted; bad input exits 2.
 
@@ -78,11 +79,13 @@ fn fit_recovers_mu_from_case4_growth_rate_from_both_bounds() {
 }
 
 #[test]
-fn fit_recovers_contact_stiffness_from_the_unstable_frequency_from_both_bounds() {
+fn fit_recovers_contact_stiffness_from_the_highest_mode_from_both_bounds() {
+    // Mode 3 (by frequency) exists across 8e6..1.2e7 and its frequency rises with k; the
+    // unstable pair does not: it has merged only for k in about 9.8e6..1.006e7.
     let d = Scratch::new("fit-k");
     let an = case4("contact.k", 1e7);
-    let f = an.unstable_frequency_hz.unwrap();
-    let target = format!("frequency_hz={f}+-0.5");
+    let f = an.modes[2].frequency_hz;
+    let target = format!("mode[3].frequency_hz={f}+-0.5");
     for start in [8e6, 1.2e7] {
         let (k, j) = fit(&d, &format!("k-{start}"), "contact.k=8e6:1.2e7", "contact.k", start, &target);
         let rel = (k - 1e7).abs() / 1e7;
@@ -92,6 +95,37 @@ fn fit_recovers_contact_stiffness_from_the_unstable_frequency_from_both_bounds()
         let var = j["covariance"][0][0].as_f64().unwrap();
         assert!(var > 0.0 && var.is_finite(), "{var}");
     }
+}
+
+#[test]
+fn fit_recovers_contact_stiffness_from_the_unstable_frequency_inside_the_flutter_window() {
+    let d = Scratch::new("fit-k-unstable");
+    let an = case4("contact.k", 1e7);
+    let f = an.unstable_frequency_hz.unwrap();
+    let target = format!("frequency_hz={f}+-0.5");
+    for start in [9.9e6, 1.005e7] {
+        let (k, j) = fit(&d, &format!("k-{start}"), "contact.k=9.9e6:1.005e7", "contact.k", start, &target);
+        let rel = (k - 1e7).abs() / 1e7;
+        eprintln!("start {start}: k = {k} (rel error {rel:.2e}), {} iterations", j["iterations"]);
+        assert!(rel < 1e-6, "start {start}: k = {k}");
+    }
+}
+
+#[test]
+fn a_target_the_range_cannot_reach_ends_at_the_bound_and_says_so() {
+    // From k = 8e6 the pair is split (no unstable mode); the least stable mode is then the
+    // 1162 Hz one, which only falls towards 973 Hz as k falls: the fit stops at the lower
+    // bound with the cost's gradient pointing outward, and fit.json says the bound decided.
+    let d = Scratch::new("fit-k-bound");
+    let an = case4("contact.k", 1e7);
+    let f = an.unstable_frequency_hz.unwrap();
+    let target = format!("frequency_hz={f}+-0.5");
+    let (k, j) = fit(&d, "k-low", "contact.k=8e6:1.2e7", "contact.k", 8e6, &target);
+    assert!((k - 8e6).abs() < 1.0, "k = {k}");
+    assert_eq!(j["at_bound"][0], "contact.k");
+    assert!(j["covariance"].is_null());
+    assert!(j["covariance_reason"].as_str().unwrap().contains("at a bound"));
+    assert!(j["residuals"][0]["residual"].as_f64().unwrap() > 100.0);
 }
 
 #[test]
