@@ -80,14 +80,14 @@ fn fit_recovers_mu_from_case4_growth_rate_from_both_bounds() {
 
 #[test]
 fn fit_recovers_contact_stiffness_from_the_highest_mode_from_both_bounds() {
-    // Mode 3 (by frequency) exists across 8e6..1.2e7 and its frequency rises with k; the
+    // Mode 3 (by frequency) exists across 8e6..1.3e7 (bounds whose midpoint is not the answer) and its frequency rises with k; the
     // unstable pair does not: it has merged only for k in about 9.8e6..1.006e7.
     let d = Scratch::new("fit-k");
     let an = case4("contact.k", 1e7);
     let f = an.modes[2].frequency_hz;
     let target = format!("mode[3].frequency_hz={f}+-0.5");
-    for start in [8e6, 1.2e7] {
-        let (k, j) = fit(&d, &format!("k-{start}"), "contact.k=8e6:1.2e7", "contact.k", start, &target);
+    for start in [8e6, 1.3e7] {
+        let (k, j) = fit(&d, &format!("k-{start}"), "contact.k=8e6:1.3e7", "contact.k", start, &target);
         let rel = (k - 1e7).abs() / 1e7;
         eprintln!("start {start}: k = {k} (rel error {rel:.2e}), {} iterations", j["iterations"]);
         assert!(rel < 1e-6, "start {start}: k = {k}");
