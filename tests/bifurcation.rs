@@ -234,9 +234,11 @@ fn the_fold_of_the_damped_branch_is_located_as_its_turning_point_on_any_grid() {
         for q in &b.points {
             assert!(q.param >= f.param - f.param_error - q.param_error, "{}", q.param);
         }
-        found.push(f.param);
+        found.push((f.param, f.param_error));
     }
-    assert!((found[0] - found[1]).abs() < 1e-6, "{found:?}");
+    // The same turning point on both grids, within the two bounds.
+    let ((a, ea), (b, eb)) = (found[0], found[1]);
+    assert!((a - b).abs() <= ea + eb, "{found:?}");
 }
 
 #[test]
@@ -321,10 +323,9 @@ fn rows_near_the_hopf_point_follow_the_normal_form_and_small_cycles_are_unstable
 #[test]
 fn the_undamped_case4_branch_is_unresolved_on_every_grid_and_exits_3() {
     let scene = common::scene_path("paper/case4.toml");
-    // Not yet caught: on 0.1:0.2:0.01 a three-point branch (whose small cycles do not follow
-    // the normal form) passes as resolved and subcritical, and on 0:0.3:0.02 a two-point
-    // branch is "undetermined" with exit 0 (docs/nonlinear.md).
-    for grid in ["0.05:0.25:0.013", "0.1:0.15:0.005"] {
+    // On 0:0.3:0.02 a three-point branch whose bounds are as wide as it exits 0 with every
+    // point's stability unresolved (docs/nonlinear.md).
+    for grid in ["0.05:0.25:0.013", "0.1:0.15:0.005", "0.1:0.2:0.01"] {
         let dir = std::env::temp_dir().join(format!(
             "squeal-bif-undamped-{}-{}",
             std::process::id(),

@@ -5,9 +5,9 @@
 //! Hopf model's flow scale, T by the Hopf period, the parameter by the grid's width), so a
 //! step ds moves a comparable distance in each. The corrector is a chord Newton on the
 //! Jacobian of the last converged point, iterated until its update stops shrinking; every
-//! converged point gets a fresh Jacobian (the monodromy by variational equations, the
-//! parameter column by central differences), which gives its monodromy
-//! (Floquet stability), the next tangent and a bound on its parameter error. Folds, grazing
+//! converged point gets a fresh Jacobian by central differences, which gives the next
+//! tangent and a bound on its parameter error, and a monodromy by variational equations
+//! for its Floquet stability. Folds, grazing
 //! and stick onset are located between the points that bracket them ([`super::events`]).
 
 mod events;
@@ -260,13 +260,13 @@ impl Cont<'_> {
         Ok(g)
     }
 
-    /// dR/dx (n x n+2): the monodromy (unscaled) by the hybrid flow's variational
-    /// equations and saltation matrices (central differences of whole runs for models the
-    /// hybrid flow does not take), the parameter column by central differences.
+    /// dR/dx (n x n+2) by central differences of the residual's own runs (the variational
+    /// monodromy of the hybrid flow differs from them at the integration's error, which the
+    /// nearly singular parameter direction near a Hopf point amplifies), and that monodromy.
     fn jacobian(&self, x: &[f64]) -> Result<(DMatrix<f64>, DMatrix<f64>), String> {
         let n = self.n;
         let (y, t, p) = self.unscale(x);
-        let mut fl = self.flow_at(p)?.with_saltation(None);
+        let mut fl = self.flow_at(p)?;
         let mut j = DMatrix::zeros(n, n + 2);
         let (end, m) = crate::analysis::cycle::shooting::monodromy(&mut fl, &y, t, FD_STEP)?;
         for r in 0..n {
@@ -320,9 +320,12 @@ impl Cont<'_> {
     fn record(&self, x: &[f64], m: &DMatrix<f64>, param_error: f64) -> Result<CyclePoint, String> {
         let (y, t, p) = self.unscale(x);
         let fl = self.flow_at(p)?;
-        let exact = fl.clone().with_saltation(None);
-        let fq = match exact.moduli_error(&y, t, m) {
-            Some(e) => floquet_bounded(m, e?)?,
+        // Stability from the variational monodromy (with its own error bound) where the
+        // hybrid flow takes the model, else from the differences' `m`.
+        let mut exact = fl.clone().with_saltation(None);
+        let (_, mv) = crate::analysis::cycle::shooting::monodromy(&mut exact, &y, t, FD_STEP)?;
+        let fq = match exact.moduli_error(&y, t, &mv) {
+            Some(e) => floquet_bounded(&mv, e?)?,
             None => floquet(m)?,
         };
         let dt = t / SAMPLES as f64;

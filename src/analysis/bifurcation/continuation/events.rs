@@ -1,13 +1,13 @@
-//! Events along a cycle branch, each located as a solution between the two converged points
-//! that bracket it: a fold (the tangent's parameter component d param / d s = 0), grazing
-//! (a contact's minimum normal force over the period reaches the contact-loss threshold
+//! Events along a cycle branch, each located between the two converged points that bracket
+//! it: a fold (turning point: the extremum of the parameter along the arclength s, by
+//! Brent's minimisation on the points' parameters, see [`turning`]), grazing (a contact's
+//! minimum normal force over the period reaches the contact-loss threshold
 //! [`IN_CONTACT_THRESHOLD`]) and stick onset (a contact's minimum slip speed reaches zero).
-//! The root in the arclength s is found by the Illinois variant of regula falsi, each
-//! evaluation a corrected branch point; the parameter's error bound is
-//! `max |d param / d s| x (bracket width)` plus the point's own error (and, for the minima,
-//! the minimum's refinement error over the minimum's slope in the parameter). Also the
-//! branch's consistency: a branch whose folds or sides are within its error bounds is
-//! unresolved.
+//! Grazing and stick onset are roots in s found by the Illinois variant of regula falsi,
+//! each evaluation a corrected branch point; their parameter's error bound is
+//! `max |d param / d s| x (bracket width)` plus the point's own error (and the minimum's
+//! refinement error over the minimum's slope in the parameter). Also the branch's
+//! consistency: a branch whose folds or sides are within its error bounds is unresolved.
 
 use super::{Cont, CycleBranch, CyclePoint, Node};
 use crate::analysis::bifurcation::Hopf;
@@ -20,7 +20,7 @@ use std::collections::BTreeMap;
 pub const LOCATE_TOL: f64 = 1e-11;
 const MAX_LOCATE: usize = 60;
 
-/// A fold (turning point) of a cycle branch, located where d param / d s = 0.
+/// A fold (turning point) of a cycle branch: the parameter's extremum along the branch.
 #[derive(Clone, Debug, Serialize)]
 pub struct Fold {
     pub param: f64,
@@ -120,6 +120,97 @@ fn locate(
     })
 }
 
+/// The turning point between `a` (s = 0, `pa`) and the point at `ds` (`pb`): the extremum
+/// of the parameter along s (a maximum when `max`), by Brent's minimisation (parabolic
+/// steps, golden sections where they fail), each evaluation a corrected branch point. It
+/// needs only the points' parameters, not the tangent, whose error shifts the root of
+/// d param / d s. The bound is the quadratic model's `|p''| w^2 / 2` over the bracket's
+/// wider side w (the curvature from the bracket) plus the errors of the best point and of
+/// the bracket's ends (points within their errors of the best may put the extremum just
+/// outside the bracket). Where no point inside is beyond an end (the turning within the
+/// errors of that end, or the tangent's noise), that end, its bound widened by the points'
+/// spread there: [`candidate`] then decides whether it turns.
+fn turning(
+    c: &Cont,
+    a: &Node,
+    pa: &CyclePoint,
+    ds: f64,
+    pb: &CyclePoint,
+    max: bool,
+) -> Result<Located, String> {
+    const GOLD: f64 = 0.381_966_011_250_105_1;
+    /// Golden steps towards an end before the interval is given up as no turning.
+    const MAX_WALK: usize = 20;
+    let sign = if max { -1.0 } else { 1.0 };
+    let at = |s: f64| -> Result<((f64, f64, f64), CyclePoint), String> {
+        let (_, q) = c.point_at(a, s)?;
+        Ok(((s, sign * q.param, q.param_error), q))
+    };
+    // Bracket (s, g, error), g = +-param, with g(x) below both ends.
+    let mut lo = (0.0, sign * pa.param, pa.param_error);
+    let mut hi = (ds, sign * pb.param, pb.param_error);
+    let (mut x, mut best) = at(GOLD * ds)?;
+    // A point not below an end lies past the extremum seen from that end (g falls, then
+    // rises): golden steps into that side.
+    let mut walk = 0;
+    while !(x.1 < lo.1 && x.1 < hi.1) {
+        walk += 1;
+        if walk > MAX_WALK {
+            let (end, p) = if x.1 >= lo.1 { (lo, pa) } else { (hi, pb) };
+            return Ok(Located {
+                param_error: end.2 + x.2 + (x.1 - end.1).abs(),
+                point: p.clone(),
+                slope: 0.0,
+            });
+        }
+        let s = if x.1 >= lo.1 {
+            hi = x;
+            lo.0 + GOLD * (x.0 - lo.0)
+        } else {
+            lo = x;
+            x.0 + (1.0 - GOLD) * (hi.0 - x.0)
+        };
+        (x, best) = at(s)?;
+    }
+    let model = |lo: (f64, f64, f64), x: (f64, f64, f64), hi: (f64, f64, f64)| {
+        let k = 2.0 * ((hi.1 - x.1) / (hi.0 - x.0) - (x.1 - lo.1) / (x.0 - lo.0)) / (hi.0 - lo.0);
+        let w = (x.0 - lo.0).max(hi.0 - x.0);
+        0.5 * k.abs() * w * w
+    };
+    for _ in 0..MAX_LOCATE {
+        if model(lo, x, hi) < (LOCATE_TOL * c.p_s).max(x.2) {
+            break;
+        }
+        // The parabola's vertex through the bracket, else a golden section of its wider side.
+        let (d1, d2) = (x.0 - lo.0, x.0 - hi.0);
+        let (f1, f2) = (x.1 - lo.1, x.1 - hi.1);
+        let den = 2.0 * (d1 * f2 - d2 * f1);
+        let w = hi.0 - lo.0;
+        let mut s = if den != 0.0 { x.0 - (d1 * d1 * f2 - d2 * d2 * f1) / den } else { f64::NAN };
+        if !(s > lo.0 + 0.01 * w && s < hi.0 - 0.01 * w) || (s - x.0).abs() < 1e-3 * w {
+            s = if x.0 - lo.0 > hi.0 - x.0 { x.0 - GOLD * (x.0 - lo.0) } else { x.0 + GOLD * (hi.0 - x.0) };
+        }
+        let (u, q) = at(s)?;
+        if u.1 < x.1 {
+            if s < x.0 {
+                hi = x;
+            } else {
+                lo = x;
+            }
+            (x, best) = (u, q);
+        } else if s < x.0 {
+            lo = u;
+        } else {
+            hi = u;
+        }
+    }
+    Ok(Located {
+        param_error: model(lo, x, hi) + x.2 + lo.2.max(hi.2),
+        point: best,
+        slope: 0.0,
+    })
+}
+
 fn force_min(p: &CyclePoint, j: usize) -> Option<(f64, f64)> {
     p.minima
         .as_ref()
@@ -163,8 +254,7 @@ pub(super) fn between(
                 ),
             );
         }
-        let tau = |nd: &Node, _: &CyclePoint| Some(nd.t[n + 1]);
-        match locate(c, a, pa, (ds, tb, tb, pb.param), ta, &tau) {
+        match turning(c, a, pa, ds, pb, ta > 0.0) {
             Ok(l) => {
                 let fold = Fold {
                     param: l.point.param,
@@ -423,11 +513,14 @@ pub(super) fn check_consistency(br: &mut CycleBranch, h: &Hopf) {
             );
         }
     }
-    // (index of the move's end point, its direction) of the last resolved move.
+    // (index of the move's end point, its direction) of the last resolved move; a move is
+    // measured from that end point (the anchor), so small steps within their errors that
+    // add up to a reversal beyond them are caught too.
     let mut last: Option<(usize, bool)> = None;
+    let mut anchor = 0;
     let mut used = vec![false; br.folds.len()];
     for k in 1..br.points.len() {
-        let (p, q) = (&br.points[k - 1], &br.points[k]);
+        let (p, q) = (&br.points[anchor], &br.points[k]);
         let d = q.param - p.param;
         if d.abs() <= p.param_error + q.param_error {
             continue;
@@ -451,5 +544,6 @@ pub(super) fn check_consistency(br: &mut CycleBranch, h: &Hopf) {
             }
         }
         last = Some((k, d > 0.0));
+        anchor = k;
     }
 }
