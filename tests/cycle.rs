@@ -475,14 +475,11 @@ fn case4_c30_gives_the_same_stable_cycle_from_every_start() {
 }
 
 #[test]
-#[ignore = "fails on this branch: the transient at mu = 0.25 creeps (multiplier near 1) and the \
-            settle test accepts merged laps (stride 3) at t = 1.6 s, where the shooting stalls; \
-            see the report"]
 fn case4_c30_at_mu_025_settles_by_default() {
     // At mu = 0.25 the transient takes about 13 s to settle: the default finds it.
     let src = std::fs::read_to_string(common::scene_path("cycle/case4-c30.toml")).unwrap();
     assert!(src.contains("mu = 0.39"));
-    let dir = std::env::temp_dir().join(format!("squeal-cycle-mu025-{}", std::process::id()));
+    let dir = std::env::temp_dir().join(format!("squeal-cycle-mu025-scene-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join("case4-c30-mu025.toml");
     std::fs::write(&p, src.replace("mu = 0.39", "mu = 0.25")).unwrap();

@@ -26,7 +26,8 @@ pub const DEFAULT_FROM: f64 = 0.0;
 /// Output samples per period for the period statistics (when not written to a CSV).
 pub const STAT_SAMPLES: usize = 2000;
 
-/// Restarts of a stalled shooting, each RETRY_PERIODS periods further along the trajectory.
+/// Restarts of a stalled shooting, each RETRY_PERIODS periods further along the trajectory
+/// and after the envelope has settled again from there.
 pub const RETRIES: usize = 20;
 pub const RETRY_PERIODS: f64 = 100.0;
 
@@ -475,46 +476,63 @@ pub fn analyse(
             ..
         } => (t, state, laps, observable),
     };
-    let lap = laps.iter().map(|l| l.duration).sum::<f64>() / laps.len() as f64;
-
-    let mut flow = ModelFlow::new(
-        model.clone(),
-        model_flow::shooting_settings(model, settings),
-        &y_settle,
-        std::f64::consts::TAU / lap,
-    )
-    .with_saltation(Some(deadline));
-    let tried = |flow: &ModelFlow, extra: f64| {
-        format!(
-            "{}; shooting from t = {} s, {} flows",
-            describe_laps(&observable, &laps),
-            crate::text::num(t_settle + extra, 6),
-            flow.flows.get()
-        )
-    };
-    let (mut y_ref, t0) = section(&flow, &y_settle, lap)?;
-
-    // Newton from a state still off the cycle can stall short of the tolerance: then the
-    // trajectory is followed RETRY_PERIODS more periods and the shooting restarted.
+    let (mut state, mut laps, mut observable) = (y_settle, laps, observable);
+    // Newton from a state still off the cycle can stall short of the tolerance, and an
+    // envelope at a turning (a decaying beat over a slowly growing mode) can pass for a
+    // settled one: then the trajectory is followed RETRY_PERIODS more periods, the
+    // envelope left to settle again from there, and the shooting restarted.
     let mut extra = 0.0;
     let mut attempt = 0;
-    let orbit = loop {
+    let mut spent = 0;
+    let (mut flow, orbit, lap) = loop {
+        let lap = laps.iter().map(|l| l.duration).sum::<f64>() / laps.len() as f64;
+        let mut flow = ModelFlow::new(
+            model.clone(),
+            model_flow::shooting_settings(model, settings),
+            &state,
+            std::f64::consts::TAU / lap,
+        )
+        .with_saltation(Some(deadline));
+        flow.flows.set(spent);
+        let tried = |flow: &ModelFlow, extra: f64| {
+            format!(
+                "{}; shooting from t = {} s, {} flows",
+                describe_laps(&observable, &laps),
+                crate::text::num(t_settle + extra, 6),
+                flow.flows.get()
+            )
+        };
+        let (y_ref, t0) = section(&flow, &state, lap)?;
         let over = |flow: &ModelFlow| flow.flows.get() > budget.flows || Instant::now() > deadline;
         match shoot(&mut flow, &y_ref, t0, &ShootOptions::default()) {
-            Ok(o) => break o,
+            Ok(o) => break (flow, o, lap),
             Err(
-                e @ (ShootError::NoConvergence { .. }
-                | ShootError::Point { .. }
-                | ShootError::Singular),
+                ShootError::NoConvergence { .. } | ShootError::Point { .. } | ShootError::Singular,
             ) if attempt < RETRIES && !over(&flow) => {
-                let _ = e;
                 let dt = (RETRY_PERIODS * t0 / lap).round().max(1.0) * lap;
-                y_ref = flow.flow(&y_ref, dt).map_err(|e| CycleError::Budget {
+                let y = flow.flow(&y_ref, dt).map_err(|e| CycleError::Budget {
                     why: format!("a run between the shooting's attempts failed: {e}"),
                     tried: tried(&flow, extra),
                 })?;
                 extra += dt;
                 attempt += 1;
+                spent = flow.flows.get();
+                let left = budget.transient_s - (t_settle + extra - from);
+                match transient(&probe, settings, &flow.full_from(&state, &y), 0.0, left.max(0.0), deadline)? {
+                    settle::Settled::Decayed { t, swing, .. } => {
+                        return Ok(Outcome::Decays(Decay { t: t_settle + extra + t, swing }))
+                    }
+                    settle::Settled::Budget { why, observable, laps, .. } => {
+                        return Err(CycleError::Budget {
+                            tried: describe_laps(&observable, &laps),
+                            why,
+                        })
+                    }
+                    settle::Settled::Cycle { t, state: s, laps: l, observable: o, .. } => {
+                        extra += t;
+                        (state, laps, observable) = (s, l, o);
+                    }
+                }
             }
             Err(e) => {
                 let why = if over(&flow) {
@@ -531,6 +549,14 @@ pub fn analyse(
                 });
             }
         }
+    };
+    let tried = |flow: &ModelFlow, extra: f64| {
+        format!(
+            "{}; shooting from t = {} s, {} flows",
+            describe_laps(&observable, &laps),
+            crate::text::num(t_settle + extra, 6),
+            flow.flows.get()
+        )
     };
     let floor = match flow.moduli_error(&orbit.y0, orbit.period, &orbit.monodromy) {
         Some(e) => e.map_err(|e| CycleError::Budget {

@@ -188,7 +188,8 @@ impl<'a> Settle<'a> {
     /// (merged `stride` at a time, for a cycle that crosses the level more than once per
     /// period), the change of the laps' maxima, minima and durations, extrapolated over the
     /// laps still to come at the rate it shrinks by, is below SETTLE_TOL of the swing (of
-    /// the duration). A change that does not shrink settles only at the sampling's noise.
+    /// the duration), the rate taken over the whole window and over its recent half,
+    /// whichever is slower. A change that does not shrink settles only at the sampling's noise.
     /// Returns the stride and the largest change per lap.
     fn agrees(&self, i: usize) -> Option<(usize, f64)> {
         let all = &self.tracks[i].laps;
@@ -231,11 +232,19 @@ impl<'a> Settle<'a> {
                 if d.iter().all(|&x| x <= *noise) {
                     continue;
                 }
-                let r = if first > 0.0 {
+                let mut r = if first > 0.0 {
                     (last / first).powf(1.0 / (d.len() - 1) as f64)
                 } else {
                     1.0
                 };
+                // Changes that shrink towards a steady drift (a slowly growing envelope
+                // under a decaying beat) shrink in the first laps only: the rate must hold
+                // over the recent half too, the changes floored at the noise.
+                let mid = d.len() / 2;
+                if last > *noise && mid + 1 < d.len() {
+                    let recent = (last / d[mid].max(*noise)).powf(1.0 / (d.len() - 1 - mid) as f64);
+                    r = r.max(recent);
+                }
                 if !(r < 0.999) {
                     return None;
                 }
