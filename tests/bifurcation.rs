@@ -323,9 +323,7 @@ fn rows_near_the_hopf_point_follow_the_normal_form_and_small_cycles_are_unstable
 #[test]
 fn the_undamped_case4_branch_is_unresolved_on_every_grid_and_exits_3() {
     let scene = common::scene_path("paper/case4.toml");
-    // On 0:0.3:0.02 a three-point branch whose bounds are as wide as it exits 0 with every
-    // point's stability unresolved (docs/nonlinear.md).
-    for grid in ["0.05:0.25:0.013", "0.1:0.15:0.005", "0.1:0.2:0.01"] {
+    for grid in ["0.05:0.25:0.013", "0.1:0.15:0.005", "0.1:0.2:0.01", "0:0.3:0.02"] {
         let dir = std::env::temp_dir().join(format!(
             "squeal-bif-undamped-{}-{}",
             std::process::id(),

@@ -546,4 +546,17 @@ pub(super) fn check_consistency(br: &mut CycleBranch, h: &Hopf) {
         last = Some((k, d > 0.0));
         anchor = k;
     }
+    if last.is_none() && br.points.len() > 1 {
+        let (a, b) = (&br.points[0], &br.points[br.points.len() - 1]);
+        let why = format!(
+            "no two of its {} cycles differ in the parameter beyond their error bounds \
+             ({} +- {:.1e} to {} +- {:.1e}): the branch's direction is not resolved",
+            br.points.len(),
+            a.param,
+            a.param_error,
+            b.param,
+            b.param_error
+        );
+        unresolve(br, why);
+    }
 }
