@@ -190,6 +190,7 @@ fn a_coupling_between_grid_points_is_found() {
 fn the_damped_case4_hopf_point_and_its_criticality() {
     let p = problem("cycle/case4-c30.toml", "friction.mu", "0.1:0.69:0.01");
     let mut got = Vec::new();
+    let mut lyap = Vec::new();
     for (a, b) in [(0.20, 0.21), (0.15, 0.25), (0.1, 0.4)] {
         let (h, _) =
             bifurcation::locate_hopf(&p, &equilibrium_at(&p, a), &equilibrium_at(&p, b)).unwrap();
@@ -215,12 +216,42 @@ fn the_damped_case4_hopf_point_and_its_criticality() {
         assert!(l1 > h.first_lyapunov_error.unwrap(), "l1 {l1}");
         assert_eq!(h.criticality, "subcritical");
         got.push((h.param, h.param_tolerance));
+        lyap.push((l1, h.first_lyapunov_error.unwrap()));
     }
     for (m1, t1) in &got {
         for (m2, t2) in &got {
             assert!((m1 - m2).abs() <= t1 + t2, "{m1} vs {m2}");
         }
     }
+    // The exact forms give the same l1 from every bracket, within their bounds.
+    for (l1, e1) in &lyap {
+        for (l2, e2) in &lyap {
+            assert!((l1 - l2).abs() <= e1 + e2, "l1 {l1} +- {e1} vs {l2} +- {e2}");
+        }
+    }
+}
+
+/// The exact first Lyapunov coefficient (hyper-dual forms) against central differences of
+/// the model's field at the damped case-4 Hopf point: within the differences' own error
+/// estimate |l1(h) - l1(2h)|, which is the larger.
+#[test]
+fn the_exact_lyapunov_coefficient_matches_central_differences() {
+    use squeal::analysis::bifurcation::hopf::{first_lyapunov, first_lyapunov_by_differences};
+    let path = common::scene_path("cycle/case4-c30.toml");
+    let src = std::fs::read_to_string(&path).unwrap();
+    let scene = squeal::Scene::parse_with(&src, &path, &[("friction.mu".into(), 0.2072282108890)]).unwrap();
+    let lin = stability::linearise(&scene.model, scene.model.friction).unwrap();
+    let target = Complex::new(0.0, 2.0 * std::f64::consts::PI * 972.79);
+    let s = stability::eigenvalues(&lin.matrix)
+        .unwrap()
+        .into_iter()
+        .min_by(|a, b| (a - target).norm().total_cmp(&(b - target).norm()))
+        .unwrap();
+    let exact = first_lyapunov(&scene.model, &lin, s).unwrap();
+    let fd = first_lyapunov_by_differences(&scene.model, &lin, s).unwrap();
+    eprintln!("exact {} +- {:.1e}, differences {} +- {:.1e}", exact.value, exact.error, fd.value, fd.error);
+    assert!(exact.error < 1e-3 * fd.error, "{exact:?} vs {fd:?}");
+    assert!((exact.value - fd.value).abs() <= fd.error + exact.error, "{exact:?} vs {fd:?}");
 }
 
 /// The diagram's Hopf entry cross-checks l1's sign against the branch direction.
