@@ -321,6 +321,16 @@ fn transient(
     }
 }
 
+/// What a failed shooting tried: the settled laps, the time it started from and its flows.
+fn shooting_tried(observable: &str, laps: &[settle::Lap], t: f64, flow: &ModelFlow) -> String {
+    format!(
+        "{}; shooting from t = {} s, {} flows",
+        describe_laps(observable, laps),
+        crate::text::num(t, 6),
+        flow.flows.get()
+    )
+}
+
 /// The laps of a settled transient, described.
 fn describe_laps(observable: &str, laps: &[settle::Lap]) -> String {
     match laps.last() {
@@ -494,14 +504,7 @@ pub fn analyse(
         )
         .with_saltation(Some(deadline));
         flow.flows.set(spent);
-        let tried = |flow: &ModelFlow, extra: f64| {
-            format!(
-                "{}; shooting from t = {} s, {} flows",
-                describe_laps(&observable, &laps),
-                crate::text::num(t_settle + extra, 6),
-                flow.flows.get()
-            )
-        };
+        let tried = |flow: &ModelFlow, extra: f64| shooting_tried(&observable, &laps, t_settle + extra, flow);
         let (y_ref, t0) = section(&flow, &state, lap)?;
         let over = |flow: &ModelFlow| flow.flows.get() > budget.flows || Instant::now() > deadline;
         match shoot(&mut flow, &y_ref, t0, &ShootOptions::default()) {
@@ -550,14 +553,7 @@ pub fn analyse(
             }
         }
     };
-    let tried = |flow: &ModelFlow, extra: f64| {
-        format!(
-            "{}; shooting from t = {} s, {} flows",
-            describe_laps(&observable, &laps),
-            crate::text::num(t_settle + extra, 6),
-            flow.flows.get()
-        )
-    };
+    let tried = |flow: &ModelFlow, extra: f64| shooting_tried(&observable, &laps, t_settle + extra, flow);
     let floor = match flow.moduli_error(&orbit.y0, orbit.period, &orbit.monodromy) {
         Some(e) => e.map_err(|e| CycleError::Budget {
             why: format!("the check run of the monodromy failed: {e}"),
