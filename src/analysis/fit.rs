@@ -276,10 +276,17 @@ pub fn fit(src: &str, path: &Path, free: &[Free], targets: &[Target]) -> Result<
         let inset = START_INSET * (f.hi - f.lo);
         start.push(v.clamp(f.lo + inset, f.hi - inset));
     }
-    let lin = crate::analysis::stability::linearise(&scene.model, scene.model.friction)
-        .map_err(|e| FitError::Failed(format!("at the start: {e}")))?;
-    let spec = crate::analysis::stability::spectrum(&lin).map_err(|e| FitError::Failed(format!("at the start: {e}")))?;
-    let modes = crate::analysis::stability::modes(&spec.values()).len();
+    // The number of modes (for mode[K] targets) needs an equilibrium; time-run targets do
+    // not (case 1 has none).
+    let modes = if targets.iter().any(Target::is_eigen) {
+        let lin = crate::analysis::stability::linearise(&scene.model, scene.model.friction)
+            .map_err(|e| FitError::Failed(format!("at the start: {e}")))?;
+        let spec = crate::analysis::stability::spectrum(&lin)
+            .map_err(|e| FitError::Failed(format!("at the start: {e}")))?;
+        crate::analysis::stability::modes(&spec.values()).len()
+    } else {
+        0
+    };
     targets::check(targets, &scene, modes).map_err(|m| input("--target", m))?;
     let u0 = DVector::from_iterator(free.len(), free.iter().zip(&start).map(|(f, &x)| f.u(x)));
     let first = evaluate(src, path, free, targets, &start).map_err(|e| FitError::Failed(format!("at the start: {e}")))?;
