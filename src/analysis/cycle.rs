@@ -1,6 +1,6 @@
 //! Periodic orbits (limit cycles) of a model: a transient to bring the state near the cycle,
 //! then shooting on a Poincare section ([`shooting`]) through the ODE driver's own event
-//! handling ([`model_flow`]), Floquet multipliers ([`floquet`]) and the statistics of one
+//! handling ([`model_flow`]), Floquet multipliers ([`mod@floquet`]) and the statistics of one
 //! period (contact forces, contact states, stick).
 
 pub mod floquet;

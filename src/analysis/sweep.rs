@@ -384,7 +384,7 @@ const SWEEP: join::Kind = join::Kind {
 
 /// Join shard outputs, each with the directory it was read from (named in messages), into
 /// the complete sweep: same squeal version, scene, grid and columns, every shard 1..N
-/// exactly once, each with exactly its grid points ([`join::check`]). A missing shard is
+/// exactly once, each with exactly its grid points (`join::check`). A missing shard is
 /// named with the directory its array task writes (`shard-K-of-N`).
 pub fn merge(parts: Vec<(PathBuf, Output)>) -> Result<Output, String> {
     let (first_dir, first) = parts.first().ok_or("no shard directories given")?;

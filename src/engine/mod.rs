@@ -8,11 +8,11 @@
 //! the disc body, its surface at the face level; it is not a rapier collider.
 //!
 //! Every step the force hook
-//! - computes the support springs' Hooke force with [`laws::spring_force`] from rapier's world
+//! - computes the support springs' Hooke force with [`crate::laws::spring_force`] from rapier's world
 //!   points (`springs = "force"`), or leaves them to rapier `SpringJoint`s (`springs = "joint"`);
 //! - finds each contact point's gap to the disc surface with a parry2d point projection on
 //!   the face's shape at the disc body's pose, and turns it into normal and friction forces through a
-//!   [`ContactLaw`] (by default [`CompliantContact`], the paper's law; any other law plugs in
+//!   [`ContactLaw`] (by default [`crate::laws::CompliantContact`], the paper's law; any other law plugs in
 //!   through [`EngineWorld::with_laws`]);
 //! - resets the bodies' user forces (they persist in rapier) and applies the new resultant and
 //!   moment about the centre (the same as `add_force_at_point` at each point, but without
@@ -181,7 +181,7 @@ struct HookContact {
     normal: f64,
 }
 
-/// The model as a rapier world plus its force hook. [`run_model`] drives one; it is public so
+/// The model as a rapier world plus its force hook. It is public so
 /// that tests and tools can set a state, evaluate the hook and step by hand.
 pub struct EngineWorld {
     world: PhysicsWorld,

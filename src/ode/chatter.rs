@@ -15,12 +15,12 @@ use crate::run::Diverged;
 /// Simulated time over which the counts below are taken, s.
 pub const WINDOW: f64 = 1e-5;
 
-/// Sign changes of one contact's slip speed allowed within [`WINDOW`]. A real oscillation
+/// Sign changes of one contact's slip speed allowed within `WINDOW`. A real oscillation
 /// changes it twice per period: 1000 flips in 10 us would need a 50 MHz oscillation, far
 /// beyond any mode the model has; chatter reaches it within a few thousand steps.
 pub const MAX_FLIPS: u32 = 1000;
 
-/// Accepted steps within [`WINDOW`] after which a contact at zero slip counts as crawling:
+/// Accepted steps within `WINDOW` after which a contact at zero slip counts as crawling:
 /// a mean step below 1 ns, where smooth runs take steps of 0.1-10 us (case 1, the stiffest
 /// paper case, about 6 us), so this is reached only by a collapsed step size.
 pub const MAX_CRAWL: u32 = 10_000;

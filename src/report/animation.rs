@@ -68,7 +68,7 @@ impl Frames {
     }
 
     /// The displacement scale of the drawing: a 1-2-5 number making the largest
-    /// displacement about [`SHOWN_FRACTION`] of the widest body, never below 1.
+    /// displacement about `SHOWN_FRACTION` of the widest body, never below 1.
     pub fn exaggeration(&self, model: &Model) -> f64 {
         let d = self.max_displacement(model);
         let w = model

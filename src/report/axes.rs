@@ -6,7 +6,7 @@ use crate::text::num;
 /// About this many ticks per axis.
 const TARGET_TICKS: f64 = 6.0;
 
-/// A round step (1, 2, 2.5 or 5 x 10^k) giving about [`TARGET_TICKS`] ticks over `lo..hi`.
+/// A round step (1, 2, 2.5 or 5 x 10^k) giving about `TARGET_TICKS` ticks over `lo..hi`.
 pub fn step(lo: f64, hi: f64) -> f64 {
     let span = (hi - lo).abs();
     if !(span > 0.0 && span.is_finite()) {

@@ -1,7 +1,6 @@
 //! Presentation: everything squeal shows a person, built from the library's results and
 //! independent of the command line (report <- cli, never the other way).
 //!
-//! - [`number`]: readable numbers for text and captions;
 //! - [`labels`]: panel captions, axis labels, display names;
 //! - [`text`]: terminal tables and findings;
 //! - [`stability`]: the stability.json report;

@@ -1,5 +1,5 @@
 //! Text for the terminal: the run summary table, the stability print-out and the loci
-//! findings, and the backend comparison table. Numbers go through [`crate::report::number`].
+//! findings, and the backend comparison table. Numbers go through [`crate::text`].
 
 use crate::analysis::compare::Comparison;
 use crate::analysis::stability::{Analysis, Loci, Verdict};

@@ -5,8 +5,8 @@
 //! Every error names the file, the line and column, and the key. See `docs/scenes.md`.
 //! Layout: `schema` (serde types), `checks` (spans and keys), `common` (friction, disc,
 //! initial state, switch: both forms), `build` (top level and paper models), `general`
-//! (the general form, through the model builder), `solver` ([solver] and
-//! [engine]), `overrides` (`--set`), `describe` (what `squeal check` prints). The scene
+//! (the general form, through the model builder), `solver` (`[solver]` and
+//! `[engine]`), `overrides` (`--set`), `describe` (what `squeal check` prints). The scene
 //! imports the model and the settings only.
 
 mod build;

@@ -8,7 +8,7 @@
 //! converged point gets a fresh Jacobian by central differences, which gives the next
 //! tangent and a bound on its parameter error, and a monodromy by variational equations
 //! for its Floquet stability. Folds, grazing
-//! and stick onset are located between the points that bracket them ([`super::events`]).
+//! and stick onset are located between the points that bracket them (`events`).
 
 mod events;
 pub mod minima;

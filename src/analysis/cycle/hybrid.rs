@@ -7,7 +7,7 @@
 //! from f- to f+, S = I + (f+ - f-) grad(h)^T / (grad(h)^T f-). A stick phase holds the slip
 //! speed, so S at slip -> stick forgets the velocity perturbation: the belt's stick-slip
 //! cycle has the nontrivial multiplier 0. The segments' sensitivities come from the
-//! frozen-mode flow's variational equations ([`variational`]); central differences of that
+//! frozen-mode flow's variational equations (`variational`); central differences of that
 //! smooth flow ([`Hybrid::segment_fd`]) are kept as their check.
 
 use super::model_flow::ModelFlow;
@@ -39,7 +39,7 @@ pub struct Event {
     pub after: Vec<f64>,
     pub mode_before: Mode,
     pub mode_after: Mode,
-    /// Which event function triggered it (see [`Hybrid::event_values`]).
+    /// Which event function triggered it (the index into the event functions).
     pub trigger: usize,
 }
 

@@ -181,7 +181,7 @@ const PROPENSITY: join::Kind = join::Kind {
 
 /// Join shard outputs, each with the directory it was read from, into the complete study:
 /// same squeal version, scene, seed and distributions, every shard 1..N exactly once, each
-/// with exactly its draws ([`join::check`], as for a sweep).
+/// with exactly its draws (`join::check`, as for a sweep).
 pub fn merge(parts: Vec<(PathBuf, Output)>) -> Result<Output, String> {
     let (_, first) = parts.first().ok_or("no shard directories given")?;
     let f = &first.manifest;

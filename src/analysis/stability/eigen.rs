@@ -32,7 +32,7 @@ macro_rules! eig_sizes {
 /// heap-allocated beyond).
 ///
 /// An undamped second-order system's matrix `[[0, I], [K, 0]]` (exact zeros and identity,
-/// as [`linearise`] builds it for Coulomb friction) is solved in half size: s^2 = mu_k, the
+/// as [`super::linearise`] builds it for Coulomb friction) is solved in half size: s^2 = mu_k, the
 /// eigenvalues of K, so s = +-sqrt(mu_k). This keeps the spectrum's symmetry exact (a real
 /// negative mu_k gives a purely imaginary pair; a complex one the quadruple +-s, +-conj(s)
 /// of mode coupling) and halves the work. Any other matrix goes to

@@ -53,7 +53,7 @@ pub struct Eigen {
 /// The spectrum of a linearisation with bounds and the verdict they allow.
 #[derive(Clone, Debug)]
 pub struct Spectrum {
-    /// Sorted by imaginary part, then real part (as [`eigenvalues`]).
+    /// Sorted by imaginary part, then real part (as [`super::eigenvalues`]).
     pub eigs: Vec<Eigen>,
     pub verdict: Verdict,
     /// Why the verdict is unresolved.
