@@ -174,6 +174,23 @@ fn transient(
     }
 }
 
+/// A settled transient's (time, state, laps, observable), or how the analysis ends: the
+/// transient decayed (at `t0` plus its own time) or the budget ran out.
+#[allow(clippy::type_complexity)]
+fn settled(
+    s: settle::Settled,
+    t0: f64,
+) -> Result<(f64, Vec<f64>, Vec<settle::Lap>, String), Result<Outcome, CycleError>> {
+    match s {
+        settle::Settled::Decayed { t, swing, .. } => Err(Ok(Outcome::Decays(Decay { t: t0 + t, swing }))),
+        settle::Settled::Budget { why, observable, laps, .. } => Err(Err(CycleError::Budget {
+            tried: describe_laps(&observable, &laps),
+            why,
+        })),
+        settle::Settled::Cycle { t, state, laps, observable, .. } => Ok((t, state, laps, observable)),
+    }
+}
+
 /// What a failed shooting tried: the settled laps, the time it started from and its flows.
 fn shooting_tried(observable: &str, laps: &[settle::Lap], t: f64, flow: &ModelFlow) -> String {
     format!(
@@ -309,37 +326,11 @@ pub fn analyse(
         &y_init,
         1.0,
     );
-    let (t_settle, y_settle, laps, observable) = match transient(
-        &probe,
-        settings,
-        &y_init,
-        from,
-        budget.transient_s,
-        deadline,
-    )? {
-        settle::Settled::Decayed { t, swing, .. } => {
-            return Ok(Outcome::Decays(Decay { t, swing }))
-        }
-        settle::Settled::Budget {
-            why,
-            observable,
-            laps,
-            ..
-        } => {
-            return Err(CycleError::Budget {
-                tried: describe_laps(&observable, &laps),
-                why,
-            })
-        }
-        settle::Settled::Cycle {
-            t,
-            state,
-            laps,
-            observable,
-            ..
-        } => (t, state, laps, observable),
+    let first = transient(&probe, settings, &y_init, from, budget.transient_s, deadline)?;
+    let (t_settle, mut state, mut laps, mut observable) = match settled(first, 0.0) {
+        Ok(v) => v,
+        Err(end) => return end,
     };
-    let (mut state, mut laps, mut observable) = (y_settle, laps, observable);
     // Newton from a state still off the cycle can stall short of the tolerance, and an
     // envelope at a turning (a decaying beat over a slowly growing mode) can pass for a
     // settled one: then the trajectory is followed RETRY_PERIODS more periods, the
@@ -374,21 +365,13 @@ pub fn analyse(
                 attempt += 1;
                 spent = flow.flows.get();
                 let left = budget.transient_s - (t_settle + extra - from);
-                match transient(&probe, settings, &flow.full_from(&state, &y), 0.0, left.max(0.0), deadline)? {
-                    settle::Settled::Decayed { t, swing, .. } => {
-                        return Ok(Outcome::Decays(Decay { t: t_settle + extra + t, swing }))
-                    }
-                    settle::Settled::Budget { why, observable, laps, .. } => {
-                        return Err(CycleError::Budget {
-                            tried: describe_laps(&observable, &laps),
-                            why,
-                        })
-                    }
-                    settle::Settled::Cycle { t, state: s, laps: l, observable: o, .. } => {
-                        extra += t;
-                        (state, laps, observable) = (s, l, o);
-                    }
-                }
+                let again = transient(&probe, settings, &flow.full_from(&state, &y), 0.0, left.max(0.0), deadline)?;
+                let t;
+                (t, state, laps, observable) = match settled(again, t_settle + extra) {
+                    Ok(v) => v,
+                    Err(end) => return end,
+                };
+                extra += t;
             }
             Err(e) => {
                 let why = if over(&flow) {
