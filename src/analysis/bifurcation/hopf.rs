@@ -335,11 +335,6 @@ fn lyapunov_of_model(model: &Model, lin: &Linearisation, s: C64, exact: bool) ->
         sys.derivative_dual(&y, engaged, &mut dy);
         (0..x.len()).map(|i| dy[idx(i)] / scale[i]).collect()
     }
-    let forms = Exact {
-        n: 2 * n,
-        second: |x: &[HyperDual64]| field(&sys, &lin.state, &engaged, &scale, &idx, x),
-        third: |x: &[HyperHyperDual64]| field(&sys, &lin.state, &engaged, &scale, &idx, x),
-    };
     let a = DMatrix::from_fn(2 * n, 2 * n, |i, j| lin.matrix[(i, j)] * scale[j] / scale[i]);
     if !exact {
         let plain = (2 * n, |x: &[f64], out: &mut [f64]| {
@@ -347,6 +342,11 @@ fn lyapunov_of_model(model: &Model, lin: &Linearisation, s: C64, exact: bool) ->
         });
         return first_lyapunov_of(&plain, &a, s, LYAPUNOV_STEP);
     }
+    let forms = Exact {
+        n: 2 * n,
+        second: |x: &[HyperDual64]| field(&sys, &lin.state, &engaged, &scale, &idx, x),
+        third: |x: &[HyperHyperDual64]| field(&sys, &lin.state, &engaged, &scale, &idx, x),
+    };
     let (value, size) = l1_of(&forms, &a, s)?;
     // The eigenvectors near a coupling are ill-conditioned: l1 moved by an eigenvalue error
     // of |Re s| (the root's residual), at least 1e-10 |s|, is part of the bound.
