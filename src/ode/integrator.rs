@@ -7,6 +7,8 @@
 //! * [`Rk4`](super::Rk4) (`rk4.rs`): the classical fixed-step 4th-order method with cubic
 //!   Hermite dense output, kept as a reference for comparisons.
 //!
+//! The two embedded pairs share one driver (`embedded.rs`: step-size control, FSAL, dense
+//! plumbing); all three share `Core`, the current point and the counters.
 //! Everything lives on the stack: the step loop performs no heap allocation.
 //! Both steppers integrate forwards or backwards, the direction being taken
 //! from the sign of `t_stop - t` at each call of [`Stepper::step`].
@@ -95,6 +97,66 @@ pub struct Stats {
     pub rejected: u64,
     /// Right-hand-side evaluations, including FSAL start-up and the initial-step guess.
     pub rhs_evals: u64,
+}
+
+/// What every stepper keeps: the current point, its derivative (the FSAL stage), the start
+/// of the last step and the counters.
+pub(super) struct Core<const N: usize> {
+    pub t: f64,
+    pub y: SVector<f64, N>,
+    /// Derivative at (t, y); valid only if `k1_valid`.
+    pub k1: SVector<f64, N>,
+    pub k1_valid: bool,
+    pub t_prev: f64,
+    pub stats: Stats,
+}
+
+impl<const N: usize> Core<N> {
+    pub fn new(t0: f64, y0: SVector<f64, N>) -> Self {
+        Core {
+            t: t0,
+            y: y0,
+            k1: SVector::zeros(),
+            k1_valid: false,
+            t_prev: t0,
+            stats: Stats::default(),
+        }
+    }
+
+    /// Evaluate the first stage at (t, y) unless the last step left it (FSAL).
+    #[inline]
+    pub fn start<F: FnMut(f64, &SVector<f64, N>) -> SVector<f64, N>>(
+        &mut self,
+        f: &mut F,
+    ) -> Result<(), StepError> {
+        if !self.k1_valid {
+            self.k1 = f(self.t, &self.y);
+            self.stats.rhs_evals += 1;
+            if !all_finite(&self.k1) {
+                return Err(StepError::NonFinite { t: self.t });
+            }
+            self.k1_valid = true;
+        }
+        Ok(())
+    }
+
+    /// Move to the end of an accepted step, with the derivative there.
+    #[inline]
+    pub fn advance(&mut self, t_new: f64, y1: SVector<f64, N>, k_new: SVector<f64, N>) {
+        self.t_prev = self.t;
+        self.t = t_new;
+        self.y = y1;
+        self.k1 = k_new;
+        self.stats.steps += 1;
+    }
+
+    /// Continue from (t, y) with no step behind it.
+    pub fn restart(&mut self, t: f64, y: SVector<f64, N>) {
+        self.t = t;
+        self.y = y;
+        self.t_prev = t;
+        self.k1_valid = false;
+    }
 }
 
 #[inline]

@@ -7,6 +7,7 @@ mod chatter;
 pub use chatter::{MAX_CRAWL, MAX_FLIPS};
 mod dop853;
 mod dopri5;
+mod embedded;
 mod integrator;
 mod rk4;
 pub mod stick;

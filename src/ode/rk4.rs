@@ -1,6 +1,6 @@
 //! Classical fixed-step RK4, kept as a reference for comparisons.
 
-use super::integrator::{all_finite, Options, Stats, StepError, Stepper};
+use super::integrator::{all_finite, Core, Options, Stats, StepError, Stepper};
 use nalgebra::SVector;
 
 // ---------------------------------------------------------------------------
@@ -12,19 +12,14 @@ pub struct Rk4<const N: usize> {
     opts: Options,
     /// Fixed step magnitude.
     h: f64,
-    t: f64,
-    y: SVector<f64, N>,
-    /// Derivative at (t, y); valid only if `k1_valid`.
-    k1: SVector<f64, N>,
-    k1_valid: bool,
-    t_prev: f64,
+    core: Core<N>,
+    /// State and derivative at `t_prev`, for the Hermite dense output.
     y_prev: SVector<f64, N>,
     f_prev: SVector<f64, N>,
     /// Step grid origin: grid points are `t_base + dir * n * h` (avoids drift in t).
     t_base: f64,
     n: u64,
     dir: f64,
-    stats: Stats,
 }
 
 impl<const N: usize> Rk4<N> {
@@ -39,17 +34,12 @@ impl<const N: usize> Rk4<N> {
         Rk4 {
             opts,
             h,
-            t: t0,
-            y: y0,
-            k1: zero,
-            k1_valid: false,
-            t_prev: t0,
+            core: Core::new(t0, y0),
             y_prev: y0,
             f_prev: zero,
             t_base: t0,
             n: 0,
             dir: 1.0,
-            stats: Stats::default(),
         }
     }
 }
@@ -62,14 +52,14 @@ impl<const N: usize> Stepper<N> for Rk4<N> {
         t_stop: f64,
     ) -> Result<(), StepError> {
         debug_assert!(!t_stop.is_nan(), "t_stop is NaN");
-        if self.t == t_stop {
+        if self.core.t == t_stop {
             return Ok(());
         }
-        let t0 = self.t;
-        if self.stats.steps >= self.opts.max_steps {
+        let t0 = self.core.t;
+        if self.core.stats.steps >= self.opts.max_steps {
             return Err(StepError::TooManySteps {
                 t: t0,
-                steps: self.stats.steps,
+                steps: self.core.stats.steps,
             });
         }
         let dir = if t_stop > t0 { 1.0 } else { -1.0 };
@@ -78,14 +68,7 @@ impl<const N: usize> Stepper<N> for Rk4<N> {
             self.t_base = t0;
             self.n = 0;
         }
-        if !self.k1_valid {
-            self.k1 = f(t0, &self.y);
-            self.stats.rhs_evals += 1;
-            if !all_finite(&self.k1) {
-                return Err(StepError::NonFinite { t: t0 });
-            }
-            self.k1_valid = true;
-        }
+        self.core.start(f)?;
 
         let t_grid = self.t_base + dir * (self.n + 1) as f64 * self.h;
         // Land on t_stop if the next grid point passes it or is within rounding of it.
@@ -94,25 +77,21 @@ impl<const N: usize> Stepper<N> for Rk4<N> {
         let hd = t_new - t0;
         let half = 0.5 * hd;
 
-        let y0 = &self.y;
-        let k1 = &self.k1;
+        let y0 = &self.core.y;
+        let k1 = &self.core.k1;
         let k2 = f(t0 + half, &(y0 + k1 * half));
         let k3 = f(t0 + half, &(y0 + k2 * half));
         let k4 = f(t_new, &(y0 + k3 * hd));
         let y1 = y0 + (k1 + (k2 + k3) * 2.0 + k4) * (hd / 6.0);
         let k_new = f(t_new, &y1);
-        self.stats.rhs_evals += 4;
+        self.core.stats.rhs_evals += 4;
         if !all_finite(&y1) || !all_finite(&k_new) {
             return Err(StepError::NonFinite { t: t0 });
         }
 
-        self.t_prev = t0;
         self.y_prev = *y0;
         self.f_prev = *k1;
-        self.t = t_new;
-        self.y = y1;
-        self.k1 = k_new;
-        self.stats.steps += 1;
+        self.core.advance(t_new, y1, k_new);
         if last {
             self.t_base = t_stop;
             self.n = 0;
@@ -123,44 +102,41 @@ impl<const N: usize> Stepper<N> for Rk4<N> {
     }
 
     fn t(&self) -> f64 {
-        self.t
+        self.core.t
     }
 
     fn y(&self) -> &SVector<f64, N> {
-        &self.y
+        &self.core.y
     }
 
     fn t_prev(&self) -> f64 {
-        self.t_prev
+        self.core.t_prev
     }
 
     #[inline]
     fn dense(&self, t: f64) -> SVector<f64, N> {
-        let hh = self.t - self.t_prev;
+        let hh = self.core.t - self.core.t_prev;
         if hh == 0.0 {
-            return self.y;
+            return self.core.y;
         }
         // Cubic Hermite: (1-θ)y0 + θy1 + θ(θ-1)[(1-2θ)(y1-y0) + (θ-1)h f0 + θ h f1].
-        let th = (t - self.t_prev) / hh;
+        let th = (t - self.core.t_prev) / hh;
         let y0 = &self.y_prev;
-        let y1 = &self.y;
+        let y1 = &self.core.y;
         let corr =
-            (y1 - y0) * (1.0 - 2.0 * th) + self.f_prev * ((th - 1.0) * hh) + self.k1 * (th * hh);
+            (y1 - y0) * (1.0 - 2.0 * th) + self.f_prev * ((th - 1.0) * hh) + self.core.k1 * (th * hh);
         y0 * (1.0 - th) + y1 * th + corr * (th * (th - 1.0))
     }
 
     fn restart(&mut self, t: f64, y: SVector<f64, N>) {
-        self.t = t;
-        self.y = y;
-        self.t_prev = t;
+        self.core.restart(t, y);
         self.y_prev = y;
-        self.k1_valid = false;
         self.t_base = t;
         self.n = 0;
     }
 
     fn stats(&self) -> Stats {
-        self.stats
+        self.core.stats
     }
 }
 
