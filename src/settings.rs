@@ -28,12 +28,36 @@ impl Method {
     }
 }
 
+/// The adaptive ODE's absolute tolerance: one value for every state component, or each
+/// component's natural size times a factor (src/mechanics/tolerance.rs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Atol {
+    /// `solver.atol`: the same absolute tolerance (m, rad, m/s, rad/s alike) for every
+    /// component, as in Hairer's codes with a scalar ATOL.
+    Scalar(f64),
+    /// `solver.atol_scale` (default: rtol): component i gets `factor * natural_i`, with
+    /// positions scaled by the contact compression P0/k, angles by that over the body's
+    /// half-width, velocities by those times the highest natural frequency; never below the
+    /// rounding floor of the force sums.
+    Natural(f64),
+}
+
+impl Atol {
+    /// The same kind of tolerance, `by` times tighter or looser.
+    pub fn scaled(self, by: f64) -> Atol {
+        match self {
+            Atol::Scalar(a) => Atol::Scalar(a * by),
+            Atol::Natural(c) => Atol::Natural(c * by),
+        }
+    }
+}
+
 /// Settings of the direct ODE backend and of the output sampling.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SolverSettings {
     pub method: Method,
     pub rtol: f64,
-    pub atol: f64,
+    pub atol: Atol,
     /// Fixed step of RK4, s.
     pub dt: f64,
     pub max_steps: u64,
@@ -111,7 +135,7 @@ impl Default for SolverSettings {
         SolverSettings {
             method: Method::for_tolerance(1e-10),
             rtol: 1e-10,
-            atol: 1e-13,
+            atol: Atol::Natural(1e-10),
             dt: 1e-7,
             max_steps: 50_000_000,
             output_dt: 1e-6,

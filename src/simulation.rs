@@ -13,7 +13,7 @@ use crate::mechanics::limits::{self, DOP853_REACH, DOPRI5_REACH, LEAPFROG_LIMIT,
 use crate::model::Model;
 use crate::run::{Backend, Guard, Observer, RunError, RunStats, SettingsError};
 use crate::scene::{Scene, SceneError};
-use crate::settings::{Method, Settings, SpringMode};
+use crate::settings::{Atol, Method, Settings, SpringMode};
 
 /// Loosest relative tolerance accepted: 1 %. Looser, the step control lets errors of the
 /// size of the solution through (the issue's rtol = 1 gives mean N/P0 = 8e7).
@@ -106,11 +106,15 @@ impl<'m> Simulation<'m> {
                     .iter()
                     .map(|c| self.model.pretension / c.spring.k)
                     .fold(f64::INFINITY, f64::min);
-                let max = MAX_ATOL_FRACTION * scale;
-                if scale.is_finite() && !(sv.atol <= max) {
+                let (key, value, max) = match sv.atol {
+                    Atol::Scalar(a) => ("solver.atol", a, MAX_ATOL_FRACTION * scale),
+                    // The factor times the natural size of a position is at most the same.
+                    Atol::Natural(c) => ("solver.atol_scale", c, MAX_ATOL_FRACTION),
+                };
+                if scale.is_finite() && !(value <= max) {
                     return Err(SettingsError::Tolerance {
-                        key: "solver.atol",
-                        value: sv.atol,
+                        key,
+                        value,
                         max,
                         why: format!(
                             "1 % of the smallest contact compression P0/k = {} m, the \

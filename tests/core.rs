@@ -24,7 +24,7 @@ fn oscillator(method: Method, rtol: f64, dt: f64) -> (Model, squeal::Settings, f
     let mut set = common::settings(0.01, 1e-5);
     set.solver.method = method;
     set.solver.rtol = rtol;
-    set.solver.atol = rtol * 1e-6;
+    set.solver.atol = squeal::settings::Atol::Scalar(rtol * 1e-6);
     set.solver.dt = dt;
     (model, set, (k / m).sqrt(), a)
 }

@@ -18,7 +18,7 @@ fn fit_recovers_the_damped_oscillators_closed_form() {
     model.springs[0].c = c;
     let mut st = settings(0.05, 1.0e-5);
     st.solver.rtol = 1e-10;
-    st.solver.atol = 1e-16;
+    st.solver.atol = squeal::settings::Atol::Scalar(1e-16);
     let (r, _) = record(&model, &st, Backend::Ode);
     let x: Vec<f64> = r.y.iter().map(|y| y[0]).collect();
     let f = fit(&r.t, &x, 0.0, 0.05, 1, 8).unwrap();

@@ -80,7 +80,7 @@ fn max_error(t: &[f64], x: &[f64]) -> f64 {
 fn damped_oscillator_on_the_ode_matches_the_closed_form() {
     let mut st = settings(T_END, 1.0e-5);
     st.solver.rtol = 1e-10;
-    st.solver.atol = 1e-16;
+    st.solver.atol = squeal::settings::Atol::Scalar(1e-16);
     let (r, _) = record(&damped(), &st, Backend::Ode);
     let x: Vec<f64> = r.y.iter().map(|y| y[0]).collect();
     let err = max_error(&r.t, &x);
@@ -480,7 +480,7 @@ fn rayleigh_damped_oscillator_matches_the_closed_form_on_both_backends() {
         let model = rayleigh_oscillator(alpha, beta);
         let mut st = settings(T_END, 1.0e-5);
         st.solver.rtol = 1e-10;
-        st.solver.atol = 1e-16;
+        st.solver.atol = squeal::settings::Atol::Scalar(1e-16);
         let (r, _) = record(&model, &st, Backend::Ode);
         let x: Vec<f64> = r.y.iter().map(|y| y[0]).collect();
         let err = max_error(&r.t, &x);
@@ -722,7 +722,7 @@ fn a_body_to_body_dashpot_agrees_across_backends_and_spring_modes() {
     let t_end = 0.1;
     let mut st = settings(t_end, 1.0e-4);
     st.solver.rtol = 1e-11;
-    st.solver.atol = 1e-16;
+    st.solver.atol = squeal::settings::Atol::Scalar(1e-16);
     let (ode, _) = record(&model, &st, Backend::Ode);
     let xb = |r: &common::Recorder| -> Vec<f64> { r.y.iter().map(|y| y[6]).collect() };
     let diff = |a: &[f64], b: &[f64]| {

@@ -665,7 +665,7 @@ fn scheme_reference(output_dt: f64) -> common::Recorder {
     s.t_end = 4e-3;
     s.solver.output_dt = output_dt;
     s.solver.rtol = 1e-12;
-    s.solver.atol = 1e-16;
+    s.solver.atol = squeal::settings::Atol::Scalar(1e-16);
     common::record(&sc.model, &s, Backend::Ode).0
 }
 

@@ -54,7 +54,7 @@ fn a_dropped_mass_gives_the_closed_form_impact_speed_and_peak_force() {
     let peak = V0 * (K * M).sqrt() / P0;
     let mut st = settings(0.01, 1e-6);
     st.solver.rtol = 1e-12;
-    st.solver.atol = 1e-16;
+    st.solver.atol = squeal::settings::Atol::Scalar(1e-16);
     for (backend, tol_speed, tol_peak) in
         [(Backend::Ode, 1e-6, 1e-6), (Backend::Engine, 1e-6, 1e-4)]
     {
@@ -89,7 +89,7 @@ fn a_separation_shorter_than_the_minimum_is_not_an_impact() {
     model.initial.perturbation[1] = gap + P0 / K;
     let mut st = settings(0.01, 1e-6);
     st.solver.rtol = 1e-12;
-    st.solver.atol = 1e-16;
+    st.solver.atol = squeal::settings::Atol::Scalar(1e-16);
     let (r, _) = record(&model, &st, Backend::Ode);
     assert_eq!(impacts(&model, &r, f64::INFINITY)[0].1.count, 0);
 }
@@ -105,7 +105,7 @@ fn case1_impacts_are_robust_to_the_tolerance_and_agree_across_backends() {
     let (ode, _) = record(model, &st, Backend::Ode);
     let mut fine = st.clone();
     fine.solver.rtol *= 0.5;
-    fine.solver.atol *= 0.5;
+    fine.solver.atol = fine.solver.atol.scaled(0.5);
     let (ode2, _) = record(model, &fine, Backend::Ode);
     let a = impacts(model, &ode, f64::INFINITY);
     let b = impacts(model, &ode2, f64::INFINITY);
@@ -225,7 +225,7 @@ fn restarted_counts_keep_the_contact_state_from_before_the_window() {
     let model = drop();
     let mut st = settings(0.01, 1e-6);
     st.solver.rtol = 1e-12;
-    st.solver.atol = 1e-16;
+    st.solver.atol = squeal::settings::Atol::Scalar(1e-16);
     let (r, _) = record(&model, &st, Backend::Ode);
     // The mass re-contacts at GAP / V0 = 2 ms, after 2 ms of separation.
     let window = |restart: f64, fresh: bool| {

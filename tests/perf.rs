@@ -97,7 +97,7 @@ fn yoshida4_is_fourth_order_and_verlet_second() {
     s.t_end = 2e-3;
     s.solver.output_dt = 8e-6;
     s.solver.rtol = 1e-12;
-    s.solver.atol = 1e-16;
+    s.solver.atol = squeal::settings::Atol::Scalar(1e-16);
     let (reference, _) = record(&sc.model, &s, Backend::Ode);
     let order = |scheme, dt: f64| {
         let (e1, e2) = (

@@ -26,6 +26,12 @@ pub(super) fn run(
     } = start(path, set, out, "")?;
     check_transient(transient, scene.t_end)?;
     crate::simulation::check_scene(&scene, &[backend])?;
+    if backend == Backend::Ode {
+        if let Ok(y0) = crate::Simulation::new(&scene.model).initial_state() {
+            let w = crate::mechanics::tolerance::floor_warning(&scene.model, &y0, &scene.solver);
+            w.iter().for_each(|w| eprintln!("squeal: warning: {w}"));
+        }
+    }
     let mut watch = SummaryObserver::new(&scene, transient);
     let samples = Sampler::new(scene.t_end, scene.solver.output_dt).count();
     let mut hist = plot.then(|| History::new(&scene.model, samples, ENVELOPE_BUCKETS));

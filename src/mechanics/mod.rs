@@ -9,6 +9,7 @@ pub mod limits;
 pub mod rayleigh;
 pub mod statics;
 pub mod stick;
+pub mod tolerance;
 mod system;
 
 pub use system::{set_param, Exactness, Param, System};

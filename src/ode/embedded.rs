@@ -36,14 +36,14 @@ pub struct Attempt<'a, const N: usize> {
     pub hd: f64,
     pub t_new: f64,
     rtol: f64,
-    atol: f64,
+    atol: &'a SVector<f64, N>,
 }
 
 impl<const N: usize> Attempt<'_, N> {
     /// The error norm's scale of component `i`: atol + rtol max(|y0_i|, |y1_i|).
     #[inline(always)]
     pub fn scale(&self, i: usize, y1: &SVector<f64, N>) -> f64 {
-        self.atol + self.rtol * self.y0[i].abs().max(y1[i].abs())
+        self.atol[i] + self.rtol * self.y0[i].abs().max(y1[i].abs())
     }
 }
 
@@ -75,6 +75,8 @@ pub trait Pair<const N: usize> {
 /// output; `Dopri5<N>` and `Dop853<N>` are its two instances.
 pub struct Embedded<const N: usize, M> {
     opts: Options,
+    /// Absolute tolerance of each component (`opts.atol` or `opts.atol_each`).
+    atol: SVector<f64, N>,
     core: Core<N>,
     /// Magnitude of the next step to try; `None` until chosen.
     h: Option<f64>,
@@ -91,6 +93,7 @@ impl<const N: usize, M: Pair<N>> Embedded<N, M> {
     pub fn new(t0: f64, y0: SVector<f64, N>, opts: Options) -> Self {
         let h = opts.h_init.map(|h| h.abs());
         Embedded {
+            atol: opts.atol_vector(),
             opts,
             core: Core::new(t0, y0),
             h,
@@ -107,11 +110,11 @@ impl<const N: usize, M: Pair<N>> Embedded<N, M> {
         f: &mut F,
         dir: f64,
     ) -> f64 {
-        let (rtol, atol, h_max) = (self.opts.rtol, self.opts.atol, self.opts.h_max);
+        let (rtol, atol, h_max) = (self.opts.rtol, &self.atol, self.opts.h_max);
         let (y0, f0) = (&self.core.y, &self.core.k1);
         let (mut dnf, mut dny) = (0.0, 0.0);
         for i in 0..N {
-            let sk = atol + rtol * y0[i].abs();
+            let sk = atol[i] + rtol * y0[i].abs();
             dnf += (f0[i] / sk).powi(2);
             dny += (y0[i] / sk).powi(2);
         }
@@ -126,7 +129,7 @@ impl<const N: usize, M: Pair<N>> Embedded<N, M> {
         self.core.stats.rhs_evals += 1;
         let mut der2 = 0.0;
         for i in 0..N {
-            let sk = atol + rtol * y0[i].abs();
+            let sk = atol[i] + rtol * y0[i].abs();
             der2 += ((f1[i] - f0[i]) / sk).powi(2);
         }
         let der2 = der2.sqrt() / h;
@@ -198,7 +201,7 @@ impl<const N: usize, M: Pair<N>> Stepper<N> for Embedded<N, M> {
                 hd,
                 t_new,
                 rtol: self.opts.rtol,
-                atol: self.opts.atol,
+                atol: &self.atol,
             };
             let evals = &mut self.core.stats.rhs_evals;
             let hs = hd.abs();

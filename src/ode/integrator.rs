@@ -21,8 +21,10 @@ use nalgebra::SVector;
 pub struct Options {
     /// Relative tolerance of the local error estimate.
     pub rtol: f64,
-    /// Absolute tolerance of the local error estimate.
+    /// Absolute tolerance of the local error estimate, for every component...
     pub atol: f64,
+    /// ...unless given per component here (length N; empty: `atol` for all).
+    pub atol_each: Vec<f64>,
     /// First step size; `None` picks it automatically (Hairer's HINIT algorithm).
     pub h_init: Option<f64>,
     /// Largest step size magnitude allowed.
@@ -34,11 +36,12 @@ pub struct Options {
 }
 
 impl Default for Options {
-    /// rtol 1e-9, atol 1e-12, automatic first step, unbounded h, h_min 1e-15, 5e7 steps.
+    /// rtol 1e-9, atol 1e-12 for every component, automatic first step, unbounded h, h_min 1e-15, 5e7 steps.
     fn default() -> Self {
         Options {
             rtol: 1e-9,
             atol: 1e-12,
+            atol_each: Vec::new(),
             h_init: None,
             h_max: f64::INFINITY,
             h_min: 1e-15,
@@ -109,6 +112,19 @@ pub(super) struct Core<const N: usize> {
     pub k1_valid: bool,
     pub t_prev: f64,
     pub stats: Stats,
+}
+
+impl Options {
+    /// The absolute tolerance of each of `N` components.
+    pub(super) fn atol_vector<const N: usize>(&self) -> SVector<f64, N> {
+        match self.atol_each.len() {
+            0 => SVector::repeat(self.atol),
+            n => {
+                assert_eq!(n, N, "Options::atol_each has {n} entries for {N} states");
+                SVector::from_column_slice(&self.atol_each)
+            }
+        }
+    }
 }
 
 impl<const N: usize> Core<N> {

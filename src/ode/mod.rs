@@ -20,7 +20,8 @@ pub use rk4::Rk4;
 
 use crate::model::{Model, BODY_DOF, MAX_BODIES};
 use crate::run::{Backend, Diverged, Observer, RunError, RunStats, Sampler, Samples};
-use crate::settings::{Method, Settings};
+use crate::mechanics::tolerance;
+use crate::settings::{Method, Settings, SolverSettings};
 use nalgebra::SVector;
 
 /// Run `model` from the state `y0` (6 per body) on the ODE backend with `settings`, feeding
@@ -57,6 +58,19 @@ pub fn run(
     by_bodies!(1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16)
 }
 
+/// The stepper options of a run from `y0`: the scene's tolerances, the absolute one per
+/// component ([`crate::mechanics::tolerance`]).
+pub(crate) fn options(model: &Model, solver: &SolverSettings, y0: &[f64]) -> Options {
+    let atol_each = tolerance::absolute_tolerances(model, y0, solver.atol, solver.rtol, solver.method);
+    Options {
+        rtol: solver.rtol,
+        atol: atol_each.iter().copied().fold(f64::INFINITY, f64::min),
+        atol_each,
+        max_steps: solver.max_steps,
+        ..Options::default()
+    }
+}
+
 /// Hard-switch contact state: which contacts are engaged, decided by the sign of their gap
 /// (a contact whose law has no jump counts as engaged; its `engaged` flag is unused).
 fn engaged_at(sys: &System, y: &[f64], gaps: &mut [Option<f64>], engaged: &mut [bool]) {
@@ -75,12 +89,7 @@ fn run_n<const N: usize>(
     let solver = &settings.solver;
     let sys = System::new(model);
     let y0 = SVector::<f64, N>::from_column_slice(y0);
-    let opts = Options {
-        rtol: solver.rtol,
-        atol: solver.atol,
-        max_steps: solver.max_steps,
-        ..Options::default()
-    };
+    let opts = options(model, solver, y0.as_slice());
     let started = std::time::Instant::now();
     let nc = model.contacts.len();
     let mut ev = Events {

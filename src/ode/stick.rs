@@ -12,7 +12,7 @@
 //! no step straddles a switch, and the kinetic friction's sign is frozen within a step.
 
 use super::{engaged_at, first_positive, locate, step_failure, Events};
-use super::{Dop853, Dopri5, Options, Rk4, Stepper};
+use super::{options, Dop853, Dopri5, Rk4, Stepper};
 use crate::mechanics::stick::{Phase, StickSlip};
 use crate::mechanics::System;
 use crate::model::{Model, BODY_DOF, MAX_BODIES};
@@ -84,12 +84,7 @@ fn run_n<const N: usize>(
     engaged_at(&sys, y0, &mut ev.gaps, &mut ev.engaged);
     let mut y0 = SVector::<f64, N>::from_column_slice(y0);
     let phases = law.initial_phases(y0.as_mut_slice(), &ev.engaged);
-    let opts = Options {
-        rtol: solver.rtol,
-        atol: solver.atol,
-        max_steps: solver.max_steps,
-        ..Options::default()
-    };
+    let opts = options(model, solver, y0.as_slice());
     let started = std::time::Instant::now();
     let mut d = Driver {
         sys: &sys,

@@ -3,7 +3,7 @@
 
 use super::Scene;
 use crate::model::Anchor;
-use crate::settings::{Method, SpringMode};
+use crate::settings::{Atol, Method, SpringMode};
 use std::fmt::Write;
 
 /// `x` with at most six significant digits (plain when of ordinary size, else `1.5e7`).
@@ -99,16 +99,8 @@ pub(super) fn describe(sc: &Scene) -> String {
     let (sv, en) = (&sc.solver, &sc.engine);
     let method = match sv.method {
         Method::Rk4 => format!("RK4, dt {} s", r(sv.dt)),
-        Method::Dopri5 => format!(
-            "Dormand-Prince 5(4), rtol {}, atol {}",
-            r(sv.rtol),
-            r(sv.atol)
-        ),
-        Method::Dop853 => format!(
-            "Dormand-Prince 8(5,3), rtol {}, atol {}",
-            r(sv.rtol),
-            r(sv.atol)
-        ),
+        Method::Dopri5 => format!("Dormand-Prince 5(4), rtol {}, {}", r(sv.rtol), atol(sv.atol)),
+        Method::Dop853 => format!("Dormand-Prince 8(5,3), rtol {}, {}", r(sv.rtol), atol(sv.atol)),
     };
     let _ = writeln!(
         s,
@@ -133,5 +125,13 @@ fn dashpot(c: f64) -> String {
         format!(", dashpot c = {} N s/m", crate::text::readable(c))
     } else {
         String::new()
+    }
+}
+
+/// How `describe` states the absolute tolerance.
+fn atol(a: Atol) -> String {
+    match a {
+        Atol::Scalar(a) => format!("atol {}", readable(a)),
+        Atol::Natural(c) => format!("atol {} x each state's natural size", readable(c)),
     }
 }

@@ -67,9 +67,9 @@ pub struct Scene {
 
 /// Default output step, s: resolves the paper's dynamics (kHz) with margin.
 pub const DEFAULT_OUTPUT_DT: f64 = 1e-6;
-/// Default relative and absolute tolerances of Dormand-Prince.
+/// Default relative tolerance of the adaptive ODE; the absolute tolerance defaults to it
+/// times each state's natural size (`solver.atol_scale`, [`crate::settings::Atol`]).
 pub const DEFAULT_RTOL: f64 = 1e-10;
-pub const DEFAULT_ATOL: f64 = 1e-13;
 /// Most output samples a scene may ask for (t_end / output_dt): 1e9 rows is ~140 GB of CSV.
 pub const MAX_SAMPLES: f64 = 1e9;
 /// Most fixed steps (engine, RK4) a scene may ask for (t_end / dt): hours of work.

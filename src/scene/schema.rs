@@ -371,6 +371,7 @@ pub(super) struct SolverSec {
     pub method: Option<MethodKind>,
     pub rtol: Option<Num>,
     pub atol: Option<Num>,
+    pub atol_scale: Option<Num>,
     pub dt: Option<Num>,
     pub max_steps: Option<Spanned<i64>>,
     pub output_dt: Option<Num>,

@@ -4,9 +4,9 @@
 use super::checks::Checker;
 use super::schema::{File, MethodKind, SpringModeKind};
 use super::SceneError;
-use super::{DEFAULT_ATOL, DEFAULT_ENGINE_DT, DEFAULT_OUTPUT_DT, DEFAULT_RTOL};
+use super::{DEFAULT_ENGINE_DT, DEFAULT_OUTPUT_DT, DEFAULT_RTOL};
 use super::{MAX_FIXED_STEPS, MAX_SAMPLES};
-use crate::settings::{EngineSettings, Method, SolverSettings, SpringMode};
+use crate::settings::{Atol, EngineSettings, Method, SolverSettings, SpringMode};
 
 /// `[solver]` and `[engine]`, with the bounds on the work a scene may ask for.
 pub(super) fn settings(
@@ -25,7 +25,20 @@ pub(super) fn settings(
             Some(MethodKind::Rk4) => Method::Rk4,
         },
         rtol,
-        atol: ck.opt(&sv.atol, "solver.atol", DEFAULT_ATOL, true)?,
+        atol: match (&sv.atol, &sv.atol_scale) {
+            (Some(_), Some(c)) => {
+                return Err(ck.err(
+                    c.span(),
+                    "solver.atol_scale",
+                    "give solver.atol (one absolute tolerance for every state) or \
+                     solver.atol_scale (a factor on each state's natural size), not both"
+                        .into(),
+                ))
+            }
+            (Some(a), None) => Atol::Scalar(ck.positive(a, "solver.atol")?),
+            (None, Some(c)) => Atol::Natural(ck.positive(c, "solver.atol_scale")?),
+            (None, None) => Atol::Natural(rtol),
+        },
         dt: ck.opt(&sv.dt, "solver.dt", 1e-7, true)?,
         max_steps: match &sv.max_steps {
             None => 50_000_000,

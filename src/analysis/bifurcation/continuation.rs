@@ -220,7 +220,7 @@ impl Cont<'_> {
         let st = crate::simulation::scene_settings(&scene);
         let mut set = model_flow::shooting_settings(&scene.model, &st);
         set.solver.rtol *= loose;
-        set.solver.atol *= loose;
+        set.solver.atol = set.solver.atol.scaled(loose);
         Ok(ModelFlow::new(scene.model, set, &self.base, self.omega))
     }
 

@@ -92,7 +92,7 @@ impl<'a> Hybrid<'a> {
                 .collect(),
             opts: Options {
                 rtol: s.rtol,
-                atol: s.atol,
+                atol: crate::mechanics::tolerance::scalar(m, s.atol),
                 max_steps: s.max_steps,
                 ..Options::default()
             },

@@ -8,7 +8,7 @@ use crate::mechanics::statics::free_coords;
 use crate::mechanics::System;
 use crate::model::{Model, Slip, BODY_DOF};
 use crate::run::{Backend, Observer};
-use crate::settings::{Method, Settings};
+use crate::settings::{Atol, Method, Settings};
 use crate::Simulation;
 use nalgebra::DMatrix;
 
@@ -59,7 +59,7 @@ pub fn shooting_settings(model: &Model, scene: &Settings) -> Settings {
     let mut s = scene.clone();
     s.solver.method = Method::Dop853;
     s.solver.rtol = SHOOT_RTOL;
-    s.solver.atol = SHOOT_ATOL_FRACTION * length_scale(model);
+    s.solver.atol = Atol::Scalar(SHOOT_ATOL_FRACTION * length_scale(model));
     s
 }
 
@@ -128,7 +128,7 @@ impl ModelFlow {
         }
         let mut loose = self.clone();
         loose.settings.solver.rtol *= LOOSE;
-        loose.settings.solver.atol *= LOOSE;
+        loose.settings.solver.atol = loose.settings.solver.atol.scaled(LOOSE);
         let own = super::floquet::NEUTRAL_FACTOR
             * super::hybrid::Hybrid::new(self, None).variational_error();
         let moduli = |m: &DMatrix<f64>| -> Result<Vec<f64>, String> {
