@@ -1,8 +1,18 @@
-"""Case 3 from Python vs the CLI: the median over N calls of the whole `Scene.run()` call
-(load excluded; arrays, summary and hand-over included) against the median `wall_s` of
-`squeal run --no-csv` (its integration loop), the two alternated so that a change of the
-machine's load falls on both. Run from the repository root after `cargo build --release`.
-Usage: python python/bench_case3.py [N]"""
+"""Case 3 from Python vs the CLI, three figures taken in turn N times so that a change of
+the machine's load falls on all three (minimum and median of N reported):
+
+- call: the whole `Scene.run()` call (load excluded; the run, the numpy arrays, the summary
+  dict and the hand-over included; the previous result is freed before the clock starts);
+- work: the same work as `squeal run --no-csv` does in its process (the run with its summary
+  observer, the summary and its JSON text), timed in a warm process by
+  `target/release/examples/cli_run_work` (no files, no arrays);
+- CLI wall_s: summary.json's `wall_s` of `squeal run --no-csv` (its integration loop only,
+  as documented: the summary, spectra and output are outside it).
+
+call / work is the like-for-like overhead of Python; call / CLI wall_s is the issue's figure.
+Run from the repository root after `cargo build --release --example cli_run_work` (which
+builds both binaries) and `maturin develop --release`. Usage: python python/bench_case3.py [N]
+"""
 
 import json
 import statistics
@@ -13,20 +23,30 @@ import time
 
 import squeal
 
-N = int(sys.argv[1]) if len(sys.argv) > 1 else 7
+N = int(sys.argv[1]) if len(sys.argv) > 1 else 21
 SCENE = "scenes/paper/case3.toml"
+WORK = ["target/release/examples/cli_run_work", SCENE, "1"]
 scene = squeal.Scene.load(SCENE)
-py, py_wall, cli = [], [], []
-for _ in range(N):
-    t0 = time.perf_counter()
-    r = scene.run()
-    py.append(time.perf_counter() - t0)
-    py_wall.append(r.summary["wall_s"])
-    with tempfile.TemporaryDirectory() as d:
+r = scene.run()  # warm-up: the FFT plan of this length is made once per thread, as in `work`
+fig = {k: [] for k in ("call", "call wall_s", "work", "work wall_s", "CLI wall_s")}
+with tempfile.TemporaryDirectory() as d:
+    for _ in range(N):
+        r = None
+        t0 = time.perf_counter()
+        r = scene.run()
+        fig["call"].append(time.perf_counter() - t0)
+        fig["call wall_s"].append(r.summary["wall_s"])
+        w = subprocess.run(WORK, check=True, capture_output=True, text=True).stdout.split()
+        fig["work"].append(float(w[0]))
+        fig["work wall_s"].append(float(w[1]))
         subprocess.run(["target/release/squeal", "run", SCENE, "--no-csv", "--out", d + "/o"],
                        check=True, capture_output=True)
-        cli.append(json.load(open(d + "/o/summary.json"))["wall_s"])
-a, b, c = statistics.median(py), statistics.median(py_wall), statistics.median(cli)
-print(f"case 3, {len(r.t)} samples, median of {N}: Python call {a * 1e3:.3f} ms "
-      f"(its wall_s {b * 1e3:.3f} ms), CLI wall_s {c * 1e3:.3f} ms: "
-      f"call / CLI wall_s = {a / c:.3f}")
+        with open(d + "/o/summary.json") as f:
+            fig["CLI wall_s"].append(json.load(f)["wall_s"])
+lo = {k: min(v) for k, v in fig.items()}
+med = {k: statistics.median(v) for k, v in fig.items()}
+print(f"case 3, {len(r.t)} samples, {N} rounds, ms (min / median):")
+for k in fig:
+    print(f"  {k:12} {lo[k] * 1e3:7.3f} / {med[k] * 1e3:7.3f}")
+for a, b in (("call", "work"), ("call", "CLI wall_s"), ("call wall_s", "work wall_s")):
+    print(f"  {a} / {b}: {lo[a] / lo[b]:.3f} (min) / {med[a] / med[b]:.3f} (median)")
