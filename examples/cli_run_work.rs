@@ -1,7 +1,7 @@
 //! The in-process work of `squeal run SCENE --no-csv`, timed: the run with its summary
 //! observer (what summary.json's `wall_s` times), then the summary and its JSON text, as
-//! src/cli/run.rs does them (no files, no progress line). The like-for-like yardstick of
-//! python/bench_case3.py for `Scene.run()`, which does this work plus the numpy arrays.
+//! src/cli/run.rs does them (no files, no progress line), buffers freed: the like-for-like
+//! yardstick of python/bench_case3.py for `Scene.run()`, which does this plus the arrays.
 //! `cargo run --release --example cli_run_work -- SCENE [N]`: prints one line per run,
 //! `work_s wall_s` (whole work and the loop alone, s), after one untimed warm-up run.
 use squeal::output::{Overrides, SummaryObserver};
@@ -26,7 +26,8 @@ fn main() {
         let mut watch = SummaryObserver::new(&scene, 0.0);
         let run = squeal::simulate(&scene, Backend::Ode, &mut watch).expect("run");
         let text = Overrides::default().finish(watch.summary(&scene, &run).to_json());
-        black_box(&text);
+        // Freed within the timing, as the Python call frees its own (the spectra's buffers).
+        drop(black_box((watch, text)));
         let work = t0.elapsed().as_secs_f64();
         if i > 0 {
             println!("{work:.9} {:.9}", run.wall_s);

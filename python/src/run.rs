@@ -13,14 +13,15 @@ use std::time::{Duration, Instant};
 const SIGNAL_POLL: Duration = Duration::from_millis(20);
 /// Largest arrays a run may return, bytes (all columns): past it, a coarser output_dt.
 pub const MAX_ARRAY_BYTES: f64 = 16.0 * (1u64 << 30) as f64;
-/// Samples between looks at the clock when samples come one at a time.
-const POLL_EVERY: u32 = 1024;
+/// Observer calls (samples or blocks) between looks at the clock: a clock read per block of
+/// ~4 samples was a tenth of the collector's cost; Ctrl-C waits at most this many calls more.
+const POLL_EVERY: u32 = 8;
 
 /// One run's samples, a column each (as timeseries.csv), and a pending Python error.
 pub struct Collector {
     pub cols: Vec<Vec<f64>>,
     last_poll: Instant,
-    count: u32,
+    since_poll: u32,
     pub interrupted: Option<PyErr>,
 }
 
@@ -28,26 +29,25 @@ impl Collector {
     /// Room for `samples` samples of `width` columns (t, states, forces).
     pub fn new(width: usize, samples: u64) -> Collector {
         // The whole grid at once (callers keep it within MAX_ARRAY_BYTES): the columns never
-        // move while the run grows them.
+        // move while the run grows them, and are not zeroed first.
         let n = usize::try_from(samples).unwrap_or(0);
         Collector {
             cols: (0..width).map(|_| Vec::with_capacity(n)).collect(),
             last_poll: Instant::now(),
-            count: 0,
+            since_poll: 0,
             interrupted: None,
         }
     }
 
-    fn push(&mut self, t: f64, state: &[f64], forces: &[f64]) {
-        let vals = std::iter::once(t).chain(state.iter().copied()).chain(forces.iter().copied());
-        for (c, v) in self.cols.iter_mut().zip(vals) {
-            c.push(v);
-        }
-    }
-
-    /// Every [`SIGNAL_POLL`]: take the GIL for a moment and run Python's signal handlers;
-    /// their error (KeyboardInterrupt) stops the run.
+    /// Every [`SIGNAL_POLL`] (the clock read once per [`POLL_EVERY`] calls): take the GIL
+    /// for a moment and run Python's signal handlers; their error (KeyboardInterrupt) stops
+    /// the run.
     fn poll(&mut self) -> std::io::Result<()> {
+        self.since_poll += 1;
+        if self.since_poll < POLL_EVERY {
+            return Ok(());
+        }
+        self.since_poll = 0;
         if self.last_poll.elapsed() < SIGNAL_POLL {
             return Ok(());
         }
@@ -64,26 +64,26 @@ impl Collector {
 
 impl Observer for Collector {
     fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> std::io::Result<()> {
-        self.push(t, state, forces);
-        self.count += 1;
-        if self.count % POLL_EVERY == 0 {
-            self.poll()?;
+        let vals = std::iter::once(t).chain(state.iter().copied()).chain(forces.iter().copied());
+        for (c, v) in self.cols.iter_mut().zip(vals) {
+            c.push(v);
         }
-        Ok(())
+        self.poll()
     }
 
     fn samples(&mut self, s: &Samples<'_>) -> Result<(), Stopped> {
         self.poll().map_err(|error| Stopped { at: 0, error })?;
-        // Column by column: one tight strided copy per column, no per-sample dispatch.
+        // Column by column, each from an exact-length iterator: one reservation per column
+        // and block, no capacity check per value (a strided `step_by` had one).
         let (dim, nc) = (s.dim, s.nc);
         let (t, rest) = self.cols.split_at_mut(1);
         t[0].extend_from_slice(s.t);
         let (states, forces) = rest.split_at_mut(dim);
         for (j, c) in states.iter_mut().enumerate() {
-            c.extend(s.states.iter().skip(j).step_by(dim.max(1)).take(s.len()));
+            c.extend(s.states.chunks_exact(dim).map(|row| row[j]));
         }
         for (j, c) in forces.iter_mut().enumerate() {
-            c.extend(s.forces.iter().skip(j).step_by(nc.max(1)).take(s.len()));
+            c.extend(s.forces.chunks_exact(nc).map(|row| row[j]));
         }
         Ok(())
     }
