@@ -11,6 +11,7 @@
 
 use crate::model::Model;
 use crate::run::{Observer, Samples, Stopped};
+use realfft::num_complex::Complex;
 use realfft::RealFftPlanner;
 use serde::Serialize;
 
@@ -94,23 +95,25 @@ impl ForceBuffer {
     /// Dominant frequency of each contact's force, by name in model order; a force whose
     /// largest peak is below [`OSCILLATION_THRESHOLD`] is "not oscillating" and has none.
     pub fn dominant(&self) -> Vec<(String, SpectrumSummary)> {
-        self.series()
-            .into_iter()
-            .map(|(n, s)| {
-                let p = dominant(&s.values, s.dt);
+        // The buffered values in place (`series()` would copy them).
+        let dt = self.dt * self.stride as f64;
+        self.names
+            .iter()
+            .zip(&self.data)
+            .map(|(n, values)| {
+                let p = dominant(values, dt);
                 let amplitude = p.map_or(0.0, |p| p.amplitude);
                 let oscillating = amplitude >= OSCILLATION_THRESHOLD;
                 (
-                    n,
+                    n.clone(),
                     SpectrumSummary {
                         oscillating,
                         dominant_hz: p.filter(|_| oscillating).map(|p| p.frequency_hz),
                         amplitude,
                         oscillation_threshold: OSCILLATION_THRESHOLD,
-                        resolution_hz: (!s.values.is_empty())
-                            .then(|| resolution(s.values.len(), s.dt)),
-                        samples: s.values.len(),
-                        sample_dt: s.dt,
+                        resolution_hz: (!values.is_empty()).then(|| resolution(values.len(), dt)),
+                        samples: values.len(),
+                        sample_dt: dt,
                         from_s: self.t_from,
                     },
                 )
@@ -238,9 +241,30 @@ pub fn resolution(n: usize, dt: f64) -> f64 {
 thread_local! {
     /// Per thread: the FFT planner (it keeps every plan it made, so a run's contacts and a
     /// sweep's points plan each length once; planning a Bluestein length such as 10 001 costs
-    /// more than the transform) and the Hann window of the last length.
-    static PLANS: std::cell::RefCell<(RealFftPlanner<f64>, Vec<f64>)> =
-        std::cell::RefCell::new((RealFftPlanner::new(), Vec::new()));
+    /// more than the transform), the Hann window of the last length, and the transforms'
+    /// scratch (~0.5 MB at 10 001: allocated afresh, its page faults cost as much as the FFT).
+    static PLANS: std::cell::RefCell<Plans> =
+        std::cell::RefCell::new((RealFftPlanner::new(), Vec::new(), Vec::new()));
+}
+
+/// The planner, the last Hann window and the scratch of [`PLANS`].
+type Plans = (RealFftPlanner<f64>, Vec<f64>, Vec<Complex<f64>>);
+
+/// `fft` of `buf` into a new output vector, with the thread's `scratch` (grown as needed;
+/// the transform does not read what it holds, so the result is that of `process`).
+fn transform(
+    fft: &dyn realfft::RealToComplex<f64>,
+    buf: &mut [f64],
+    scratch: &mut Vec<Complex<f64>>,
+) -> Vec<Complex<f64>> {
+    let mut out = fft.make_output_vec();
+    let len = fft.get_scratch_len();
+    if scratch.len() < len {
+        scratch.resize(len, Complex::new(0.0, 0.0));
+    }
+    fft.process_with_scratch(buf, &mut out, &mut scratch[..len])
+        .expect("lengths from the plan");
+    out
 }
 
 /// Single-sided amplitude spectrum of `x` (mean removed, Hann window, amplitudes corrected
@@ -251,7 +275,7 @@ pub fn amplitude_spectrum(x: &[f64], dt: f64) -> (Vec<f64>, Vec<f64>) {
         return (Vec::new(), Vec::new());
     }
     let mean = x.iter().sum::<f64>() / n as f64;
-    let out = PLANS.with_borrow_mut(|(planner, window)| {
+    let out = PLANS.with_borrow_mut(|(planner, window, scratch)| {
         if window.len() != n {
             *window = (0..n)
                 .map(|i| 0.5 - 0.5 * (2.0 * std::f64::consts::PI * i as f64 / n as f64).cos())
@@ -262,11 +286,7 @@ pub fn amplitude_spectrum(x: &[f64], dt: f64) -> (Vec<f64>, Vec<f64>) {
             .zip(window.iter())
             .map(|(v, w)| (v - mean) * w)
             .collect();
-        let fft = planner.plan_fft_forward(n);
-        let mut out = fft.make_output_vec();
-        fft.process(&mut buf, &mut out)
-            .expect("lengths from the plan");
-        out
+        transform(planner.plan_fft_forward(n).as_ref(), &mut buf, scratch)
     });
     // Hann coherent gain 1/2: amplitude of a tone = 2 |X_k| / (n/2).
     let scale = 4.0 / n as f64;
@@ -296,12 +316,8 @@ pub fn padded_amplitude_spectrum(x: &[f64], dt: f64, factor: usize) -> (Vec<f64>
             }
         })
         .collect();
-    let out = PLANS.with_borrow_mut(|(planner, _)| {
-        let fft = planner.plan_fft_forward(len);
-        let mut out = fft.make_output_vec();
-        fft.process(&mut buf, &mut out)
-            .expect("lengths from the plan");
-        out
+    let out = PLANS.with_borrow_mut(|(planner, _, scratch)| {
+        transform(planner.plan_fft_forward(len).as_ref(), &mut buf, scratch)
     });
     let scale = 4.0 / n as f64;
     let df = 1.0 / (len as f64 * dt);
