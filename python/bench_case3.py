@@ -1,5 +1,6 @@
-"""Case 3 from Python vs the CLI, three figures taken in turn N times so that a change of
-the machine's load falls on all three (minimum and median of N reported):
+"""Case 3 from Python vs the CLI, three figures (the first two with their own wall_s) taken in
+turn N times so that a change of the machine's load falls on all three (minimum and median
+of N reported; on a loaded machine the minima, as medians catch other jobs' time slices):
 
 - call: the whole `Scene.run()` call (load excluded; the run, the numpy arrays, the summary
   dict and the hand-over included; the previous result is freed before the clock starts);
@@ -10,8 +11,8 @@ the machine's load falls on all three (minimum and median of N reported):
   as documented: the summary, spectra and output are outside it).
 
 call / work is the like-for-like overhead of Python; call / CLI wall_s is the issue's figure.
-Run from the repository root after `cargo build --release --example cli_run_work` (which
-builds both binaries) and `maturin develop --release`. Usage: python python/bench_case3.py [N]
+Run from the repository root after `cargo build --release`, `cargo build --release --example
+cli_run_work` and `maturin develop --release`. Usage: python python/bench_case3.py [N]
 """
 
 import json
