@@ -100,13 +100,15 @@ pub fn tanh_of<D: Scalar>(x: D) -> D {
 #[inline(always)]
 fn sign_re<D: Scalar>(x: D) -> f64 {
     let r = x.re();
-    if r > 0.0 {
-        1.0
-    } else if r < 0.0 {
-        -1.0
-    } else {
-        0.0
-    }
+    // Branch-free (a friction law takes it on every RHS call): 1, -1, or 0 at 0 and NaN.
+    f64::from(u8::from(r > 0.0)) - f64::from(u8::from(r < 0.0))
+}
+
+/// Coulomb's friction coefficient `mu sign(v_rel)` (paper eq. 3): [`Friction::mu_of`]'s
+/// Coulomb law, on its own for a right-hand side that has decided its law once.
+#[inline(always)]
+pub fn coulomb<D: Scalar>(mu: D, v_rel: D) -> D {
+    mu * sign_re(v_rel)
 }
 
 /// Elastic potential energy of a spring of length `l` (for energy checks).
@@ -158,6 +160,19 @@ impl<D: Scalar> ContactNumbers<D> {
     #[inline(always)]
     pub fn normal_frozen_at(&self, l: D, dl_dt: D, engaged: bool) -> D {
         self.frozen(l, self.k * (self.free_length - l) - self.c * dl_dt, engaged)
+    }
+
+    /// [`ContactNumbers::normal_frozen`] of a smooth switch of factor `sigma` (this one's),
+    /// for a right-hand side that has decided the switch once: no match on it per call.
+    #[inline(always)]
+    pub fn normal_smooth(&self, l: D, sigma: D) -> D {
+        self.smooth(l, self.k * (self.free_length - l), sigma)
+    }
+
+    /// [`ContactNumbers::normal_frozen_at`] of a smooth switch of factor `sigma` (this one's).
+    #[inline(always)]
+    pub fn normal_smooth_at(&self, l: D, dl_dt: D, sigma: D) -> D {
+        self.smooth(l, self.k * (self.free_length - l) - self.c * dl_dt, sigma)
     }
 
     #[inline(always)]
@@ -312,7 +327,7 @@ impl<D: Scalar> Friction<D> {
     pub fn mu_of(&self, v_rel: D) -> D {
         let s = sign_re(v_rel);
         match *self {
-            Friction::Coulomb { mu } => mu * s,
+            Friction::Coulomb { mu } => coulomb(mu, v_rel),
             Friction::Stribeck {
                 mu_static,
                 mu_kinetic,

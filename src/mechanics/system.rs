@@ -6,6 +6,7 @@ use crate::model::{Anchor, Contact, Law, Model, Slip, Spring, BODY_DOF, MAX_BODI
 use nalgebra::Vector2;
 
 mod dual;
+mod pad;
 pub use dual::{set_param, Exactness, Param};
 
 /// Body counts up to this keep their frames in a stack array (the paper's pad, the prior
@@ -28,6 +29,8 @@ pub struct System<'m> {
     rayleigh: Option<std::sync::Arc<super::rayleigh::Damping>>,
     /// Which right-hand side `derivative` takes, decided once here rather than per call.
     path: Path,
+    /// The paper's pad's element data, when the model is one (the fast path's own copy).
+    pad: Option<pad::Pad>,
 }
 
 /// The right-hand side's code path for a model.
@@ -184,6 +187,7 @@ impl<'m> System<'m> {
             all_paper,
             rayleigh,
             path,
+            pad: pad::Pad::of(model, friction),
         }
     }
 
@@ -304,6 +308,9 @@ impl<'m> System<'m> {
     pub fn contact_forces(&self, y: &[f64], engaged: &[bool], out: &mut [f64]) {
         if self.path == Path::Undamped {
             // One body, no dashpot: the rate does not enter (the same bits as below).
+            if let Some(pad) = &self.pad {
+                return self.pad_normals(pad, y, engaged, out);
+            }
             let f = Frame::at(y, 0);
             for ((ct, o), &e) in self.model.contacts.iter().zip(out).zip(engaged) {
                 let (p, _) = f.point(ct.point);
@@ -385,10 +392,19 @@ impl<'m> System<'m> {
     /// general paths are one call away.
     #[inline(always)]
     pub fn derivative(&self, y: &[f64], engaged: &[bool], dy: &mut [f64]) {
+        if self.path == Path::General {
+            return self.derivative_general(y, engaged, dy);
+        }
+        // One body: six components each way, checked once here rather than at every index.
+        let (Some(y), Some(dy)) = (
+            y.first_chunk::<BODY_DOF>(),
+            dy.first_chunk_mut::<BODY_DOF>(),
+        ) else {
+            panic!("the state of one body has {BODY_DOF} components")
+        };
         let q = match self.path {
             Path::Undamped => self.loads_one::<false>(y, engaged),
-            Path::Damped => self.loads_one::<true>(y, engaged),
-            Path::General => return self.derivative_general(y, engaged, dy),
+            _ => self.loads_one::<true>(y, engaged),
         };
         dy[..3].copy_from_slice(&y[3..6]);
         dy[3] = q[0] * self.inv_mass[0];
@@ -419,7 +435,14 @@ impl<'m> System<'m> {
     #[inline(always)]
     fn loads_one<const DAMPED: bool>(&self, y: &[f64], engaged: &[bool]) -> [f64; 3] {
         let m = self.model;
-        // The paper's pad (two supports, two contacts) with its loops unrolled.
+        // The paper's pad (two supports, two contacts) on its own copy of the numbers.
+        if let Some(pad) = &self.pad {
+            return if pad.paper {
+                self.loads_pad::<DAMPED, true>(pad, y, engaged)
+            } else {
+                self.loads_pad::<DAMPED, false>(pad, y, engaged)
+            };
+        }
         if let (Ok(springs), Ok(contacts)) = (
             <&[Spring; 2]>::try_from(&m.springs[..]),
             <&[Contact; 2]>::try_from(&m.contacts[..]),
@@ -522,7 +545,7 @@ mod tests {
     use super::*;
 
     /// The case-3 pad (paper Table 1) at a moving, tilted state near its equilibrium.
-    fn case3() -> (Model, Vec<f64>) {
+    pub(super) fn case3() -> (Model, Vec<f64>) {
         use crate::laws::Switch;
         use crate::model::{Initial, PaperParams, Start};
         let p = PaperParams {
