@@ -54,6 +54,7 @@
 //! mutable body access needed to set user forces pushes onto a modified-bodies list that the
 //! pipeline drops each step); a test with a counting allocator pins that count.
 
+mod batch;
 mod hook;
 mod rayleigh;
 mod scheme;
@@ -98,31 +99,23 @@ pub fn run(
     }
     let mut w = EngineWorld::new(model, engine)?;
     w.start(y0)?;
-    let nc = model.contacts.len();
-    let nb = model.bodies.len();
-    let mut state = vec![0.0; BODY_DOF * nb];
-    let mut forces = vec![0.0; nc];
+    let mut batch = batch::Batch::new(BODY_DOF * model.bodies.len(), model.contacts.len());
     let mut sampler = Sampler::new(settings.t_end, settings.solver.output_dt);
     let started = std::time::Instant::now();
-    let emit = |w: &EngineWorld,
-                t: f64,
-                state: &mut [f64],
-                forces: &mut [f64],
-                obs: &mut dyn Observer|
-     -> Result<(), RunError> {
-        w.state(state);
-        w.normalised_contact_forces(forces);
-        Ok(obs.sample(t, state, forces)?)
-    };
     while let Some(t) = sampler.next_time() {
         if t > 0.0 {
             for _ in 0..per_sample {
-                w.step()?;
+                if let Err(e) = w.step() {
+                    // The samples before the failure first, as one at a time would have.
+                    batch.flush(obs)?;
+                    return Err(e);
+                }
             }
         }
-        emit(&w, t, &mut state, &mut forces, obs)?;
+        batch.push(&w, t, obs)?;
         sampler.advance();
     }
+    batch.flush(obs)?;
     Ok(RunStats {
         backend: Backend::Engine,
         steps: w.steps(),
