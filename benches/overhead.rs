@@ -37,7 +37,9 @@ fn median(group: &str, bench: &str) -> Option<f64> {
     let started = *STARTED.get_or_init(std::time::SystemTime::now);
     let root = std::env::var_os("CRITERION_HOME")
         .map(PathBuf::from)
-        .or_else(|| std::env::var_os("CARGO_TARGET_DIR").map(|d| PathBuf::from(d).join("criterion")))
+        .or_else(|| {
+            std::env::var_os("CARGO_TARGET_DIR").map(|d| PathBuf::from(d).join("criterion"))
+        })
         .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("target/criterion"));
     let p = root.join(group).join(bench).join("new/estimates.json");
     if std::fs::metadata(&p).ok()?.modified().ok()? < started {
@@ -58,7 +60,11 @@ fn ratio(label: &str, group: &str, a: &str, b: &str, scale: f64, target: f64) {
 
 /// Fastest per-call time (ns) of each of `fs` over `rounds` rounds of one batch of `n` calls
 /// each, the batches interleaved so that a load on the machine hits every side alike.
-fn interleaved_min<const K: usize>(rounds: usize, n: usize, fs: &mut [&mut dyn FnMut(); K]) -> [f64; K] {
+fn interleaved_min<const K: usize>(
+    rounds: usize,
+    n: usize,
+    fs: &mut [&mut dyn FnMut(); K],
+) -> [f64; K] {
     let mut best = [f64::INFINITY; K];
     for _ in 0..rounds {
         for (b, f) in best.iter_mut().zip(fs.iter_mut()) {
@@ -81,7 +87,10 @@ fn check_hand(sys: &System) {
         hand::rhs(&y, &mut b);
         for i in 0..6 {
             let tol = 1e-14 * a[i].abs().max(b[i].abs()).max(1e-300);
-            assert!((a[i] - b[i]).abs() <= tol, "component {i} at {y:?}: {a:?} vs {b:?}");
+            assert!(
+                (a[i] - b[i]).abs() <= tol,
+                "component {i} at {y:?}: {a:?} vs {b:?}"
+            );
         }
         eprintln!("hand RHS = library RHS at {y:?}: bit-identical {}", a == b);
     }
@@ -95,7 +104,8 @@ fn rhs_hand(c: &mut Criterion) {
     let y = hand::bench_state();
     // A cross-check of criterion's ratios less exposed to other load on the machine.
     let engaged = [true; 2];
-    let (mut z1, mut z2, mut d1, mut d2, mut d3, mut d4) = (y, y, [0.0; 6], [0.0; 6], [0.0; 6], [0.0; 6]);
+    let (mut z1, mut z2, mut d1, mut d2, mut d3, mut d4) =
+        (y, y, [0.0; 6], [0.0; 6], [0.0; 6], [0.0; 6]);
     let best = interleaved_min(
         200,
         20_000,
@@ -165,8 +175,22 @@ fn rhs_hand(c: &mut Criterion) {
         black_box(&z);
     });
     g.finish();
-    ratio("item 2, one state", "rhs_hand", "library", "hand", 1.0, 1.15);
-    ratio("item 2, chained", "rhs_hand", "library_chained", "hand_chained", 1.0, 1.15);
+    ratio(
+        "item 2, one state",
+        "rhs_hand",
+        "library",
+        "hand",
+        1.0,
+        1.15,
+    );
+    ratio(
+        "item 2, chained",
+        "rhs_hand",
+        "library_chained",
+        "hand_chained",
+        1.0,
+        1.15,
+    );
 }
 
 /// A run of `s` through the CLI's observers (summary statistics, spectra, validity), with
@@ -179,10 +203,23 @@ fn summarised(s: &Scene, backend: Backend) -> squeal::RunStats {
 fn per_sample(c: &mut Criterion) {
     // The setting: DOP853, rtol 1e-9 (atol the scene's), 10 001 samples or 2.
     let sampled = case3("dop853", &[("solver.rtol", 1e-9)]);
-    let bare = case3("dop853", &[("solver.rtol", 1e-9), ("solver.output_dt", 0.01)]);
-    let (a, b) = (summarised(&sampled, Backend::Ode), summarised(&bare, Backend::Ode));
-    assert_eq!((a.steps, a.rhs_evals), (b.steps, b.rhs_evals), "sampling changed the steps");
-    eprintln!("per_sample: {} steps, {} RHS evaluations either way", a.steps, a.rhs_evals);
+    let bare = case3(
+        "dop853",
+        &[("solver.rtol", 1e-9), ("solver.output_dt", 0.01)],
+    );
+    let (a, b) = (
+        summarised(&sampled, Backend::Ode),
+        summarised(&bare, Backend::Ode),
+    );
+    assert_eq!(
+        (a.steps, a.rhs_evals),
+        (b.steps, b.rhs_evals),
+        "sampling changed the steps"
+    );
+    eprintln!(
+        "per_sample: {} steps, {} RHS evaluations either way",
+        a.steps, a.rhs_evals
+    );
     let sys = System::new(&sampled.model);
     let y = hand::bench_state();
     let mut g = c.benchmark_group("per_sample");
@@ -200,7 +237,9 @@ fn per_sample(c: &mut Criterion) {
     g.bench_function("run_10001_samples", |b| {
         b.iter(|| summarised(&sampled, Backend::Ode))
     });
-    g.bench_function("run_2_samples", |b| b.iter(|| summarised(&bare, Backend::Ode)));
+    g.bench_function("run_2_samples", |b| {
+        b.iter(|| summarised(&bare, Backend::Ode))
+    });
     g.finish();
     if let (Some(x), Some(y), Some(r)) = (
         median("per_sample", "run_10001_samples"),
@@ -237,7 +276,14 @@ fn engine_e2e(c: &mut Criterion) {
     g.bench_function("run", |b| b.iter(|| summarised(&s, Backend::Engine)));
     g.finish();
     let per = 1.0 / steps as f64;
-    ratio("item 5, run per step / step", "engine_e2e", "run", "step", per, 1.2);
+    ratio(
+        "item 5, run per step / step",
+        "engine_e2e",
+        "run",
+        "step",
+        per,
+        1.2,
+    );
 }
 
 criterion_group!(benches, rhs_hand, per_sample, engine_e2e);

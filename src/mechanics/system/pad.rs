@@ -73,7 +73,9 @@ impl Pad {
             _ => None,
         };
         Some(Pad {
-            paper: coulomb.is_some() && model.slip == Slip::Centre && sigma.iter().all(Option::is_some),
+            paper: coulomb.is_some()
+                && model.slip == Slip::Centre
+                && sigma.iter().all(Option::is_some),
             sigma: sigma.map(|s| s.unwrap_or(0.0)),
             support: [support(s1)?, support(s2)?],
             contact: [contact(c1), contact(c2)],
@@ -122,7 +124,12 @@ impl System<'_> {
     #[inline(always)]
     pub(super) fn pad_normals(&self, pad: &Pad, y: &[f64], engaged: &[bool], out: &mut [f64]) {
         let f = Frame::at(y, 0);
-        for ((c, o), (&e, &sigma)) in pad.contact.iter().zip(out).zip(engaged.iter().zip(&pad.sigma)) {
+        for ((c, o), (&e, &sigma)) in pad
+            .contact
+            .iter()
+            .zip(out)
+            .zip(engaged.iter().zip(&pad.sigma))
+        {
             let l = c.face.length(f.point(c.point).0.y);
             *o = if pad.paper {
                 c.law.normal_smooth(l, sigma)
