@@ -106,21 +106,34 @@ impl<'m> Simulation<'m> {
                     .iter()
                     .map(|c| self.model.pretension / c.spring.k)
                     .fold(f64::INFINITY, f64::min);
-                let (key, value, max) = match sv.atol {
-                    Atol::Scalar(a) => ("solver.atol", a, MAX_ATOL_FRACTION * scale),
-                    // The factor times the natural size of a position is at most the same.
-                    Atol::Natural(c) => ("solver.atol_scale", c, MAX_ATOL_FRACTION),
+                let r = crate::text::readable;
+                let (key, value, max, why) = match sv.atol {
+                    Atol::Scalar(a) => (
+                        "solver.atol",
+                        a,
+                        MAX_ATOL_FRACTION * scale,
+                        format!(
+                            "1 % of the smallest contact compression P0/k = {} m, the \
+                             length that sets the contact forces",
+                            r(scale)
+                        ),
+                    ),
+                    Atol::Natural(c) => (
+                        "solver.atol_scale",
+                        c,
+                        MAX_ATOL_FRACTION,
+                        "the factor that makes a position's tolerance 1 % of its natural size \
+                         (the smallest contact compression P0/k)"
+                            .to_string(),
+                    ),
                 };
-                if scale.is_finite() && !(value <= max) {
+                let bounded = scale.is_finite() || matches!(sv.atol, Atol::Natural(_));
+                if bounded && !(value <= max) {
                     return Err(SettingsError::Tolerance {
                         key,
                         value,
                         max,
-                        why: format!(
-                            "1 % of the smallest contact compression P0/k = {} m, the \
-                             length that sets the contact forces",
-                            crate::text::readable(scale)
-                        ),
+                        why,
                     });
                 }
                 // The step budget against the fewest steps stability allows: a run that

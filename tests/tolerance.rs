@@ -125,3 +125,21 @@ fn work_precision_table() {
         }
     }
 }
+
+/// The two ways of giving atol exclude each other, and the factor is bounded as the scalar is.
+#[test]
+fn atol_and_atol_scale_are_checked() {
+    let path = format!("{}/scenes/paper/case3.toml", env!("CARGO_MANIFEST_DIR"));
+    let src = std::fs::read_to_string(&path).unwrap();
+    let parse = |ov: &[(&str, f64)]| {
+        let ov: Vec<(String, f64)> = ov.iter().map(|(k, v)| (k.to_string(), *v)).collect();
+        Scene::parse_with(&src, Path::new(&path), &ov)
+    };
+    let both = parse(&[("solver.atol", 1e-13), ("solver.atol_scale", 1e-9)]).err().unwrap();
+    assert!(both.to_string().contains("solver.atol_scale") && both.to_string().contains("not both"), "{both}");
+    assert_eq!(parse(&[]).unwrap().solver.atol, Atol::Natural(1e-10), "the default: rtol");
+    assert_eq!(parse(&[("solver.atol", 1e-13)]).unwrap().solver.atol, Atol::Scalar(1e-13));
+    let loose = parse(&[("solver.atol_scale", 0.5)]).unwrap();
+    let e = squeal::simulation::check_scene(&loose, &[Backend::Ode]).err().unwrap().to_string();
+    assert!(e.contains("atol_scale") && e.contains("0.01"), "{e}");
+}
