@@ -143,3 +143,19 @@ fn atol_and_atol_scale_are_checked() {
     let e = squeal::simulation::check_scene(&loose, &[Backend::Ode]).err().unwrap().to_string();
     assert!(e.contains("atol_scale") && e.contains("0.01"), "{e}");
 }
+
+/// `run`'s warning: a scalar atol below some state's floor names those states and floors;
+/// one above every floor, and the per-state tolerances, give none.
+#[test]
+fn a_scalar_atol_below_the_floor_is_warned_about() {
+    use squeal::mechanics::tolerance::floor_warning;
+    let tight = case3(Method::Dopri5, 1e-10, Atol::Scalar(1e-17));
+    let y0 = start(&tight);
+    let w = floor_warning(&tight.model, &y0, &tight.solver).expect("a warning");
+    assert!(w.contains("`pad.vx`") && w.contains("rounding floor"), "{w}");
+    assert!(!w.contains("`pad.x`"), "positions' floors are far below 1e-17 m: {w}");
+    let fine = case3(Method::Dopri5, 1e-10, Atol::Scalar(1e-10));
+    assert_eq!(floor_warning(&fine.model, &y0, &fine.solver), None);
+    let natural = case3(Method::Dopri5, 1e-10, Atol::Natural(1e-10));
+    assert_eq!(floor_warning(&natural.model, &y0, &natural.solver), None);
+}
