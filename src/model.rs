@@ -406,6 +406,15 @@ impl Model {
         }
     }
 
+    /// The smallest contact compression P0/k (m), the length that sets the contact forces;
+    /// infinite without contacts.
+    pub fn contact_compression(&self) -> f64 {
+        self.contacts
+            .iter()
+            .map(|c| self.pretension / c.spring.k)
+            .fold(f64::INFINITY, f64::min)
+    }
+
     /// Number of state components (6 per body).
     pub fn state_len(&self) -> usize {
         BODY_DOF * self.bodies.len()

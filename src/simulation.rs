@@ -100,12 +100,7 @@ impl<'m> Simulation<'m> {
                             .into(),
                     });
                 }
-                let scale = self
-                    .model
-                    .contacts
-                    .iter()
-                    .map(|c| self.model.pretension / c.spring.k)
-                    .fold(f64::INFINITY, f64::min);
+                let scale = self.model.contact_compression();
                 let r = crate::text::readable;
                 let (key, value, max, why) = match sv.atol {
                     Atol::Scalar(a) => (

@@ -275,9 +275,7 @@ impl<'m> Base<'m> {
     fn new(model: &'m Model, lin: &Linearisation) -> Result<Base<'m>, SensitivityError> {
         let sys = System::with_friction(model, model.friction);
         // Hard switches frozen at their equilibrium state, as `linearise` decides them.
-        let mut gaps = vec![None; model.contacts.len()];
-        sys.contact_gaps(&lin.state, &mut gaps);
-        let engaged = gaps.iter().map(|g| g.is_none_or(|g| g < 0.0)).collect();
+        let engaged = sys.engaged(&lin.state);
         let lu = lin.matrix.clone().lu();
         if !lu.is_invertible() {
             return Err(SensitivityError::Singular);

@@ -52,14 +52,9 @@ pub fn highest_frequency(model: &Model, y: &[f64], springs: bool) -> f64 {
     let sys = System::new(m);
     let coords = super::statics::free_coords(m);
     let n = coords.len();
-    let mut gaps = vec![None; m.contacts.len()];
-    sys.contact_gaps(y, &mut gaps);
-    let engaged: Vec<bool> = gaps.iter().map(|g| g.is_none_or(|g| g < 0.0)).collect();
+    let engaged: Vec<bool> = sys.engaged(y);
     // Steps: a thousandth of the smallest length in play (contact compression, body size).
-    let mut len = f64::INFINITY;
-    for c in &m.contacts {
-        len = len.min(m.pretension / c.spring.k);
-    }
+    let mut len = m.contact_compression();
     for b in &m.bodies {
         len = len.min(b.half_width.min(b.half_height));
     }

@@ -89,9 +89,7 @@ pub fn stiffness(model: &Model, y: &[f64]) -> DMatrix<f64> {
     for b in 0..model.bodies.len() {
         at_rest[BODY_DOF * b + 3..BODY_DOF * b + 6].fill(0.0);
     }
-    let mut gaps = vec![None; model.contacts.len()];
-    sys.contact_gaps(&at_rest, &mut gaps);
-    let engaged: Vec<bool> = gaps.iter().map(|g| g.is_none_or(|g| g < 0.0)).collect();
+    let engaged: Vec<bool> = sys.engaged(&at_rest);
     let mut k = DMatrix::zeros(n, n);
     let (mut qp, mut qm) = (vec![0.0; n], vec![0.0; n]);
     for (b, c) in free_coords(model) {

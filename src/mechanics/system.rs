@@ -293,6 +293,14 @@ impl<'m> System<'m> {
         })
     }
 
+    /// Which contacts are engaged at `y`: a negative gap, or a law with no jump (a hard
+    /// switch frozen on the side the state is on).
+    pub fn engaged(&self, y: &[f64]) -> Vec<bool> {
+        let mut gaps = vec![None; self.model.contacts.len()];
+        self.contact_gaps(y, &mut gaps);
+        gaps.iter().map(|g| g.is_none_or(|g| g < 0.0)).collect()
+    }
+
     /// Event gap of each contact's law at state `y` (`None`: no jump, no events).
     pub fn contact_gaps(&self, y: &[f64], out: &mut [Option<f64>]) {
         self.with_frames(y, |fr| {

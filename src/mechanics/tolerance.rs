@@ -27,8 +27,12 @@ pub const ESTIMATE_WEIGHT: f64 = 0.1;
 
 /// Each state component's natural size at `y` (6 per body: x, y, theta, vx, vy, omega).
 pub fn natural_sizes(model: &Model, y: &[f64]) -> Vec<f64> {
+    sizes(model, frequency(model, y))
+}
+
+/// [`natural_sizes`] with the highest natural frequency `omega` given.
+fn sizes(model: &Model, omega: f64) -> Vec<f64> {
     let d0 = compression(model);
-    let omega = frequency(model, y);
     let mut s = Vec::with_capacity(model.state_len());
     for b in &model.bodies {
         let pos = [d0, d0, d0 / b.half_width];
@@ -41,17 +45,19 @@ pub fn natural_sizes(model: &Model, y: &[f64]) -> Vec<f64> {
 /// The rounding floor of each component's absolute tolerance at `y`, for a method of
 /// `order` at relative tolerance `rtol` (module docs).
 pub fn rounding_floor(model: &Model, y: &[f64], rtol: f64, order: f64) -> Vec<f64> {
+    floor(model, y, rtol, order, frequency(model, y))
+}
+
+/// [`rounding_floor`] with the highest natural frequency `omega` given.
+fn floor(model: &Model, y: &[f64], rtol: f64, order: f64, omega: f64) -> Vec<f64> {
     let n = model.state_len();
     let sys = System::new(model);
-    let mut gaps = vec![None; model.contacts.len()];
-    sys.contact_gaps(y, &mut gaps);
-    let engaged: Vec<bool> = gaps.iter().map(|g| g.is_none_or(|g| g < 0.0)).collect();
+    let engaged: Vec<bool> = sys.engaged(y);
     let jac = sys.jacobian(y, &engaged);
     let l = longest(model);
     let size: Vec<f64> = (0..n)
         .map(|j| y[j].abs() + if j % BODY_DOF < 3 { l } else { 0.0 })
         .collect();
-    let omega = frequency(model, y);
     let h = rtol.powf(1.0 / order) / omega;
     let mut floor = vec![0.0; n];
     for b in 0..model.bodies.len() {
@@ -72,8 +78,10 @@ pub fn absolute_tolerances(model: &Model, y: &[f64], atol: Atol, rtol: f64, m: M
     match atol {
         Atol::Scalar(a) => vec![a; model.state_len()],
         Atol::Natural(c) => {
-            let floor = rounding_floor(model, y, rtol, order(m));
-            natural_sizes(model, y)
+            // One frequency (an eigenproblem) for both.
+            let omega = frequency(model, y);
+            let floor = floor(model, y, rtol, order(m), omega);
+            sizes(model, omega)
                 .iter()
                 .zip(&floor)
                 .map(|(s, f)| (c * s).max(*f))
@@ -135,11 +143,7 @@ pub fn order(m: Method) -> f64 {
 /// The smallest contact compression P0/k, or without contacts a thousandth of the smallest
 /// body half-extent.
 fn compression(model: &Model) -> f64 {
-    let d0 = model
-        .contacts
-        .iter()
-        .map(|c| model.pretension / c.spring.k)
-        .fold(f64::INFINITY, f64::min);
+    let d0 = model.contact_compression();
     if d0.is_finite() && d0 > 0.0 {
         return d0;
     }

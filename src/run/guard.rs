@@ -82,9 +82,7 @@ impl<'a, O: Observer + ?Sized> Guard<'a, O> {
     pub fn holds(&self, b: usize, y: &[f64], forces: &[f64]) -> Option<(f64, f64)> {
         let mu0 = self.jump?;
         let m = self.model;
-        let mut gaps = vec![None; m.contacts.len()];
-        self.frictionless.contact_gaps(y, &mut gaps);
-        let engaged: Vec<bool> = gaps.iter().map(|g| g.is_none_or(|g| g < 0.0)).collect();
+        let engaged: Vec<bool> = self.frictionless.engaged(y);
         let mut q = vec![0.0; 3 * m.bodies.len()];
         self.frictionless.loads(y, &engaged, &mut q);
         let normal: f64 = m

@@ -295,9 +295,7 @@ pub fn first_lyapunov_by_differences(model: &Model, lin: &Linearisation, s: C64)
 
 fn lyapunov_of_model(model: &Model, lin: &Linearisation, s: C64, exact: bool) -> Result<Lyapunov, String> {
     let sys = System::with_friction(model, model.friction);
-    let mut gaps = vec![None; model.contacts.len()];
-    sys.contact_gaps(&lin.state, &mut gaps);
-    let engaged: Vec<bool> = gaps.iter().map(|g| g.is_none_or(|g| g < 0.0)).collect();
+    let engaged: Vec<bool> = sys.engaged(&lin.state);
     let coords = &lin.coords;
     let n = coords.len();
     let l = length_scale(model);

@@ -104,9 +104,7 @@ impl<'a> Hybrid<'a> {
     /// it; `y`'s x-velocity set to V then), as the ODE driver decides it.
     pub fn initial_mode(&self, y: &mut [f64]) -> Mode {
         let m = &self.flow.model;
-        let mut gaps = vec![None; m.contacts.len()];
-        self.sys.contact_gaps(y, &mut gaps);
-        let engaged: Vec<bool> = gaps.iter().map(|g| g.is_none_or(|g| g < 0.0)).collect();
+        let engaged: Vec<bool> = self.sys.engaged(y);
         let phases = match &self.law {
             Some(l) => l.initial_phases(y, &engaged),
             None => vec![Phase::Slip(1.0); m.bodies.len()],

@@ -66,11 +66,7 @@ pub fn shooting_settings(model: &Model, scene: &Settings) -> Settings {
 /// The length that sets the contact forces: the smallest contact compression P0/k (1 mm
 /// for a model without contacts).
 pub fn length_scale(model: &Model) -> f64 {
-    let l = model
-        .contacts
-        .iter()
-        .map(|c| model.pretension / c.spring.k)
-        .fold(f64::INFINITY, f64::min);
+    let l = model.contact_compression();
     if l.is_finite() && l > 0.0 {
         l
     } else {

@@ -43,19 +43,12 @@ fn central(sys: &System, lin: &Linearisation, engaged: &[bool], steps: &[f64]) -
     a
 }
 
-/// Hard switches frozen on the side the state is on (as the statics decide them).
-fn engaged_at(sys: &System, model: &Model, state: &[f64]) -> Vec<bool> {
-    let mut gaps = vec![None; model.contacts.len()];
-    sys.contact_gaps(state, &mut gaps);
-    gaps.iter().map(|g| g.is_none_or(|g| g < 0.0)).collect()
-}
-
 /// `lin` with `matrix` the Richardson estimate (4 J_h - J_2h) / 3 and `matrix_error` its
 /// difference from (4 J_2h - J_4h) / 3 (see the module doc): the difference Jacobian the
 /// exact one is checked against.
 pub fn richardson(model: &Model, friction: Friction, mut lin: Linearisation) -> Linearisation {
     let sys = System::with_friction(model, friction);
-    let engaged = engaged_at(&sys, model, &lin.state);
+    let engaged = sys.engaged(&lin.state); // hard switches frozen as the statics decide them
     let l = 1e-2 * length_scale(model);
     let n = lin.coords.len();
     let base: Vec<f64> = (0..2 * n)
