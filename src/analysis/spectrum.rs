@@ -78,13 +78,18 @@ impl ForceBuffer {
                 (
                     n.clone(),
                     Series {
-                        dt: self.dt * self.stride as f64,
+                        dt: self.sample_dt(),
                         t0: self.t0.unwrap_or(0.0),
                         values: d.clone(),
                     },
                 )
             })
             .collect()
+    }
+
+    /// Spacing of the buffered samples, s: the run's output step times the stride.
+    fn sample_dt(&self) -> f64 {
+        self.dt * self.stride as f64
     }
 
     /// Current decimation stride (1: every sample kept).
@@ -96,7 +101,7 @@ impl ForceBuffer {
     /// largest peak is below [`OSCILLATION_THRESHOLD`] is "not oscillating" and has none.
     pub fn dominant(&self) -> Vec<(String, SpectrumSummary)> {
         // The buffered values in place (`series()` would copy them).
-        let dt = self.dt * self.stride as f64;
+        let dt = self.sample_dt();
         self.names
             .iter()
             .zip(&self.data)
