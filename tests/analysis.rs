@@ -130,7 +130,7 @@ fn pad_at_mu_0_is_conservative_and_matches_a_perturbed_run() {
                 ("initial.perturbation.theta", 1e-8),
             ],
         );
-        let an = stability::analyse(&scene.model, scene.model.friction).unwrap();
+        let an = stability::analyse(&scene.model).unwrap();
         assert_eq!(an.modes.len(), 3);
         for m in &an.modes {
             assert!(
@@ -176,7 +176,7 @@ fn pad_at_mu_0_is_conservative_and_matches_a_perturbed_run() {
 #[test]
 fn case_4_has_a_weak_mode_coupling_instability() {
     let scene = Scene::load(Path::new("scenes/paper/case4.toml")).unwrap();
-    let an = stability::analyse(&scene.model, scene.model.friction).unwrap();
+    let an = stability::analyse(&scene.model).unwrap();
     assert!(an.unstable);
     assert_eq!(an.mechanism, Some(stability::Mechanism::ModeCoupling));
     assert!(

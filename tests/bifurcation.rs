@@ -24,7 +24,7 @@ fn problem(scene: &str, key: &str, values: &str) -> Problem {
 /// The critical mu of `model` by bisection on the eigenvalue analysis alone.
 fn critical_mu(model: &squeal::Model, mut lo: f64, mut hi: f64) -> f64 {
     let unstable = |mu: f64| {
-        stability::analyse(model, Friction::Coulomb { mu })
+        stability::analyse_with(model, Friction::Coulomb { mu })
             .unwrap()
             .unstable
     };
@@ -63,7 +63,7 @@ fn the_hopf_point_of_case4_is_the_eigenvalue_analysis_critical_mu() {
     assert!((h.param - 0.116784).abs() < 1e-6, "Hopf {}", h.param);
     assert_eq!(h.unstable_for, "increasing");
     // The frequency is the unstable mode's just past the onset.
-    let an = stability::analyse(&scene.model, Friction::Coulomb { mu: h.param + 1e-5 }).unwrap();
+    let an = stability::analyse_with(&scene.model, Friction::Coulomb { mu: h.param + 1e-5 }).unwrap();
     let f = an.unstable_frequency_hz.unwrap();
     assert!(
         (h.frequency_hz - f).abs() < 1e-2,

@@ -165,7 +165,7 @@ fn engine_and_ode_agree_on_the_damped_scenes() {
 #[test]
 fn case4_growth_rates_follow_the_dashpots() {
     let base = Scene::load(&scene_path("paper/case4.toml")).unwrap().model;
-    let growth = |m: &squeal::Model| stability::analyse(m, m.friction).unwrap().max_growth_rate;
+    let growth = |m: &squeal::Model| stability::analyse(m).unwrap().max_growth_rate;
     let g0 = growth(&base);
     let mut k1 = base.clone();
     k1.springs[0].c = 60.0;
@@ -407,7 +407,7 @@ fn mode_shapes_are_normalised_eigenvectors() {
     use nalgebra::{Complex, DVector};
     for rel in ["paper/case4.toml", "damping/case4-k1-dashpot.toml"] {
         let m = Scene::load(&scene_path(rel)).unwrap().model;
-        let an = stability::analyse(&m, m.friction).unwrap();
+        let an = stability::analyse(&m).unwrap();
         let lin = stability::linearise(&m, m.friction).unwrap();
         let n = an.coordinates.len();
         assert_eq!(an.modes.len(), n, "{rel}");
@@ -448,9 +448,9 @@ fn a_support_dashpot_alone_destabilises_case4_below_its_threshold() {
     let mut bare = damped.clone();
     bare.springs[0].c = 0.0;
     let low = squeal::laws::Friction::Coulomb { mu: 0.1 };
-    let b = stability::analyse(&bare, low).unwrap();
+    let b = stability::analyse_with(&bare, low).unwrap();
     assert!(!b.unstable, "undamped at mu = 0.1: {}", b.max_growth_rate);
-    let d = stability::analyse(&damped, low).unwrap();
+    let d = stability::analyse_with(&damped, low).unwrap();
     eprintln!(
         "case 4, mu = 0.1, c1 = 60: growth {} 1/s",
         d.max_growth_rate
@@ -461,7 +461,7 @@ fn a_support_dashpot_alone_destabilises_case4_below_its_threshold() {
         d.max_growth_rate
     );
     assert_eq!(d.mechanism, Some(stability::Mechanism::DampingInduced));
-    let d = stability::analyse(&damped, damped.friction).unwrap();
+    let d = stability::analyse(&damped).unwrap();
     assert_eq!(d.mechanism, Some(stability::Mechanism::ModeCoupling));
 }
 
@@ -524,7 +524,7 @@ fn rayleigh_damping_ratios_follow_the_proportional_closed_form() {
         let mut m = scene.model.clone();
         m.rayleigh = Some(squeal::model::Rayleigh { alpha, beta });
         let off = m.friction.off();
-        let an = stability::analyse(&m, off).unwrap();
+        let an = stability::analyse_with(&m, off).unwrap();
         assert!(!an.unstable && !an.undamped);
         assert_eq!(an.modes.len(), 3);
         for mode in &an.modes {
@@ -623,7 +623,7 @@ fn stability_plot_draws_every_mode_shape() {
     assert_eq!(svgs[0], svgs[1], "deterministic");
     let svg = &svgs[0];
     let model = Scene::load(&scene).unwrap().model;
-    let an = stability::analyse(&model, model.friction).unwrap();
+    let an = stability::analyse(&model).unwrap();
     assert_eq!(an.modes.len(), 3);
     // One filled outline per mode and phase (one body), a line per spring and contact.
     assert_eq!(svg.matches("fill-opacity").count(), 3 * 8);

@@ -386,7 +386,7 @@ fn richardson_reduced(model: &Model, lin: &stability::Linearisation) -> nalgebra
 #[test]
 fn case4_growth_rate_is_the_exact_jacobians_and_within_its_bound() {
     let scene = scene_with("paper/case4.toml", &[]);
-    let an = stability::analyse(&scene.model, scene.model.friction).unwrap();
+    let an = stability::analyse(&scene.model).unwrap();
     assert_eq!(an.verdict, Verdict::Unstable);
     assert_eq!(an.mechanism, Some(Mechanism::ModeCoupling));
     let lin = stability::linearise(&scene.model, scene.model.friction).unwrap();
@@ -408,24 +408,24 @@ fn case4_growth_rate_is_the_exact_jacobians_and_within_its_bound() {
 fn verdicts_just_either_side_of_the_onsets() {
     // Undamped case 4 couples at mu = 0.116784: neutral below, unstable above.
     let below = scene_with("paper/case4.toml", &[("friction.mu", 0.1165)]);
-    let an = stability::analyse(&below.model, below.model.friction).unwrap();
+    let an = stability::analyse(&below.model).unwrap();
     assert_eq!(an.verdict, Verdict::Neutral, "{:?}", an.verdict_reason);
     assert!(!an.unstable && an.max_growth_rate == 0.0);
     let above = scene_with("paper/case4.toml", &[("friction.mu", 0.1170)]);
-    let an = stability::analyse(&above.model, above.model.friction).unwrap();
+    let an = stability::analyse(&above.model).unwrap();
     assert_eq!(an.verdict, Verdict::Unstable);
     assert!(an.max_growth_rate > an.growth_threshold);
     // The damped case-4 (Hopf near mu = 0.20723): stable below, unstable above, each bound
     // far below the growth rate.
     for (mu, want) in [(0.2070, Verdict::Stable), (0.2075, Verdict::Unstable)] {
         let s = scene_with("cycle/case4-c30.toml", &[("friction.mu", mu)]);
-        let an = stability::analyse(&s.model, s.model.friction).unwrap();
+        let an = stability::analyse(&s.model).unwrap();
         assert_eq!(an.verdict, want, "mu {mu}: {:?}", an.verdict_reason);
         assert!(an.growth_threshold < 1e-3 * an.max_growth_rate.abs(), "mu {mu}");
         assert!(an.modes.iter().all(|m| m.growth_bound.is_some()));
     }
     let s = scene_with("damping/case4-contact-damped.toml", &[]);
-    let an = stability::analyse(&s.model, s.model.friction).unwrap();
+    let an = stability::analyse(&s.model).unwrap();
     assert_eq!(an.verdict, Verdict::Stable);
 }
 
@@ -433,14 +433,14 @@ fn verdicts_just_either_side_of_the_onsets() {
 fn zero_slip_is_refused_not_judged() {
     for v in [0.0, 1e-9, -1e-7] {
         let s = scene_with("paper/case3.toml", &[("disc.speed", v)]);
-        match stability::analyse(&s.model, s.model.friction) {
+        match stability::analyse(&s.model) {
             Err(StabilityError::ZeroSlip { slip, .. }) => assert_eq!(slip, v),
             other => panic!("speed {v}: {other:?}"),
         }
     }
     // Away from zero the analysis runs (a slow disc is still a verdict).
     let s = scene_with("paper/case3.toml", &[("disc.speed", 1e-3)]);
-    assert!(stability::analyse(&s.model, s.model.friction).is_ok());
+    assert!(stability::analyse(&s.model).is_ok());
     // The CLI exits 3 with the reason and writes nothing.
     let dir = std::env::temp_dir().join(format!("squeal-zero-slip-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -473,7 +473,7 @@ fn stribeck_reports_its_slope_and_a_strengthening_law_is_never_negative_damping(
     };
     let mut m = base.clone();
     m.friction = falling;
-    let an = stability::analyse(&m, falling).unwrap();
+    let an = stability::analyse_with(&m, falling).unwrap();
     let (mu, dmu) = falling.slope(5.0).unwrap();
     assert_eq!(an.friction.len(), 2);
     assert!((an.friction[0].mu - mu).abs() < 1e-15 && (an.friction[0].dmu_dv - dmu).abs() < 1e-15);
@@ -489,7 +489,7 @@ fn stribeck_reports_its_slope_and_a_strengthening_law_is_never_negative_damping(
     };
     let mut m = base.clone();
     m.friction = rising;
-    let an = stability::analyse(&m, rising).unwrap();
+    let an = stability::analyse_with(&m, rising).unwrap();
     assert!(an.friction.iter().all(|f| f.dmu_dv > 0.0));
     assert_ne!(an.mechanism, Some(Mechanism::NegativeDamping), "{:?}", an.mechanism);
     if an.unstable {
@@ -518,7 +518,7 @@ fn a_velocity_strengthening_custom_law_reports_its_positive_slope() {
     let mut m = scene_with("paper/case4.toml", &[]).model;
     let law = CustomLaw::new(Strengthening);
     m.contacts.iter_mut().for_each(|c| c.law = Law::Custom(law.clone()));
-    let an = stability::analyse(&m, m.friction).unwrap();
+    let an = stability::analyse(&m).unwrap();
     assert_eq!(an.jacobian, Exactness::FirstOrder);
     assert_eq!(an.friction.len(), 2);
     for f in &an.friction {

@@ -625,9 +625,9 @@ fn sixteen_pads_have_the_single_pads_modes() {
         one.bodies[0].inertia *= 1.0 + 0.01 * i as f64;
         many.bodies[i].mass = one.bodies[0].mass;
         many.bodies[i].inertia = one.bodies[0].inertia;
-        singles.push(analyse(&one, one.friction).unwrap());
+        singles.push(analyse(&one).unwrap());
     }
-    let all = analyse(&many, many.friction).unwrap();
+    let all = analyse(&many).unwrap();
     let mut want: Vec<_> = singles.iter().flat_map(|a| a.modes.clone()).collect();
     want.sort_by(|x, y| x.frequency_hz.total_cmp(&y.frequency_hz));
     assert_eq!(all.modes.len(), want.len());

@@ -15,7 +15,7 @@ fn case4(key: &str, value: f64) -> stability::Analysis {
     let path = repo("scenes/paper/case4.toml");
     let src = std::fs::read_to_string(&path).unwrap();
     let s = Scene::parse_with(&src, &path, &[(key.to_string(), value)]).unwrap();
-    stability::analyse(&s.model, s.model.friction).unwrap()
+    stability::analyse(&s.model).unwrap()
 }
 
 /// Run `fit` on case 4 with the free key started at `start`; the fitted value and fit.json.

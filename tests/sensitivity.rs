@@ -15,7 +15,7 @@ use std::path::Path;
 /// Every eigenvalue of the scene `src` with `key` at `value`, in stability.json's order.
 fn eigs(src: &str, path: &Path, key: &str, value: f64) -> Vec<Complex<f64>> {
     let s = Scene::parse_with(src, path, &[(key.to_string(), value)]).unwrap();
-    let an = stability::analyse(&s.model, s.model.friction).unwrap();
+    let an = stability::analyse(&s.model).unwrap();
     an.modes
         .iter()
         .map(|m| Complex::new(m.growth_rate, 2.0 * std::f64::consts::PI * m.frequency_hz))

@@ -97,7 +97,7 @@ pub fn stability(
     }
     let model = &scene.model;
     let (an, loci) = py.detach(|| {
-        let an = stability::analyse(model, model.friction);
+        let an = stability::analyse(model);
         let loci = match (&an, &mus) {
             (Err(_), None) => None,
             (_, Some(m)) => Some(stability::loci(model, m)),

@@ -99,7 +99,7 @@ impl EquilibriumPoint {
 pub fn equilibrium_at(problem: &Problem, p: f64) -> EquilibriumPoint {
     let analysis = problem
         .model(p)
-        .and_then(|m| stability::analyse(&m, m.friction).map_err(|e| e.to_string()));
+        .and_then(|m| stability::analyse(&m).map_err(|e| e.to_string()));
     EquilibriumPoint { param: p, analysis }
 }
 

@@ -397,7 +397,7 @@ fn correlate_with(
     if model.contacts.is_empty() {
         return Err(CorrelateError::NoContacts);
     }
-    let an = stability::analyse(model, model.friction)?;
+    let an = stability::analyse(model)?;
     let d = dominant_index(&an)?;
     let cea = dominant(&an)?;
     let wanted = plan(&an)?;
@@ -553,7 +553,7 @@ mod tests {
                 },
             },
         );
-        let mut an = stability::analyse(&model, model.friction).unwrap();
+        let mut an = stability::analyse(&model).unwrap();
         let top = dominant(&an).unwrap();
         assert_eq!(top.growth_rate, an.max_growth_rate);
         an.modes.clear();

@@ -214,7 +214,7 @@ pub fn run_draw(spec: &Spec, template: Option<&Template>, i: usize, n_modes: usi
             return d;
         }
     };
-    match stability::analyse(&scene.model, scene.model.friction) {
+    match stability::analyse(&scene.model) {
         Err(e) => {
             d.outcome = match e {
                 StabilityError::Equilibrium(_) => Outcome::NoEquilibrium,

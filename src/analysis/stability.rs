@@ -423,8 +423,13 @@ pub fn classify(eigs: &[Complex<f64>]) -> (f64, f64, bool, Option<Mechanism>, Op
     (top.re, thr, unstable, mechanism, f)
 }
 
-/// Complex eigenvalue analysis of `model` about its equilibrium with `friction`.
-pub fn analyse(model: &Model, friction: Friction) -> Result<Analysis, StabilityError> {
+/// Complex eigenvalue analysis of `model` about its equilibrium, with the friction it carries.
+pub fn analyse(model: &Model) -> Result<Analysis, StabilityError> {
+    analyse_with(model, model.friction)
+}
+
+/// [`analyse`] with another `friction` law in place of the model's (loci and sweeps over mu).
+pub fn analyse_with(model: &Model, friction: Friction) -> Result<Analysis, StabilityError> {
     let lin = linearise(model, friction)?;
     let spec = spectrum(&lin)?;
     let eigs = spec.values();

@@ -62,7 +62,7 @@ pub(super) fn report(
         overrides.finish(summary.to_json()).as_bytes(),
     )
     .map_err(Failure::write(&dir.dest("summary.json")))?;
-    let an = stability::analyse(model, model.friction);
+    let an = stability::analyse(model);
     let marks: Vec<(f64, bool)> = an.as_ref().map_or(Vec::new(), |an| {
         an.modes
             .iter()

@@ -23,7 +23,7 @@ pub(super) fn stability(
         ..
     } = start(path, set, out, "")?;
     let model = &scene.model;
-    let an = stability::analyse(model, model.friction);
+    let an = stability::analyse(model);
     if let (Err(error), None) = (&an, mu) {
         return Err(Failure::Stability {
             path: path.to_path_buf(),

@@ -47,7 +47,7 @@ impl CurveProblem {
 
     fn analysis(&self, k: f64, m: f64) -> Result<Analysis, String> {
         let model = self.model(k, m)?;
-        stability::analyse(&model, model.friction).map_err(|e| e.to_string())
+        stability::analyse(&model).map_err(|e| e.to_string())
     }
 }
 

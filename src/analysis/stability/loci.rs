@@ -167,7 +167,7 @@ fn refine(
         return;
     }
     *budget -= 1;
-    let Ok(am) = analyse(model, coulomb(mid)) else {
+    let Ok(am) = analyse_with(model, coulomb(mid)) else {
         unresolved.push(Unresolved {
             from_mu: p0,
             to_mu: p1,
@@ -187,7 +187,7 @@ fn refine(
 /// Eigenvalue loci of `model` at each mu of `mus` (increasing), and the critical mu.
 pub fn loci(model: &Model, mus: &[f64]) -> Loci {
     let runs: Vec<Result<Analysis, StabilityError>> =
-        mus.iter().map(|&mu| analyse(model, coulomb(mu))).collect();
+        mus.iter().map(|&mu| analyse_with(model, coulomb(mu))).collect();
     let points = mus
         .iter()
         .zip(&runs)
@@ -216,7 +216,7 @@ pub fn loci(model: &Model, mus: &[f64]) -> Loci {
             let tol = 1e-7 * hi.abs().max(1e-3);
             while hi - lo > tol {
                 let mid = 0.5 * (lo + hi);
-                match analyse(model, coulomb(mid)) {
+                match analyse_with(model, coulomb(mid)) {
                     Ok(a) => {
                         lo = mid;
                         lo_an = a;
@@ -239,7 +239,7 @@ pub fn loci(model: &Model, mus: &[f64]) -> Loci {
         .filter_map(|(&mu, r)| r.as_ref().ok().map(|a| (mu, a.clone(), true)))
         .collect();
     if let Some(e) = &equilibrium_lost {
-        if let Ok(a) = analyse(model, coulomb(e.last_mu_with)) {
+        if let Ok(a) = analyse_with(model, coulomb(e.last_mu_with)) {
             valid.push((e.last_mu_with, a, false));
             valid.sort_by(|x, y| x.0.total_cmp(&y.0));
         }
@@ -296,8 +296,8 @@ pub fn loci(model: &Model, mus: &[f64]) -> Loci {
             between_grid_points: inside,
         });
         if onset.is_none() && becomes == "unstable" {
-            let stable = analyse(model, coulomb(lo)).ok();
-            let un = analyse(model, coulomb(hi)).ok();
+            let stable = analyse_with(model, coulomb(lo)).ok();
+            let un = analyse_with(model, coulomb(hi)).ok();
             let f = root.frequency_hz;
             let merging = stable.and_then(|st| {
                 let mut near: Vec<f64> = st
