@@ -22,22 +22,13 @@ fn problem(scene: &str, key: &str, values: &str) -> Problem {
 }
 
 /// The critical mu of `model` by bisection on the eigenvalue analysis alone.
-fn critical_mu(model: &squeal::Model, mut lo: f64, mut hi: f64) -> f64 {
-    let unstable = |mu: f64| {
-        stability::analyse_with(model, Friction::Coulomb { mu })
+fn critical_mu(model: &squeal::Model, lo: f64, hi: f64) -> f64 {
+    let stable = |mu: f64| {
+        !stability::analyse_with(model, Friction::Coulomb { mu })
             .unwrap()
             .unstable
     };
-    assert!(!unstable(lo) && unstable(hi));
-    while hi - lo > 1e-11 {
-        let mid = 0.5 * (lo + hi);
-        if unstable(mid) {
-            hi = mid;
-        } else {
-            lo = mid;
-        }
-    }
-    0.5 * (lo + hi)
+    common::bisect(stable, lo, hi, 1e-11)
 }
 
 #[test]

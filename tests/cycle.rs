@@ -111,10 +111,12 @@ impl Flow for VanDerPol {
     }
 }
 
-#[test]
-fn van_der_pol_period_and_trivial_multiplier_by_variational_equations() {
+/// The Van der Pol cycle by shooting (monodromy from the variational equations or from
+/// differences of the flow): its period within 1e-9 of the reference and its trivial
+/// multiplier within 1e-8 of 1, both asserted, with the orbit and its multipliers.
+fn van_der_pol_cycle(variational: bool) -> (cycle::Orbit, cycle::Floquet) {
     let mut f = VanDerPol {
-        variational: true,
+        variational,
         rtol: 1e-13,
     };
     // Start off the cycle (it crosses v = 0 at x = 2.0086) at the trajectory's return time.
@@ -131,45 +133,31 @@ fn van_der_pol_period_and_trivial_multiplier_by_variational_equations() {
         "trivial multiplier off by {}",
         fl.trivial_error
     );
+    eprintln!(
+        "Van der Pol, {}: period error {:.2e}, |trivial - 1| = {:.2e}",
+        if variational { "variational" } else { "differences" },
+        orbit.period - VDP_PERIOD,
+        fl.trivial_error
+    );
+    (orbit, fl)
+}
+
+#[test]
+fn van_der_pol_period_and_trivial_multiplier_by_variational_equations() {
+    let (orbit, fl) = van_der_pol_cycle(true);
     // The other multiplier is exp(integral of the divergence mu (1 - x^2) over a period):
     // the cycle attracts, and det M equals it (Liouville), so it is positive and < 1.
     let other = fl.multipliers[1 - fl.trivial];
     let det = orbit.monodromy.determinant();
-    eprintln!(
-        "Van der Pol, variational: period error {:.2e}, |trivial - 1| = {:.2e}, other {:.6e}",
-        orbit.period - VDP_PERIOD,
-        fl.trivial_error,
-        other.re
-    );
+    eprintln!("Van der Pol, variational: other multiplier {:.6e}", other.re);
     assert!(fl.stable && other.im == 0.0 && other.re > 0.0 && other.re < 1e-2);
     assert!((other.re - det).abs() < 1e-8 * det.abs().max(1e-12) + 1e-12);
 }
 
 #[test]
 fn van_der_pol_by_finite_differences_of_the_flow() {
-    let mut f = VanDerPol {
-        variational: false,
-        rtol: 1e-13,
-    };
-    let (y0, t0) = guess(&mut f);
-    let orbit = shoot(&mut f, &y0, t0, &ShootOptions::default()).unwrap();
-    let fl = floquet(&orbit.monodromy).unwrap();
-    assert!(
-        (orbit.period - VDP_PERIOD).abs() < 1e-9,
-        "period {}",
-        orbit.period
-    );
-    assert!(
-        fl.trivial_error < 1e-8,
-        "trivial multiplier off by {}",
-        fl.trivial_error
-    );
+    let (_, fl) = van_der_pol_cycle(false);
     assert!(fl.stable);
-    eprintln!(
-        "Van der Pol, differences: period error {:.2e}, |trivial - 1| = {:.2e}",
-        orbit.period - VDP_PERIOD,
-        fl.trivial_error
-    );
 }
 
 #[test]

@@ -102,17 +102,8 @@ fn cubic_discriminant(m: &squeal::Model, mu: f64) -> f64 {
     18.0 * b * c * d - 4.0 * b * b * b * d + b * b * c * c - 4.0 * c * c * c - 27.0 * d * d
 }
 
-fn discriminant_root(m: &squeal::Model, mut lo: f64, mut hi: f64) -> f64 {
-    assert!(cubic_discriminant(m, lo) > 0.0 && cubic_discriminant(m, hi) < 0.0);
-    while hi - lo > 1e-13 {
-        let mid = 0.5 * (lo + hi);
-        if cubic_discriminant(m, mid) > 0.0 {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    0.5 * (lo + hi)
+fn discriminant_root(m: &squeal::Model, lo: f64, hi: f64) -> f64 {
+    common::bisect(|mu| cubic_discriminant(m, mu) > 0.0, lo, hi, 1e-13)
 }
 
 /// Undamped case 4: `stability --mu` (the loci's onset) and `bifurcation` (its Hopf point)

@@ -164,3 +164,18 @@ pub fn replicate(model: &Model, n: usize, dx: f64) -> Model {
     }
     m
 }
+
+/// The point where `below` turns false between `lo` (true) and `hi` (false), by bisection to
+/// an interval of `tol`: the tests' independent root of a sign or a flag.
+pub fn bisect(below: impl Fn(f64) -> bool, mut lo: f64, mut hi: f64, tol: f64) -> f64 {
+    assert!(below(lo) && !below(hi), "no change of sign in [{lo}, {hi}]");
+    while hi - lo > tol {
+        let mid = 0.5 * (lo + hi);
+        if below(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
