@@ -87,7 +87,10 @@ class RunResult:
     """State columns by timeseries.csv's name ("pad.x", "pad.omega", ...)."""
     forces: dict[str, npt.NDArray[np.float64]]
     """Each contact's normal force over the pretension, N/P0, by contact name."""
-    summary: dict[str, Any]
+    @property
+    def summary(self) -> dict[str, Any]:
+        """summary.json's fields, computed on first access (the spectra: two FFTs, GIL
+        released) and the same dict after."""
     backend: str
 
 class StabilityResult:

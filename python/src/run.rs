@@ -1,12 +1,15 @@
 //! `Scene.run`: one run through the library (the observers of `squeal run`), its samples
-//! collected column by column and handed to numpy without a copy per sample.
+//! collected column by column and handed to numpy without a copy per sample; its summary
+//! computed on first access of `result.summary` (the spectra are most of its cost).
 
 use crate::{convert, errors};
 use numpy::PyArray1;
 use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
 use pyo3::types::PyDict;
 use squeal::output::{Overrides, SummaryObserver};
-use squeal::run::{Backend, Observer, Sampler, Samples, Stopped};
+use squeal::run::{Backend, Observer, RunStats, Sampler, Samples, Stopped};
+use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 /// How often a run looks for Ctrl-C (Python's pending signals), at most.
@@ -89,23 +92,62 @@ impl Observer for Collector {
     }
 }
 
+/// What a finished run's summary is made from: the watch that saw its samples, the scene
+/// (name, path, times), the run's counters and the keys set.
+struct Pending {
+    watch: SummaryObserver,
+    scene: squeal::Scene,
+    stats: RunStats,
+    overrides: Vec<(String, f64)>,
+}
+
+impl Pending {
+    /// summary.json's text, as `squeal run` writes it.
+    fn text(&self) -> String {
+        let summary = self.watch.summary(&self.scene, &self.stats);
+        Overrides::new(self.overrides.clone()).finish(summary.to_json())
+    }
+}
+
 /// A finished run: every sample as numpy arrays and the fields of summary.json.
-#[pyclass(module = "squeal", frozen, get_all)]
+#[pyclass(module = "squeal", frozen)]
 pub struct RunResult {
     /// Sample times, s.
+    #[pyo3(get)]
     pub t: Py<PyArray1<f64>>,
     /// Each body's state columns by timeseries.csv's name (`pad.x`, `pad.vx`, ...).
+    #[pyo3(get)]
     pub states: Py<PyDict>,
     /// Each contact's N/P0 by contact name.
+    #[pyo3(get)]
     pub forces: Py<PyDict>,
-    /// The fields of summary.json (as `squeal run --set ...` writes it).
-    pub summary: Py<PyAny>,
     /// The backend that ran ("ode" or "engine").
+    #[pyo3(get)]
     pub backend: String,
+    /// The summary's inputs until it is made (then dropped).
+    pending: Mutex<Option<Pending>>,
+    summary: PyOnceLock<Py<PyAny>>,
 }
 
 #[pymethods]
 impl RunResult {
+    /// The fields of summary.json (as `squeal run --set ...` writes it), computed on first
+    /// access (with the GIL released) and the same dict after.
+    #[getter]
+    fn summary(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        let d = self.summary.get_or_try_init(py, || {
+            let mut pending = self.pending.lock().unwrap_or_else(|e| e.into_inner());
+            let Some(p) = pending.as_ref() else {
+                return Err(errors::raise(py, "OutputError", "summary: its inputs are gone".into()));
+            };
+            let text = py.detach(|| p.text());
+            let d = convert::json(py, &text)?.unbind();
+            *pending = None;
+            Ok(d)
+        })?;
+        Ok(d.clone_ref(py))
+    }
+
     fn __repr__(&self, py: Python<'_>) -> String {
         format!("RunResult(backend={:?}, samples={})", self.backend, self.t.bind(py).len().unwrap_or(0))
     }
@@ -139,13 +181,13 @@ pub fn check_transient(transient: f64, t_end: f64) -> PyResult<()> {
 /// the summary as summary.json records `--set`).
 pub fn run(
     py: Python<'_>,
-    scene: &squeal::Scene,
+    scene: squeal::Scene,
     backend: Backend,
     transient: f64,
     overrides: &[(String, f64)],
 ) -> PyResult<RunResult> {
     check_transient(transient, scene.t_end)?;
-    squeal::simulation::check_scene(scene, &[backend]).map_err(errors::scene)?;
+    squeal::simulation::check_scene(&scene, &[backend]).map_err(errors::scene)?;
     let columns = scene.model.columns();
     let samples = Sampler::new(scene.t_end, scene.solver.output_dt).count();
     let bytes = samples as f64 * columns.len() as f64 * 8.0;
@@ -163,16 +205,14 @@ pub fn run(
     }
     let (mut collector, watch, result) = py.detach(|| {
         let mut collector = Collector::new(columns.len(), samples);
-        let mut watch = SummaryObserver::new(scene, transient);
-        let r = squeal::simulate(scene, backend, &mut (&mut watch, &mut collector));
+        let mut watch = SummaryObserver::new(&scene, transient);
+        let r = squeal::simulate(&scene, backend, &mut (&mut watch, &mut collector));
         (collector, watch, r)
     });
     if let Some(e) = collector.interrupted.take() {
         return Err(e);
     }
     let stats = result.map_err(|e| errors::run(&scene.path, e))?;
-    let summary = watch.summary(scene, &stats);
-    let text = Overrides::new(overrides.to_vec()).finish(summary.to_json());
     let mut cols = collector.cols.into_iter();
     let t = PyArray1::from_vec(py, cols.next().unwrap_or_default());
     let states = PyDict::new(py);
@@ -182,11 +222,14 @@ pub fn run(
         let target = if i < nstate { &states } else { &forces };
         target.set_item(name, PyArray1::from_vec(py, col))?;
     }
+    let backend = stats.backend.to_string();
+    let overrides = overrides.to_vec();
     Ok(RunResult {
         t: t.unbind(),
         states: states.unbind(),
         forces: forces.unbind(),
-        summary: convert::json(py, &text)?.unbind(),
-        backend: stats.backend.to_string(),
+        backend,
+        pending: Mutex::new(Some(Pending { watch, scene, stats, overrides })),
+        summary: PyOnceLock::new(),
     })
 }

@@ -180,7 +180,7 @@ impl Scene {
             extra.push(("solver.output_dt".to_string(), dt));
         }
         let (scene, overrides) = self.with(&extra)?;
-        run::run(py, &scene, b, transient, &overrides)
+        run::run(py, scene, b, transient, &overrides)
     }
 
     /// Complex eigenvalue analysis about the static equilibrium with friction (as `squeal

@@ -3,6 +3,7 @@ summary equals summary.json (but for wall_s), with and without `set` overrides."
 
 import csv
 import json
+import threading
 import tomllib
 
 import numpy as np
@@ -66,6 +67,30 @@ def test_run_arguments_are_the_set_keys(cli, tmp_path):
     r = squeal.Scene.load(CASE4).run(t_end=0.001, output_dt=1e-5)
     check_equal(r, tmp_path)
     assert len(r.t) == 101
+
+
+def test_summary_is_made_on_first_access_once(cli, tmp_path):
+    # The summary is computed when first read (here from four threads at once, the spectra
+    # after the run's arrays and with a transient): one dict, equal to the CLI's file.
+    cli("run", CASE4, "--transient", "0.004", "--no-csv", "--out", tmp_path)
+    r = squeal.Scene.load(CASE4).run(transient=0.004)
+    assert len(r.t) == 10001
+    got = [None] * 4
+
+    def read(i):
+        got[i] = r.summary
+
+    threads = [threading.Thread(target=read, args=(i,)) for i in range(4)]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    assert all(d is got[0] for d in got) and r.summary is got[0]
+    assert r.summary == got[0]
+    with open(tmp_path / "summary.json") as f:
+        file = json.load(f)
+    assert without_wall(r.summary) == without_wall(file)
+    assert file["spectrum"] and r.summary["spectrum"] == file["spectrum"]
 
 
 def test_set_again_replaces_the_value_and_describe_is_the_checks_text(cli):
