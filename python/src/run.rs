@@ -187,11 +187,17 @@ pub fn run(
     overrides: &[(String, f64)],
 ) -> PyResult<RunResult> {
     check_transient(transient, scene.t_end)?;
-    squeal::simulation::check_scene(&scene, &[backend]).map_err(errors::scene)?;
+    // `squeal run`'s settings checks (a SceneError naming the key and line) are made only
+    // when the run fails or is refused: the run makes the same checks at the same start
+    // state first, so a run that went through passes them (and the statics are solved once).
+    let check = |scene: &squeal::Scene| {
+        squeal::simulation::check_scene(scene, &[backend]).map_err(errors::scene)
+    };
     let columns = scene.model.columns();
     let samples = Sampler::new(scene.t_end, scene.solver.output_dt).count();
     let bytes = samples as f64 * columns.len() as f64 * 8.0;
     if bytes > MAX_ARRAY_BYTES {
+        check(&scene)?;
         return Err(errors::argument(
             "output_dt",
             format!(
@@ -212,7 +218,10 @@ pub fn run(
     if let Some(e) = collector.interrupted.take() {
         return Err(e);
     }
-    let stats = result.map_err(|e| errors::run(&scene.path, e))?;
+    let stats = match result {
+        Ok(stats) => stats,
+        Err(e) => return Err(check(&scene).err().unwrap_or_else(|| errors::run(&scene.path, e))),
+    };
     let mut cols = collector.cols.into_iter();
     let t = PyArray1::from_vec(py, cols.next().unwrap_or_default());
     let states = PyDict::new(py);

@@ -65,6 +65,21 @@ def test_a_missing_file_and_bad_arguments():
         squeal.Scene.build(pad={"mass": object()})
 
 
+REFUSED = [("ode", "solver.rtol", 0.5), ("engine", "engine.dt", 1e-3)]
+
+
+@pytest.mark.parametrize("backend,key,value", REFUSED)
+def test_settings_a_run_refuses_are_the_clis_scene_errors(cli, tmp_path, backend, key, value):
+    # The run's settings checks, made when it fails: the CLI's text, key and line.
+    p = cli("run", CASE4, "--backend", backend, "--set", f"{key}={value}", "--no-csv", "--out",
+            tmp_path, check=False)
+    assert p.returncode == 2
+    with pytest.raises(squeal.SceneError) as e:
+        squeal.Scene.load(CASE4).set(key, value).run(backend=backend)
+    assert str(e.value) == cli_message(p)
+    assert e.value.line is not None and e.value.key
+
+
 def test_build_errors_name_the_key():
     import tomllib
 
