@@ -137,8 +137,9 @@ impl RunResult {
     fn summary(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
         let d = self.summary.get_or_try_init(py, || {
             let mut pending = self.pending.lock().unwrap_or_else(|e| e.into_inner());
+            // Dropped only once the cell is set, so present whenever this runs.
             let Some(p) = pending.as_ref() else {
-                return Err(errors::raise(py, "OutputError", "summary: its inputs are gone".into()));
+                return Err(errors::raise(py, "OutputError", "summary: inputs dropped".into()));
             };
             let text = py.detach(|| p.text());
             let d = convert::json(py, &text)?.unbind();
