@@ -426,7 +426,7 @@ pub fn figure(
             .map_err(e2s)?;
         chart
             .configure_mesh()
-            .x_desc(r.key.clone())
+            .x_desc(crate::report::labels::axis_label(&r.key))
             .y_desc("amplitude: largest contact-force peak to peak (N/P0)")
             .label_style((FAMILY, 13))
             .axis_desc_style((FAMILY, 15))
@@ -481,11 +481,9 @@ pub fn figure(
             .map_err(e2s)?;
         chart
             .draw_series(r.hopf_points.iter().map(|h| {
-                Text::new(
-                    format!("Hopf {} Hz", num(h.frequency_hz, 5)),
-                    (h.param, 0.0),
-                    (FAMILY, 12),
-                )
+                // Above and right of the point, clear of the equilibrium line and the axis.
+                EmptyElement::at((h.param, 0.0))
+                    + Text::new(format!("Hopf {} Hz", num(h.frequency_hz, 5)), (8, -20), (FAMILY, 12))
             }))
             .map_err(e2s)?;
         let at = |a: Option<f64>| a.unwrap_or(0.0);

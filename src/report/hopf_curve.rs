@@ -52,7 +52,7 @@ pub fn figure(path: &Path, title: &str, key: &str, free: &str, c: &Curve) -> Res
                 .map_err(e2s)?;
             chart
                 .configure_mesh()
-                .x_desc(key)
+                .x_desc(crate::report::labels::axis_label(key))
                 .y_desc(desc)
                 .label_style((FAMILY, 13))
                 .axis_desc_style((FAMILY, 15))

@@ -64,6 +64,18 @@ pub fn label_of(key: &str) -> String {
     }
 }
 
+/// Axis label of a swept scene key: its name for people with the unit, and the key itself
+/// so a reader can set it again (`mu (-), key friction.mu`); a key with no better name
+/// than itself is shown with its unit only.
+pub fn axis_label(key: &str) -> String {
+    let l = label_of(key);
+    if l.starts_with(key) {
+        l
+    } else {
+        format!("{l}, key {key}")
+    }
+}
+
 /// The unit of a numeric scene key (its last segment, an index `[i]` dropped), when known.
 pub fn unit_of(key: &str) -> Option<&'static str> {
     let k = key.split('[').next().unwrap_or(key);
@@ -125,6 +137,9 @@ mod tests {
         assert_eq!(label_of("contact.k[0]"), "contact.k[0] (N/m)");
         assert_eq!(label_of("contact.c"), "contact.c (N s/m)");
         assert_eq!(label_of("some.unknown_key"), "some.unknown_key");
+        // Bifurcation and Hopf-curve axes (issue 23: the key name alone, no unit).
+        assert_eq!(axis_label("friction.mu"), "mu (-), key friction.mu");
+        assert_eq!(axis_label("contact.c"), "contact.c (N s/m)");
         assert_eq!(file_safe("contact.k[0]"), "contact.k_0_");
         assert_eq!(short_key("support.a1_deg"), "a1_deg");
         assert_eq!(panel_letter(1), "b");
