@@ -10,7 +10,8 @@
 //! 62.5 kHz, far above the pad's kHz modes), 65 536 x 8 bytes = 512 KiB per contact.
 
 use crate::model::Model;
-use crate::run::{Observer, Samples, Stopped};
+use crate::run::{Observer, Sampler, Samples, Stopped};
+use crate::Scene;
 use realfft::num_complex::Complex;
 use realfft::RealFftPlanner;
 use serde::Serialize;
@@ -50,6 +51,19 @@ impl ForceBuffer {
     /// A buffer for `model`'s contacts sampled every `dt`, counting samples at t >= `t_from`,
     /// keeping at most `cap` (>= 2, even) values per contact.
     pub fn new(model: &Model, dt: f64, t_from: f64, cap: usize) -> ForceBuffer {
+        ForceBuffer::with_room(model, dt, t_from, cap, DEFAULT_CAP)
+    }
+
+    /// The buffer of a run of `scene` from `t_from` on (its output step, [`DEFAULT_CAP`]),
+    /// with room for that run's samples only: a short run maps no more than it fills.
+    pub fn for_scene(scene: &Scene, t_from: f64) -> ForceBuffer {
+        let dt = scene.solver.output_dt;
+        let n = Sampler::new(scene.t_end, dt).count();
+        let room = usize::try_from(n).unwrap_or(usize::MAX);
+        ForceBuffer::with_room(&scene.model, dt, t_from, DEFAULT_CAP, room)
+    }
+
+    fn with_room(model: &Model, dt: f64, t_from: f64, cap: usize, room: usize) -> ForceBuffer {
         let nc = model.contacts.len();
         let cap = cap.max(2) & !1;
         ForceBuffer {
@@ -64,7 +78,7 @@ impl ForceBuffer {
             // The cap (up to the default) at once: no copy as the series grows, nor after
             // a halving.
             data: (0..nc)
-                .map(|_| Vec::with_capacity(cap.min(DEFAULT_CAP)))
+                .map(|_| Vec::with_capacity(cap.min(DEFAULT_CAP).min(room)))
                 .collect(),
         }
     }

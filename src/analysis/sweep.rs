@@ -8,7 +8,7 @@
 //! expensive points spread over the shards); [`merge`] joins shard outputs back into the
 //! bytes a single run writes.
 
-use super::spectrum::{ForceBuffer, DEFAULT_CAP};
+use super::spectrum::ForceBuffer;
 use super::stability;
 use super::Statistics;
 use crate::run::Backend;
@@ -117,12 +117,7 @@ pub fn run_point(spec: &Spec, i: usize, width: usize) -> Row {
         }
         Ok(scene) => {
             let mut stats = Statistics::new(&scene.model, 0.0);
-            let mut buf = ForceBuffer::new(
-                &scene.model,
-                scene.solver.output_dt,
-                spec.transient,
-                DEFAULT_CAP,
-            );
+            let mut buf = ForceBuffer::for_scene(&scene, spec.transient);
             let run = crate::simulate(&scene, spec.backend, &mut (&mut stats, &mut buf));
             let mut m = Vec::with_capacity(n_metrics);
             match run {

@@ -4,7 +4,7 @@
 
 use super::progress::Progress;
 use super::{check_engine_sampling, check_transient, start, Failure};
-use crate::analysis::spectrum::{ForceBuffer, DEFAULT_CAP};
+use crate::analysis::spectrum::ForceBuffer;
 use crate::analysis::{stability, Statistics};
 use crate::output::{write_atomic, Summary};
 use crate::analysis::table::{PaperRow, PAPER_SCENES, PAPER_TABLE1};
@@ -38,7 +38,7 @@ pub(super) fn report(
     let model = &scene.model;
     let samples = Sampler::new(scene.t_end, scene.solver.output_dt).count();
     let mut stats = Statistics::new(model, 0.0);
-    let mut buf = ForceBuffer::new(model, scene.solver.output_dt, transient, DEFAULT_CAP);
+    let mut buf = ForceBuffer::for_scene(&scene, transient);
     let mut hist = History::new(model, samples, ENVELOPE_BUCKETS);
     let mut frames = Frames::new(samples);
     let mut valid = Validity::new(model);

@@ -2,7 +2,7 @@
 //! warnings), shared by `squeal run` and the Python binding so both give the same summary.
 
 use super::Summary;
-use crate::analysis::spectrum::{ForceBuffer, DEFAULT_CAP};
+use crate::analysis::spectrum::ForceBuffer;
 use crate::analysis::validity::Validity;
 use crate::analysis::Statistics;
 use crate::run::{Observer, RunStats, Samples, Stopped};
@@ -22,7 +22,7 @@ impl SummaryObserver {
         let m = &scene.model;
         SummaryObserver {
             stats: Statistics::new(m, 0.0),
-            spectra: ForceBuffer::new(m, scene.solver.output_dt, transient, DEFAULT_CAP),
+            spectra: ForceBuffer::for_scene(scene, transient),
             valid: Validity::new(m),
         }
     }

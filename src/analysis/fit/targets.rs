@@ -5,7 +5,7 @@
 //! friction coefficient (`critical_mu`).
 
 use crate::analysis::sensitivity::Sensitivity;
-use crate::analysis::spectrum::{ForceBuffer, DEFAULT_CAP};
+use crate::analysis::spectrum::ForceBuffer;
 use crate::analysis::Statistics;
 use crate::Scene;
 
@@ -178,7 +178,7 @@ pub fn eigen(t: &Target, sens: &Sensitivity) -> Option<Result<(f64, Vec<f64>), S
 /// The Table-1 statistics of one ODE run of `scene`: `(contact, mean, pp, dominant Hz)`.
 pub fn run_statistics(scene: &Scene) -> Result<Vec<(String, f64, f64, Option<f64>)>, String> {
     let mut stats = Statistics::new(&scene.model, 0.0);
-    let mut buf = ForceBuffer::new(&scene.model, scene.solver.output_dt, 0.0, DEFAULT_CAP);
+    let mut buf = ForceBuffer::for_scene(&scene, 0.0);
     crate::simulate(scene, crate::Backend::Ode, &mut (&mut stats, &mut buf))
         .map_err(|e| format!("time run: {e}"))?;
     let dom = buf.dominant();
