@@ -58,6 +58,23 @@ impl Watch {
             self.first = Some(t);
         }
     }
+
+    /// [`Watch::take`] of the values `f(raw)` at times `t`, `f` non-decreasing: the batch's
+    /// largest value is `f` of its largest raw value (NaN left out, as `take` does), and the
+    /// first time past the limit is looked for only in a batch whose largest is past it.
+    #[inline]
+    fn take_top<I>(&mut self, t: &[f64], raw: I, f: impl Fn(f64) -> f64, limit: f64)
+    where
+        I: Iterator<Item = f64> + Clone,
+    {
+        let top = f(raw.clone().fold(f64::NEG_INFINITY, |m, v| if v > m { v } else { m }));
+        if top > self.extreme {
+            self.extreme = top;
+        }
+        if top > limit && self.first.is_none() {
+            self.first = raw.zip(t).find(|&(v, _)| f(v) > limit).map(|(_, &t)| t);
+        }
+    }
 }
 
 /// Streaming validity watch over a run's samples (an [`Observer`]).
@@ -98,28 +115,60 @@ impl Validity {
         }
     }
 
+    /// One sample (as a batch of one).
     fn take(&mut self, t: f64, state: &[f64], forces: &[f64]) {
-        let start = self.start.get_or_insert_with(|| state.to_vec());
-        for (b, (_, size)) in self.bodies.iter().enumerate() {
-            let s = &state[BODY_DOF * b..BODY_DOF * (b + 1)];
-            let s0 = &start[BODY_DOF * b..BODY_DOF * (b + 1)];
-            let rot = (s[2] - s0[2]).abs().to_degrees();
-            self.rotation[b].take(t, rot, MAX_ROTATION_DEG);
-            let d = (s[0] - s0[0]).hypot(s[1] - s0[1]) / size;
-            self.displacement[b].take(t, d, MAX_DISPLACEMENT_FRACTION);
+        self.take_all(&Samples {
+            t: std::slice::from_ref(&t),
+            states: state,
+            forces,
+            dim: state.len(),
+            nc: forces.len(),
+        });
+    }
+
+    /// Consecutive samples, one body and one contact at a time, each watch from the batch's
+    /// largest value (as sample by sample: the same extremes and first times).
+    fn take_all(&mut self, s: &Samples<'_>) {
+        if s.is_empty() {
+            return;
         }
+        let start = self.start.get_or_insert_with(|| s.state(0).to_vec());
+        let states = || s.states.chunks_exact(s.dim);
+        for (b, &(_, size)) in self.bodies.iter().enumerate() {
+            let o = BODY_DOF * b;
+            let a0 = start[o + 2];
+            let turn = states().map(|y| (y[o + 2] - a0).abs());
+            self.rotation[b].take_top(s.t, turn, f64::to_degrees, MAX_ROTATION_DEG);
+            let (x0, y0) = (start[o], start[o + 1]);
+            moved(&mut self.displacement[b], s, |y| (y[o] - x0, y[o + 1] - y0), size);
+        }
+        let nc = s.nc;
         for (j, &(_, b, p, normal)) in self.contacts.iter().enumerate() {
-            let f = forces[j];
-            self.force[j].take(t, f, MAX_CONTACT_FORCE_P0);
-            let touching = f > IN_CONTACT_THRESHOLD;
-            if touching && !self.touching[j] {
-                let s = &state[BODY_DOF * b..BODY_DOF * (b + 1)];
-                let (sin, cos) = s[2].sin_cos();
-                let rx = cos * p[0] - sin * p[1];
-                let vy = s[4] + s[5] * rx;
-                self.speed[j].take(t, -normal * vy, MAX_IMPACT_SPEED);
+            let column = || s.forces[j..].iter().step_by(nc).copied();
+            self.force[j].take_top(s.t, column(), |f| f, MAX_CONTACT_FORCE_P0);
+            // Re-engagements (rare): the approach speed only at those samples.
+            let was = self.touching[j];
+            let (mut prev, mut engages) = (was, false);
+            for f in column() {
+                let touching = f > IN_CONTACT_THRESHOLD;
+                engages |= touching & !prev;
+                prev = touching;
             }
-            self.touching[j] = touching;
+            self.touching[j] = prev;
+            if engages {
+                let mut prev = was;
+                for ((f, &t), y) in column().zip(s.t).zip(states()) {
+                    let touching = f > IN_CONTACT_THRESHOLD;
+                    if touching && !prev {
+                        let st = &y[BODY_DOF * b..BODY_DOF * (b + 1)];
+                        let (sin, cos) = st[2].sin_cos();
+                        let rx = cos * p[0] - sin * p[1];
+                        let vy = st[4] + st[5] * rx;
+                        self.speed[j].take(t, -normal * vy, MAX_IMPACT_SPEED);
+                    }
+                    prev = touching;
+                }
+            }
         }
     }
 
@@ -182,6 +231,44 @@ impl Validity {
     }
 }
 
+/// The displacement watch `w` of a body of size `size` over the batch `s`, `delta` its
+/// centre's (dx, dy) from the start in a state: the squared distances first, the hypot only
+/// for the samples that can be the batch's farthest (within 1e-9 of its largest square: the
+/// squares' root and the hypot differ by a few ulps) or pass the limit first, and for every
+/// sample of a batch with a NaN square or squares below 1e-280 (their rounding).
+fn moved(w: &mut Watch, s: &Samples<'_>, delta: impl Fn(&[f64]) -> (f64, f64), size: f64) {
+    let square = |y: &[f64]| {
+        let (dx, dy) = delta(y);
+        dx * dx + dy * dy
+    };
+    let states = || s.states.chunks_exact(s.dim);
+    let (mut top, mut nan) = (f64::NEG_INFINITY, false);
+    for y in states() {
+        let q = square(y);
+        top = if q > top { q } else { top };
+        nan |= q != q;
+    }
+    let reach = w.extreme * size;
+    let floor = reach * reach * (1.0 - 1e-9);
+    if !nan && reach >= 1e-140 && top <= floor {
+        return; // no sample moves past the extreme (nor, then, past the limit)
+    }
+    let mut near = top * (1.0 - 1e-9);
+    if nan || top < 1e-280 {
+        near = f64::NEG_INFINITY;
+    }
+    let limit = MAX_DISPLACEMENT_FRACTION * size;
+    if w.first.is_none() {
+        near = near.min(limit * limit * (1.0 - 1e-9));
+    }
+    for (y, &t) in states().zip(s.t) {
+        if !(square(y) < near) {
+            let (dx, dy) = delta(y);
+            w.take(t, dx.hypot(dy) / size, MAX_DISPLACEMENT_FRACTION);
+        }
+    }
+}
+
 impl Observer for Validity {
     fn sample(&mut self, t: f64, state: &[f64], forces: &[f64]) -> std::io::Result<()> {
         self.take(t, state, forces);
@@ -189,9 +276,7 @@ impl Observer for Validity {
     }
 
     fn samples(&mut self, s: &Samples<'_>) -> Result<(), Stopped> {
-        for i in 0..s.len() {
-            self.take(s.t[i], s.state(i), s.forces(i));
-        }
+        self.take_all(s);
         Ok(())
     }
 }
