@@ -178,13 +178,17 @@ impl<'a, O: Observer + ?Sized> Guard<'a, O> {
         let sys = &self.frictionless;
         for (j, prev) in self.prev.iter_mut().enumerate() {
             let slips = s.states.chunks_exact(s.dim).map(|y| sys.slip_speed(j, y));
-            // A reversal is rare: looked for first, located only when there is one.
-            let (mut p, mut any) = (*prev, false);
+            // A reversal is rare: looked for first, located only when there may be one. After
+            // the first sample (checked against the one before), one needs a slip at zero or
+            // both signs within the batch: a slip not above zero and one not below (NaN both).
+            let (mut p, mut nonpos, mut nonneg) = (*prev, false, false);
             for sl in slips.clone() {
-                any |= crossed(p, sl);
+                nonpos |= !(sl > 0.0);
+                nonneg |= !(sl < 0.0);
                 p = sl;
             }
-            if any {
+            let first = slips.clone().next().is_some_and(|sl| crossed(*prev, sl));
+            if first | (nonpos & nonneg) {
                 let mut p = *prev;
                 for (i, sl) in slips.enumerate() {
                     if crossed(p, sl) {
