@@ -345,6 +345,29 @@ impl<'m> System<'m> {
         })
     }
 
+    /// [`System::contact_forces`] of consecutive states (`dim` values each) into `out` (one
+    /// force per contact each): the model's path decided once for all of them, and the
+    /// pad's evaluation inlined in the loop.
+    pub fn contact_forces_each(&self, states: &[f64], dim: usize, engaged: &[bool], out: &mut [f64]) {
+        let nc = self.model.contacts.len();
+        if nc == 0 {
+            return;
+        }
+        let each = states.chunks_exact(dim).zip(out.chunks_exact_mut(nc));
+        match &self.pad {
+            Some(pad) if self.path == Path::Undamped => {
+                for (y, f) in each {
+                    self.pad_normals(pad, y, engaged, f);
+                }
+            }
+            _ => {
+                for (y, f) in each {
+                    self.contact_forces(y, engaged, f);
+                }
+            }
+        }
+    }
+
     /// Generalised forces (Fx, Fy, moment) on every body at state `y`, written into `out`
     /// (3 per body). Hard switches are frozen at `engaged` (see `laws::ContactLaw`).
     pub fn loads(&self, y: &[f64], engaged: &[bool], out: &mut [f64]) {

@@ -347,19 +347,15 @@ impl<const N: usize> Batch<N> {
         if n == 0 {
             return Ok(());
         }
-        for (y, f) in self.y[..n]
-            .iter()
-            .zip(self.forces.chunks_exact_mut(nc.max(1)))
-        {
-            sys.contact_forces(y, engaged, &mut f[..nc]);
-        }
+        let states = self.y[..n].as_flattened();
+        sys.contact_forces_each(states, N, engaged, &mut self.forces[..n * nc]);
         // In N/P0, in a loop of its own (off the forces' latency).
         for f in &mut self.forces[..n * nc] {
             *f /= self.p0;
         }
         let s = Samples {
             t: &self.t[..n],
-            states: self.y[..n].as_flattened(),
+            states,
             forces: &self.forces[..n * nc],
             dim: N,
             nc,
