@@ -59,21 +59,35 @@ impl Watch {
         }
     }
 
-    /// [`Watch::take`] of the values `f(raw)` at times `t`, `f` non-decreasing: the batch's
-    /// largest value is `f` of its largest raw value (NaN left out, as `take` does), and the
-    /// first time past the limit is looked for only in a batch whose largest is past it.
+    /// [`Watch::take`] of the values `f(raw)` at times `t`, `f` non-decreasing and `top` the
+    /// largest raw value (NaN left out, as `take` does): the batch's largest value is
+    /// `f(top)`, and the first time past the limit is looked for only when that is past it.
     #[inline]
-    fn take_top<I>(&mut self, t: &[f64], raw: I, f: impl Fn(f64) -> f64, limit: f64)
-    where
-        I: Iterator<Item = f64> + Clone,
-    {
-        let top = f(raw.clone().fold(f64::NEG_INFINITY, |m, v| if v > m { v } else { m }));
+    fn take_top(
+        &mut self,
+        t: &[f64],
+        raw: impl Iterator<Item = f64>,
+        top: f64,
+        f: impl Fn(f64) -> f64,
+        limit: f64,
+    ) {
+        let top = f(top);
         if top > self.extreme {
             self.extreme = top;
         }
         if top > limit && self.first.is_none() {
             self.first = raw.zip(t).find(|&(v, _)| f(v) > limit).map(|(_, &t)| t);
         }
+    }
+}
+
+/// The larger of `m` and `v`, `m` when `v` is NaN (one instruction, `maxsd`).
+#[inline(always)]
+fn max(m: f64, v: f64) -> f64 {
+    if v > m {
+        v
+    } else {
+        m
     }
 }
 
@@ -136,26 +150,38 @@ impl Validity {
         let states = || s.states.chunks_exact(s.dim);
         for (b, &(_, size)) in self.bodies.iter().enumerate() {
             let o = BODY_DOF * b;
-            let a0 = start[o + 2];
-            let turn = states().map(|y| (y[o + 2] - a0).abs());
-            self.rotation[b].take_top(s.t, turn, f64::to_degrees, MAX_ROTATION_DEG);
-            let (x0, y0) = (start[o], start[o + 1]);
-            moved(&mut self.displacement[b], s, |y| (y[o] - x0, y[o + 1] - y0), size);
+            let (x0, y0, a0) = (start[o], start[o + 1], start[o + 2]);
+            let turn = |y: &[f64]| (y[o + 2] - a0).abs();
+            let delta = |y: &[f64]| (y[o] - x0, y[o + 1] - y0);
+            // One pass: the largest turn, the largest squared distance, any NaN square.
+            let (mut turned, mut top, mut nan) = (f64::NEG_INFINITY, f64::NEG_INFINITY, false);
+            for y in states() {
+                turned = max(turned, turn(y));
+                let (dx, dy) = delta(y);
+                let q = dx * dx + dy * dy;
+                top = max(top, q);
+                nan |= q != q;
+            }
+            let turns = states().map(turn);
+            self.rotation[b].take_top(s.t, turns, turned, f64::to_degrees, MAX_ROTATION_DEG);
+            moved(&mut self.displacement[b], s, delta, (top, nan), size);
         }
         let nc = s.nc;
         for (j, &(_, b, p, normal)) in self.contacts.iter().enumerate() {
-            let column = || s.forces[j..].iter().step_by(nc).copied();
-            self.force[j].take_top(s.t, column(), |f| f, MAX_CONTACT_FORCE_P0);
-            // Re-engagements (rare): the approach speed only at those samples.
+            let column = || s.forces.chunks_exact(nc).map(|f| f[j]);
+            // One pass: the largest force and whether the contact re-engages (rare).
             let was = self.touching[j];
-            let (mut prev, mut engages) = (was, false);
+            let (mut top, mut prev, mut engages) = (f64::NEG_INFINITY, was, false);
             for f in column() {
+                top = max(top, f);
                 let touching = f > IN_CONTACT_THRESHOLD;
                 engages |= touching & !prev;
                 prev = touching;
             }
             self.touching[j] = prev;
+            self.force[j].take_top(s.t, column(), top, |f| f, MAX_CONTACT_FORCE_P0);
             if engages {
+                // The approach speed at the re-engagements only.
                 let mut prev = was;
                 for ((f, &t), y) in column().zip(s.t).zip(states()) {
                     let touching = f > IN_CONTACT_THRESHOLD;
@@ -232,25 +258,20 @@ impl Validity {
 }
 
 /// The displacement watch `w` of a body of size `size` over the batch `s`, `delta` its
-/// centre's (dx, dy) from the start in a state: the squared distances first, the hypot only
-/// for the samples that can be the batch's farthest (within 1e-9 of its largest square: the
-/// squares' root and the hypot differ by a few ulps) or pass the limit first, and for every
-/// sample of a batch with a NaN square or squares below 1e-280 (their rounding).
-fn moved(w: &mut Watch, s: &Samples<'_>, delta: impl Fn(&[f64]) -> (f64, f64), size: f64) {
-    let square = |y: &[f64]| {
-        let (dx, dy) = delta(y);
-        dx * dx + dy * dy
-    };
-    let states = || s.states.chunks_exact(s.dim);
-    let (mut top, mut nan) = (f64::NEG_INFINITY, false);
-    for y in states() {
-        let q = square(y);
-        top = if q > top { q } else { top };
-        nan |= q != q;
-    }
+/// centre's (dx, dy) from the start in a state and `(top, nan)` the batch's largest squared
+/// distance and whether one is NaN: the hypot only for the samples that can be the batch's
+/// farthest (within 1e-9 of its largest square: the squares' root and the hypot differ by a
+/// few ulps) or pass the limit first, and for every sample of a batch with a NaN square or
+/// squares below 1e-280 (their rounding).
+fn moved(
+    w: &mut Watch,
+    s: &Samples<'_>,
+    delta: impl Fn(&[f64]) -> (f64, f64),
+    (top, nan): (f64, bool),
+    size: f64,
+) {
     let reach = w.extreme * size;
-    let floor = reach * reach * (1.0 - 1e-9);
-    if !nan && reach >= 1e-140 && top <= floor {
+    if !nan && reach >= 1e-140 && top <= reach * reach * (1.0 - 1e-9) {
         return; // no sample moves past the extreme (nor, then, past the limit)
     }
     let mut near = top * (1.0 - 1e-9);
@@ -261,9 +282,9 @@ fn moved(w: &mut Watch, s: &Samples<'_>, delta: impl Fn(&[f64]) -> (f64, f64), s
     if w.first.is_none() {
         near = near.min(limit * limit * (1.0 - 1e-9));
     }
-    for (y, &t) in states().zip(s.t) {
-        if !(square(y) < near) {
-            let (dx, dy) = delta(y);
+    for (y, &t) in s.states.chunks_exact(s.dim).zip(s.t) {
+        let (dx, dy) = delta(y);
+        if !(dx * dx + dy * dy < near) {
             w.take(t, dx.hypot(dy) / size, MAX_DISPLACEMENT_FRACTION);
         }
     }
