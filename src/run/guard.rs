@@ -3,7 +3,7 @@
 
 use super::{Diverged, Observer, RunError, Samples, Stopped};
 use crate::mechanics::System;
-use crate::model::{Law, Model};
+use crate::model::{Law, Model, Slip, BODY_DOF};
 use crate::text::readable;
 
 /// Largest contact force a run may report, in P0: the paper's hammering peaks are a few
@@ -55,6 +55,37 @@ fn reach(body: &crate::model::Body) -> f64 {
 #[inline(always)]
 fn crossed(p: f64, s: f64) -> bool {
     (s == 0.0) | ((p != 0.0) & p.is_finite() & (p.is_sign_negative() != s.is_sign_negative()))
+}
+
+/// The slip reversals (sample, `j`) of contact `j` over a batch's slip speeds `slips`, `prev`
+/// the one before the batch (updated to its last). A reversal is rare: looked for first,
+/// located only when there may be one. After the first sample (checked against `prev`), one
+/// needs a slip at zero or both signs within the batch: a slip not above zero and one not
+/// below (NaN both).
+#[inline(always)]
+fn reversals(
+    j: usize,
+    prev: &mut f64,
+    slips: impl Iterator<Item = f64> + Clone,
+    crossings: &mut Vec<(usize, usize)>,
+) {
+    let (mut p, mut nonpos, mut nonneg) = (*prev, false, false);
+    for sl in slips.clone() {
+        nonpos |= !(sl > 0.0);
+        nonneg |= !(sl < 0.0);
+        p = sl;
+    }
+    let first = slips.clone().next().is_some_and(|sl| crossed(*prev, sl));
+    if first | (nonpos & nonneg) {
+        let mut p = *prev;
+        for (i, sl) in slips.enumerate() {
+            if crossed(p, sl) {
+                crossings.push((i, j));
+            }
+            p = sl;
+        }
+    }
+    *prev = p;
 }
 
 impl<'a, O: Observer + ?Sized> Guard<'a, O> {
@@ -175,32 +206,35 @@ impl<'a, O: Observer + ?Sized> Guard<'a, O> {
     fn check_slips(&mut self, s: &Samples<'_>) -> Option<(usize, RunError)> {
         let mut crossings = std::mem::take(&mut self.crossings);
         crossings.clear();
-        let sys = &self.frictionless;
+        let (sys, m) = (&self.frictionless, self.model);
+        let states = || s.states.chunks_exact(s.dim);
+        // At the centre, the contacts of one body share their slips, so a contact with the
+        // same body and previous slip as the last one looked at has its reversals: (body,
+        // previous slip's bits, its reversals in `crossings`, its last slip).
+        let mut shared: Option<(usize, u64, std::ops::Range<usize>, f64)> = None;
         for (j, prev) in self.prev.iter_mut().enumerate() {
-            let slips = s.states.chunks_exact(s.dim).map(|y| sys.slip_speed(j, y));
-            // A reversal is rare: looked for first, located only when there may be one. After
-            // the first sample (checked against the one before), one needs a slip at zero or
-            // both signs within the batch: a slip not above zero and one not below (NaN both).
-            let (mut p, mut nonpos, mut nonneg) = (*prev, false, false);
-            for sl in slips.clone() {
-                nonpos |= !(sl > 0.0);
-                nonneg |= !(sl < 0.0);
-                p = sl;
-            }
-            let first = slips.clone().next().is_some_and(|sl| crossed(*prev, sl));
-            if first | (nonpos & nonneg) {
-                let mut p = *prev;
-                for (i, sl) in slips.enumerate() {
-                    if crossed(p, sl) {
-                        crossings.push((i, j));
+            if m.slip == Slip::Centre {
+                let body = m.contacts[j].body;
+                if let Some((_, _, found, last)) = shared
+                    .as_ref()
+                    .filter(|(b, bits, ..)| (*b, *bits) == (body, prev.to_bits()))
+                {
+                    for n in found.clone() {
+                        crossings.push((crossings[n].0, j));
                     }
-                    p = sl;
+                    *prev = *last;
+                    continue;
                 }
+                // `slip_speed` at the centre, its choice and the contact's body decided here.
+                let (bits, from) = (prev.to_bits(), crossings.len());
+                let (v, o) = (m.disc_speed, BODY_DOF * body + 3);
+                reversals(j, prev, states().map(|y| v - y[o]), &mut crossings);
+                shared = Some((body, bits, from..crossings.len(), *prev));
+            } else {
+                reversals(j, prev, states().map(|y| sys.slip_speed(j, y)), &mut crossings);
             }
-            *prev = p;
         }
         crossings.sort_unstable();
-        let m = self.model;
         let failure = crossings.iter().find_map(|&(i, j)| {
             let c = &m.contacts[j];
             (c.law == Law::Paper)
