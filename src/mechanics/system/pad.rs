@@ -124,17 +124,15 @@ impl System<'_> {
     #[inline(always)]
     pub(super) fn pad_normals(&self, pad: &Pad, y: &[f64], engaged: &[bool], out: &mut [f64]) {
         let f = Frame::at(y, 0);
-        for ((c, o), (&e, &sigma)) in pad
-            .contact
-            .iter()
-            .zip(out)
-            .zip(engaged.iter().zip(&pad.sigma))
-        {
+        // The two contacts by index (a loop the compiler unrolls, bounds checked once).
+        let (out, engaged) = (&mut out[..2], &engaged[..2]);
+        for k in 0..2 {
+            let c = &pad.contact[k];
             let l = c.face.length(f.point(c.point).0.y);
-            *o = if pad.paper {
-                c.law.normal_smooth(l, sigma)
+            out[k] = if pad.paper {
+                c.law.normal_smooth(l, pad.sigma[k])
             } else {
-                c.law.normal_frozen(l, e)
+                c.law.normal_frozen(l, engaged[k])
             };
         }
     }
