@@ -310,8 +310,10 @@ struct Batch<const N: usize> {
     p0: f64,
 }
 
-/// Samples per batch.
-const BATCH: usize = 16;
+/// Samples per batch: a step's samples in one or two batches where steps are long against
+/// the output step (case 3 with DOP853 at rtol 1e-9: 69 a step), so that the observers'
+/// work per batch is spread over many samples (16 gave 723 batches there, 64 gives 290).
+const BATCH: usize = 64;
 
 impl<const N: usize> Batch<N> {
     fn new(nc: usize, p0: f64) -> Self {
