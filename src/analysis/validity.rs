@@ -351,4 +351,78 @@ mod tests {
         assert!(w[0].message.contains("20 degrees"), "{}", w[0].message);
         assert!(w[3].message.contains("2 m/s"), "{}", w[3].message);
     }
+
+    /// The watches of `v` as bits: (extreme, first) of each kind and element.
+    fn watches(v: &Validity) -> Vec<(u64, Option<u64>)> {
+        [&v.rotation, &v.displacement, &v.speed, &v.force]
+            .iter()
+            .flat_map(|w| w.iter())
+            .map(|w| (w.extreme.to_bits(), w.first.map(f64::to_bits)))
+            .collect()
+    }
+
+    #[test]
+    fn batches_give_the_extremes_and_first_times_of_one_sample_at_a_time() {
+        let model = pad();
+        // A growing oscillation that drifts, tilts past 10 degrees, moves past 1 cm, loads a
+        // contact past 10 P0 and lifts both off and back, re-engaging faster than 1 m/s.
+        let n = 4000;
+        let (mut t, mut states, mut forces) = (Vec::new(), Vec::new(), Vec::new());
+        for i in 0..n {
+            let x = i as f64 * 1e-3;
+            let a = 1e-4 * (1.0 + x) * (1.0 + x);
+            t.push(x * 1e-2);
+            states.extend([
+                a * (7.0 * x).sin() + 1e-3 * x,
+                0.03565 + 10.0 * a * (5.0 * x).cos(),
+                0.1 * a * (11.0 * x).sin() * 1e3,
+                a * (7.0 * x).cos(),
+                -1e3 * a * (5.0 * x).sin(),
+                a * (11.0 * x).cos(),
+            ]);
+            forces.extend([
+                0.5 + 2.0 * (1.0 + x) * (13.0 * x).sin(),
+                0.5 - 0.6 * (17.0 * x).cos(),
+            ]);
+        }
+        let mut one = Validity::new(&model);
+        for i in 0..n {
+            one.take(t[i], &states[6 * i..6 * i + 6], &forces[2 * i..2 * i + 2]);
+        }
+        let mut kinds: Vec<_> = one.warnings().iter().map(|w| w.kind).collect();
+        kinds.sort();
+        kinds.dedup();
+        assert_eq!(
+            kinds,
+            ["contact_force", "displacement", "impact_speed", "rotation"],
+            "{:?}",
+            one.warnings()
+        );
+        for size in [2, 7, 16, 64, 333] {
+            let mut batched = Validity::new(&model);
+            for from in (0..n).step_by(size) {
+                let to = (from + size).min(n);
+                batched.take_all(&Samples {
+                    t: &t[from..to],
+                    states: &states[6 * from..6 * to],
+                    forces: &forces[2 * from..2 * to],
+                    dim: 6,
+                    nc: 2,
+                });
+            }
+            assert_eq!(watches(&batched), watches(&one), "batches of {size}");
+        }
+        // One at a time as before this batched path: hypot of each sample, to_degrees of each.
+        let (mut rot, mut disp) = (Watch::default(), Watch::default());
+        let size = 2.0 * model.bodies[0].half_width.max(model.bodies[0].half_height);
+        for i in 0..n {
+            let (y, y0) = (&states[6 * i..6 * i + 6], &states[..6]);
+            rot.take(t[i], (y[2] - y0[2]).abs().to_degrees(), MAX_ROTATION_DEG);
+            let d = (y[0] - y0[0]).hypot(y[1] - y0[1]) / size;
+            disp.take(t[i], d, MAX_DISPLACEMENT_FRACTION);
+        }
+        let bits = |w: &Watch| (w.extreme.to_bits(), w.first.map(f64::to_bits));
+        assert_eq!(bits(&one.rotation[0]), bits(&rot));
+        assert_eq!(bits(&one.displacement[0]), bits(&disp));
+    }
 }
