@@ -348,7 +348,13 @@ impl<'m> System<'m> {
     /// [`System::contact_forces`] of consecutive states (`dim` values each) into `out` (one
     /// force per contact each): the model's path decided once for all of them, and the
     /// pad's evaluation inlined in the loop.
-    pub fn contact_forces_each(&self, states: &[f64], dim: usize, engaged: &[bool], out: &mut [f64]) {
+    pub fn contact_forces_each(
+        &self,
+        states: &[f64],
+        dim: usize,
+        engaged: &[bool],
+        out: &mut [f64],
+    ) {
         let nc = self.model.contacts.len();
         if nc == 0 {
             return;

@@ -231,7 +231,12 @@ impl<'a, O: Observer + ?Sized> Guard<'a, O> {
                 reversals(j, prev, states().map(|y| v - y[o]), &mut crossings);
                 shared = Some((body, bits, from..crossings.len(), *prev));
             } else {
-                reversals(j, prev, states().map(|y| sys.slip_speed(j, y)), &mut crossings);
+                reversals(
+                    j,
+                    prev,
+                    states().map(|y| sys.slip_speed(j, y)),
+                    &mut crossings,
+                );
             }
         }
         crossings.sort_unstable();
