@@ -310,8 +310,10 @@ struct Batch<const N: usize> {
     p0: f64,
 }
 
-/// Samples per batch.
-const BATCH: usize = 16;
+/// Samples per batch: a step's samples in one or two batches where steps are long against
+/// the output step (case 3 with DOP853 at rtol 1e-9: 69 a step), so that the observers'
+/// work per batch is spread over many samples (16 gave 723 batches there, 64 gives 290).
+const BATCH: usize = 64;
 
 impl<const N: usize> Batch<N> {
     fn new(nc: usize, p0: f64) -> Self {
@@ -347,19 +349,15 @@ impl<const N: usize> Batch<N> {
         if n == 0 {
             return Ok(());
         }
-        for (y, f) in self.y[..n]
-            .iter()
-            .zip(self.forces.chunks_exact_mut(nc.max(1)))
-        {
-            sys.contact_forces(y, engaged, &mut f[..nc]);
-        }
+        let states = self.y[..n].as_flattened();
+        sys.contact_forces_each(states, N, engaged, &mut self.forces[..n * nc]);
         // In N/P0, in a loop of its own (off the forces' latency).
         for f in &mut self.forces[..n * nc] {
             *f /= self.p0;
         }
         let s = Samples {
             t: &self.t[..n],
-            states: self.y[..n].as_flattened(),
+            states,
             forces: &self.forces[..n * nc],
             dim: N,
             nc,
