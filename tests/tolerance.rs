@@ -105,7 +105,7 @@ fn per_component_atol_is_no_worse_at_equal_work() {
 }
 
 #[test]
-#[ignore = "measurement: the work-precision table of docs/performance.md"]
+#[ignore = "measurement: the work-precision table of docs/peers.md"]
 fn work_precision_table() {
     let (reference, _) = run(&case3(Method::Dop853, 1e-13, Atol::Natural(1e-13)));
     for m in [Method::Dopri5, Method::Dop853] {
