@@ -272,14 +272,20 @@ impl<'m> System<'m> {
     pub fn slip_speed(&self, j: usize, y: &[f64]) -> f64 {
         let m = self.model;
         let ct = &m.contacts[j];
-        let vx = match m.slip {
-            Slip::Centre => y[BODY_DOF * ct.body + 3],
+        match m.slip {
+            Slip::Centre => self.centre_slip(ct.body, y),
             Slip::ContactPoint => {
                 let f = Frame::at(y, ct.body);
-                f.vx - f.w * f.point(ct.point).1.y
+                m.disc_speed - (f.vx - f.w * f.point(ct.point).1.y)
             }
-        };
-        m.disc_speed - vx
+        }
+    }
+
+    /// Slip speed `V - v_x` of body `body`'s centre at state `y`: every contact's under
+    /// [`Slip::Centre`].
+    #[inline(always)]
+    pub fn centre_slip(&self, body: usize, y: &[f64]) -> f64 {
+        self.model.disc_speed - y[BODY_DOF * body + 3]
     }
 
     /// Spring length of each contact at state `y`.

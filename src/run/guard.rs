@@ -3,7 +3,7 @@
 
 use super::{Diverged, Observer, RunError, Samples, Stopped};
 use crate::mechanics::System;
-use crate::model::{Law, Model, Slip, BODY_DOF};
+use crate::model::{Law, Model, Slip};
 use crate::text::readable;
 
 /// Largest contact force a run may report, in P0: the paper's hammering peaks are a few
@@ -227,8 +227,8 @@ impl<'a, O: Observer + ?Sized> Guard<'a, O> {
                 }
                 // `slip_speed` at the centre, its choice and the contact's body decided here.
                 let (bits, from) = (prev.to_bits(), crossings.len());
-                let (v, o) = (m.disc_speed, BODY_DOF * body + 3);
-                reversals(j, prev, states().map(|y| v - y[o]), &mut crossings);
+                let slips = states().map(|y| sys.centre_slip(body, y));
+                reversals(j, prev, slips, &mut crossings);
                 shared = Some((body, bits, from..crossings.len(), *prev));
             } else {
                 reversals(
